@@ -42,6 +42,7 @@ _GROUPS: list[tuple[str, str]] = [
     ("round", ""),
     ("bus", "bus"),
     ("tune", ""),
+    ("serve", ""),
 ]
 
 

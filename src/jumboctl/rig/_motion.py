@@ -29,7 +29,10 @@ Each controller has the two modules of seed Figure 6(b):
 
 **Drive control**
     reference r and velocity v by mode:
-        MANUAL  v = lever·jog_speed (ramped at a_max), r <- r + v·dt
+        MANUAL  v = lever·jog_speed (ramped at a_max), r <- r + v·dt; lever is the cab
+                lever (ai lever.<actuator>) or, while that is at rest (|lever| < 1e-3), the
+                remote lever CS_JOG (a remote panel's jog: set by the program's `jog`
+                command and cleared at its dead-man deadline by the supervision task)
         AUTO    (r, v) = the three-phase profile (seed §2.2; jumboctl.control.profile_sample)
         HOLD    v = 0, r held; once |r - y| < tolerance/2 for 0.1 s the joint PARKS: valve
                 closed (u = 0, the trapped oil holds the load, PID state cleared), until
@@ -140,7 +143,8 @@ CS_STUCK_R = _B + 25  #: reference path length in the stuck window
 CS_PARK = _B + 26  #: 1 while parked in position at hold (valve closed)
 CS_PARK_T = _B + 27
 CS_YLAST = _B + 28  #: the plausible position of the previous cycle
-N_CS = _B + 29
+CS_JOG = _B + 29  #: remote lever -1..1 (the HMI's jog; the supervision task sets and expires it)
+N_CS = _B + 30
 _PARK_TIME = 0.1  # s within half the tolerance before the valve closes at hold
 _UF_TAU = 0.05
 
@@ -283,7 +287,10 @@ def motion_cycle_ref(
         else:
             v = 0.0
             if mode == MODE_MANUAL:
-                lever = min(max(ai[lever_idx[i]], -1.0), 1.0)
+                lever = ai[lever_idx[i]]
+                if abs(lever) < 1e-3:
+                    lever = c[CS_JOG]  # the cab lever at rest: the remote lever acts
+                lever = min(max(lever, -1.0), 1.0)
                 v_want = lever * p[MP_JOG]
                 dv = p[MP_AMAX] * dt
                 v = min(max(v_want, c[CS_V] - dv), c[CS_V] + dv)

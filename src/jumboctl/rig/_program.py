@@ -260,6 +260,15 @@ class RigProgram:
         )
         #: flow available to a coordinated move (m^3/s): a share of the pump's maximum flow
         self.q_budget = cfg.motion.flow_share * q_max
+        # chamber pressure transmitters (status only: what an HMI shows)
+        self._chambers = [
+            (
+                m.index("ai", f"pa.{a.name}"), m.index("ai", f"pb.{a.name}"),
+                _Scaling(_s.load_sensor(a.pressure_sensor).pack()),
+            )
+            for a in cfg.actuators
+        ]  # fmt: skip
+        self._ai = np.zeros(len(m.ai))  # the inputs as last read by the supervision task
         self._ai_p = m.index("ai", "pump.pressure")
         self._ai_t = m.index("ai", "pump.temperature")
         self._ai_level = m.index("ai", "pump.oil_level")
@@ -287,6 +296,9 @@ class RigProgram:
         self._i_travel = self.names.index(DRILL_TRAVEL) if DRILL_TRAVEL in self.names else -1
         self._start_failed = False
         self._ticks = 0
+        self._jog_deadline = np.full(n, -math.inf)
+        #: who the next commands come from, in their memory records (an HMI sets its user)
+        self.command_source = "operator"
         self.gs[mo.GS_DEADLINE] = math.inf
         self._log("event", "program", "program started", {"rig": cfg.name, "actuators": n})
 
@@ -328,6 +340,8 @@ class RigProgram:
             c[mo.CS_V] = 0.0
         if mode == mo.MODE_MANUAL:
             c[mo.CS_PROF_ON] = 0.0
+        else:
+            c[mo.CS_JOG] = 0.0  # a remote jog ends with manual mode
         if mode == mo.MODE_OFF:
             c[mo.CS_PROF_ON] = 0.0
             c[mo.CS_FAULT] = 0.0
@@ -390,6 +404,51 @@ class RigProgram:
         if self.move is not None:
             self._abort_move("stop command")
         return self._ack("stop", True)
+
+    def jog(self, actuator: str, lever: float, hold: float = 0.5) -> Ack:
+        """Remote jog (a remote panel's lever, -1..1 of the joint's jog speed) for ``hold`` s of
+        rig time unless refreshed: a dead-man, the jog stops by itself when the refreshes stop.
+        Needs manual operation, an active rig and the joint out of fault; the cab lever, when
+        moved, has priority (jumboctl.rig._motion). A refresh with the same lever is not logged."""
+        if actuator not in self.names:
+            return self._ack("jog", False, f"unknown actuator {actuator!r}")
+        lv = float(lever)
+        if not (math.isfinite(lv) and -1.0 <= lv <= 1.0):
+            return self._ack("jog", False, f"lever {lever!r} outside -1..1")
+        hd = float(hold)
+        if not (math.isfinite(hd) and 0.0 < hd <= 60.0):
+            return self._ack("jog", False, f"hold {hold!r} s outside (0, 60]")
+        if self.state != "active":
+            return self._ack("jog", False, f"rig not active ({self.state}: {self.state_reason})")
+        if self.operation != "manual":
+            return self._ack("jog", False, "operator mode is auto; select manual")
+        i = self.names.index(actuator)
+        mode = int(self.cs[i, mo.CS_MODE])
+        if mode != mo.MODE_MANUAL:
+            return self._ack("jog", False, f"{actuator} is in mode {mo.MODE_NAMES[mode]}")
+        same = self.cs[i, mo.CS_JOG] == lv
+        self.cs[i, mo.CS_JOG] = lv
+        self._jog_deadline[i] = self.t + hd if lv != 0.0 else -math.inf
+        return self._ack("jog", True, f"{actuator} at {lv:+.2f}", log=not same)
+
+    def jog_stop(self, actuator: str | None = None) -> Ack:
+        """End the remote jog of one actuator (None: all); the joint holds where it is."""
+        if actuator is not None and actuator not in self.names:
+            return self._ack("jog_stop", False, f"unknown actuator {actuator!r}")
+        idx = range(self.layout.n) if actuator is None else [self.names.index(actuator)]
+        was = any(self.cs[i, mo.CS_JOG] != 0.0 for i in idx)
+        for i in idx:
+            self.cs[i, mo.CS_JOG] = 0.0
+            self._jog_deadline[i] = -math.inf
+        return self._ack("jog_stop", True, log=was)
+
+    def jogging(self) -> dict[str, float]:
+        """The remote jogs in force: actuator -> lever."""
+        return {
+            n: float(self.cs[i, mo.CS_JOG])
+            for i, n in enumerate(self.names)
+            if self.cs[i, mo.CS_JOG] != 0.0
+        }
 
     def request_safe_stop(self, reason: str) -> Ack:
         """Safe stop requested by a safety function outside the program (the field-bus
@@ -508,11 +567,15 @@ class RigProgram:
         ack = self.move_joints(res.q, mode=mode, travel=travel)
         return Ack("move_to_hole", ack.accepted, ack.reason, ack.move_id)
 
-    def _ack(self, command: str, ok: bool, reason: str = "", move_id: int | None = None) -> Ack:
-        self._log(
-            "command", "operator", f"{command}: {'accepted' if ok else 'refused'}"
-            + (f" ({reason})" if reason else ""), {"accepted": ok, "reason": reason},
-        )  # fmt: skip
+    def _ack(
+        self, command: str, ok: bool, reason: str = "", move_id: int | None = None,
+        *, log: bool = True,
+    ) -> Ack:  # fmt: skip
+        if log:
+            self._log(
+                "command", self.command_source, f"{command}: {'accepted' if ok else 'refused'}"
+                + (f" ({reason})" if reason else ""), {"accepted": ok, "reason": reason},
+            )  # fmt: skip
         return Ack(command, ok, reason, move_id)
 
     # ---- moves ---------------------------------------------------------------------------------
@@ -680,10 +743,16 @@ class RigProgram:
         self.t = t
         self._ticks += 1
         ai, di = inputs.ai, inputs.di
+        self._ai = ai
         n = self.layout.n
         estop_in = di[self._di["estop_ok"]] < 0.5
         self._estop_in = estop_in
         enable = di[self._di["enable"]] >= 0.5
+        jog = self.cs[:, mo.CS_JOG]
+        if jog.any():  # the remote jog's dead-man: no refresh before the deadline -> stop
+            for i in np.nonzero((jog != 0.0) & (self._jog_deadline <= t))[0]:
+                jog[i] = 0.0
+                self._log("safety", self.names[i], "remote jog stopped: no refresh (dead-man)")
         # ---- motion information at the supervision rate: joints from the draw-wires ----
         y = self.cs[:, mo.CS_Y]
         if not self._have_all:
@@ -851,12 +920,17 @@ class RigProgram:
                 "name": name,
                 "group": self.cfg.actuators[i].group,
                 "mode": mo.MODE_NAMES[mode],
+                "unit": "rad" if self.layout.params[i].is_motor else "m",  # of x, ref, target
                 "x_m": float(c[mo.CS_Y]),
                 "ref_m": float(c[mo.CS_R]),
                 "valve_V": float(c[mo.CS_U]),
             }
             if not brief:
+                ia, ib, sc = self._chambers[i]
+                sa, sb = float(self._ai[ia]), float(self._ai[ib])
                 row.update(
+                    p_a_Pa=None if sc.is_fault(sa) else sc.eng(sa),
+                    p_b_Pa=None if sc.is_fault(sb) else sc.eng(sb),
                     target_m=float(c[mo.CS_TARGET]),
                     fault=mo.FAULT_NAMES[int(c[mo.CS_FAULT])] if mode == mo.MODE_FAULT else "none",
                     kp=float(c[mo.CS_KP]), ki=float(c[mo.CS_KI]), kd=float(c[mo.CS_KD]),

@@ -14,8 +14,10 @@ same order cycle by cycle from Python. `compiled=False` runs the fast task throu
 reference (`motion_cycle_ref`); a test holds both paths equal.
 
 Real time (`realtime=True`, `speed`): each tick waits until wall time t/speed; a tick that
-finishes later than watchdog_factor·Ts behind schedule is a scan overrun and trips the watchdog
-(all valves neutral, SAFE_STOP, WATCHDOG alarm), as a PLC's task watchdog does.
+finishes later than watchdog_factor·Ts/speed behind schedule (or `overrun_limit` s of wall
+time) is a scan overrun and trips the watchdog (all valves neutral, SAFE_STOP, WATCHDOG alarm),
+as a PLC's task watchdog does. A simulated plant waits for the program, so faster than real
+time the HMI keeps the real-time limit (watchdog_factor·Ts of wall time).
 """
 
 from __future__ import annotations
@@ -274,12 +276,15 @@ class Runtime:
         trace_cycles: int = 0,
         realtime: bool = False,
         speed: float = 1.0,
+        overrun_limit: float | None = None,
     ) -> None:
         self.program = program
         self.provider = provider
         self.compiled = compiled
         self.realtime = realtime
         self.speed = speed
+        #: wall-time lateness of a tick that trips the watchdog (s; None: watchdog_factor·Ts/speed)
+        self.overrun_limit = overrun_limit
         self.t = float(getattr(provider, "t", 0.0))
         iomap = program.iomap
         self.fused = compiled and isinstance(provider, SimulatedRig)
@@ -353,7 +358,10 @@ class Runtime:
             self._wall0 = now - self.t / self.speed
         due = self._wall0 + self.t / self.speed
         late = now - due
-        if late > self.program.cfg.timing.watchdog_factor * self.program.ts / self.speed:
+        limit = self.overrun_limit
+        if limit is None:
+            limit = self.program.cfg.timing.watchdog_factor * self.program.ts / self.speed
+        if late > limit:
             self.overruns += 1
             self.program.gs[mo.GS_WATCHDOG] = 1.0
             self._wall0 = now - self.t / self.speed

@@ -1,0 +1,111 @@
+"""The HMI's commands: one pydantic model each (unknown keys, NaN and out-of-range refused).
+
+Every command maps onto the rig program's command interface (jumboctl.rig.RigProgram), the
+simulated cab panel (e-stop button, enabling device) or the round (jumboctl.plan.RoundRunner);
+`jumboctl.hmi._service.RigService.execute` runs it on the rig thread. Units SI.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Cmd(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class Empty(_Cmd):
+    """A command without arguments."""
+
+
+class Acknowledge(_Cmd):
+    """Acknowledge one alarm (code and source) or, with both null, every alarm."""
+
+    code: str | None = Field(default=None, max_length=64)
+    source: str | None = Field(default=None, max_length=64)
+
+
+class Operation(_Cmd):
+    """Operator mode."""
+
+    mode: Literal["auto", "manual"]
+
+
+class Enable(_Cmd):
+    """The simulated enabling device (held or released)."""
+
+    on: bool
+
+
+class Jog(_Cmd):
+    """Remote jog: lever -1..1 of the actuator's jog speed; repeat within 0.5 s to keep it."""
+
+    actuator: str = Field(max_length=64)
+    lever: float = Field(ge=-1.0, le=1.0)
+
+
+class JogStop(_Cmd):
+    """End a remote jog (actuator null: all)."""
+
+    actuator: str | None = Field(default=None, max_length=64)
+
+
+class MoveToHole(_Cmd):
+    """Coordinated move to a hole of the loaded plan."""
+
+    hole_id: str = Field(max_length=64)
+    mode: Literal["sequenced", "sync"] = "sequenced"
+
+
+class MoveJoints(_Cmd):
+    """Coordinated move to joints q (rad|m, 7) and the drill to travel_m (null: keep)."""
+
+    q: list[float] = Field(min_length=7, max_length=7)
+    mode: Literal["sequenced", "sync"] = "sync"
+    travel_m: float | None = None
+
+
+class SelectHole(_Cmd):
+    """Select a hole of the plan (null: none)."""
+
+    hole_id: str | None = Field(default=None, max_length=64)
+
+
+class InjectFault(_Cmd):
+    """Simulated rig only (training, tests): a sensor fault on an actuator's position sensor
+    (or 'enc.<joint>'), from delay_s after now."""
+
+    actuator: str = Field(max_length=64)
+    kind: Literal["open_wire", "stuck", "drift", "spikes"]
+    delay_s: float = Field(default=0.0, ge=0.0, le=3600.0)
+
+
+#: command name -> (argument model, role needed: 'viewer' for any client, else 'operator')
+COMMANDS: dict[str, tuple[type[_Cmd], str]] = {
+    "reset": (Empty, "operator"),
+    "acknowledge": (Acknowledge, "operator"),
+    "pump_start": (Empty, "operator"),
+    "pump_stop": (Empty, "operator"),
+    "operation": (Operation, "operator"),
+    "stop": (Empty, "operator"),
+    "estop": (Empty, "viewer"),
+    "estop_release": (Empty, "operator"),
+    "enable": (Enable, "operator"),
+    "jog": (Jog, "operator"),
+    "jog_stop": (JogStop, "operator"),
+    "move_to_hole": (MoveToHole, "operator"),
+    "move_joints": (MoveJoints, "operator"),
+    "select_hole": (SelectHole, "operator"),
+    "round_start": (Empty, "operator"),
+    "round_pause": (Empty, "operator"),
+    "round_resume": (Empty, "operator"),
+    "round_abort": (Empty, "operator"),
+    "inject_fault": (InjectFault, "operator"),
+}
+
+#: commands that move the boom (need the operator role AND an enabled, active rig)
+MOTION = frozenset({"jog", "move_to_hole", "move_joints", "round_start", "round_resume"})
+#: commands never rate-limited (stopping is always possible)
+UNLIMITED = frozenset({"estop", "stop", "jog_stop"})

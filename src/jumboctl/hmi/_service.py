@@ -1,0 +1,568 @@
+"""The rig behind the HMI: one simulated rig run in real time (or faster) on its own thread.
+
+`RigService` owns a `jumboctl.rig` control program, its runtime, the simulated rig (the I/O
+provider), the status memory and the drilling round (`jumboctl.plan.RoundRunner`). Its thread
+is the PLC's executive: per supervision period it runs the commands queued since the last
+tick, one `Runtime.tick` (paced to wall time t / speed), the round's state machine, and every
+``1 / publish_hz`` s of wall time publishes a status snapshot (a JSON text, shared by every
+client). Commands from other threads (`call`, `acall`) are queued and run on the rig thread
+between ticks, so the program is never touched by two threads and a command's effect starts
+with the next tick (≤ one supervision period of rig time).
+
+The remote jog is a dead-man twice over: the program stops a jog whose refreshes stop
+(`RigProgram.jog`, ``hold`` s of rig time), and the service stops it when ``deadman`` s of
+WALL time pass without a refresh from its client, or at once when that client's connection
+closes (`drop_client`).
+
+The touch screen's e-stop is the program's safe-stop command (`RigProgram.request_safe_stop`):
+all joints off (valves neutral from the next fast cycle), the pump tripped, SAFE_STOP until a
+reset. It is not a safety-rated stop: on a machine the e-stop is the hard-wired circuit
+(ISO 13850, ISO 13849-1), which the simulated cab's panel models (di ``estop_ok``).
+
+Scan statistics (`diagnostics`): the scan time of each tick (program + plant, without the
+wait) and its lateness (how long after its due wall time the tick started), over the last
+4096 ticks.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import json
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from jumboctl.errors import ParameterError
+
+T = TypeVar("T")
+_RING = 4096
+
+
+class CommandError(Exception):
+    """A command the HMI refuses before the program sees it (HTTP status, one-line detail)."""
+
+    def __init__(self, status: int, detail: str) -> None:
+        super().__init__(detail)
+        self.status = status
+        self.detail = detail
+
+
+@dataclass(frozen=True)
+class HMIConfig:
+    """What `jumboctl serve` runs (SI; the plan is a file path, 'example' or None)."""
+
+    host: str = "127.0.0.1"
+    port: int = 8750
+    speed: float = 1.0
+    rig: str = "default"
+    controller: str | None = None
+    plan: str | None = "example"
+    db: str | None = "out/hmi/hmi.db"
+    seed: int = 0
+    publish_hz: float = 50.0
+    stream_hz: float = 20.0
+    deadman: float = 0.5
+    command_rate: float = 20.0
+    command_burst: float = 40.0
+    allow_origins: tuple[str, ...] = ()
+    allow_hosts: tuple[str, ...] = ()
+    anonymous: str | None = "auto"
+    drill_time_scale: float = 1.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        checks: list[tuple[str, float, float, float]] = [
+            ("speed", self.speed, 0.1, 20.0),
+            ("publish_hz", self.publish_hz, 1.0, 200.0),
+            ("stream_hz", self.stream_hz, 1.0, 50.0),
+            ("deadman", self.deadman, 0.05, 5.0),
+            ("drill_time_scale", self.drill_time_scale, 0.001, 1.0),
+        ]
+        for key, v, lo, hi in checks:
+            if not (isinstance(v, int | float) and math.isfinite(v) and lo <= v <= hi):
+                raise ParameterError(key, v, f"{lo} <= {key} <= {hi}")
+        if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
+            raise ParameterError("port", self.port, "0..65535 (0: any free port)")
+        if self.anonymous not in (None, "auto", "viewer", "operator"):
+            raise ParameterError("anonymous", self.anonymous, "auto | viewer | operator | none")
+
+
+class RigService:
+    """The simulated rig, its program and its round, on a thread (module docstring)."""
+
+    def __init__(self, cfg: HMIConfig) -> None:
+        from jumboctl.rig import (
+            AlarmManager,
+            RigProgram,
+            Runtime,
+            SimulatedRig,
+            StatusMemory,
+            load_rig,
+            with_controller,
+        )
+
+        self.cfg = cfg
+        rcfg, _ = load_rig(cfg.rig)
+        if cfg.controller is not None:
+            rcfg = with_controller(rcfg, cfg.controller)
+        self.rig_cfg = rcfg
+        self.memory = None
+        if cfg.db is not None:
+            db = Path(cfg.db)
+            db.parent.mkdir(parents=True, exist_ok=True)
+            self.memory = StatusMemory(
+                db, rig=rcfg.name,
+                config={"command": "serve", "speed": cfg.speed, "plan": cfg.plan,
+                        "controller": cfg.controller, "seed": cfg.seed},
+                snapshot_period=max(rcfg.timing.snapshot_period, 5.0),
+            )  # fmt: skip
+        self.sim = SimulatedRig(rcfg, seed=cfg.seed)
+        self.program = RigProgram(rcfg, memory=self.memory, alarms=AlarmManager())
+        self.runtime = Runtime(
+            self.program, self.sim, record=False, realtime=True, speed=cfg.speed,
+            overrun_limit=rcfg.timing.watchdog_factor * rcfg.timing.supervision_period,
+        )  # fmt: skip
+        self.runtime.realtime = False
+        self.runtime.tick()  # first input image: the measured joints are known
+        self.runtime.realtime = True
+        self.plan = _load_plan(cfg.plan)
+        self.runner: Any = None
+        if self.plan is not None:
+            self._new_runner()
+        self.selected_hole: str | None = None
+        # command queue (rig thread) and snapshot (any thread)
+        self._queue: list[tuple[Callable[[RigService], Any], concurrent.futures.Future[Any]]] = []
+        self._qlock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._thread_id: int | None = None
+        self.seq = 0
+        self.snapshot_text = ""
+        self.snapshot_data: dict[str, Any] = {}
+        self.snapshot_wall = 0.0
+        self._last_publish = -math.inf
+        # dead-man: actuator -> (client id, wall time of the last refresh)
+        self._jogs: dict[str, tuple[str, float]] = {}
+        # scan statistics
+        self._scan = np.zeros(_RING)
+        self._late = np.zeros(_RING)
+        self._k = 0
+        self.clients = 0
+        self.error: BaseException | None = None
+        self._publish(time.time())
+
+    # ---- the round ------------------------------------------------------------------------------
+    def _new_runner(self) -> None:
+        from jumboctl.plan import RoundRunner, RoundSettings
+
+        settings = RoundSettings(seed=self.cfg.seed, controller=self.cfg.controller or "fuzzy")
+        self.runner = RoundRunner(
+            self.plan, settings, program=self.program, runtime=self.runtime, sim=self.sim,
+            memory=self.memory, operator="hmi", drill_in_rig_time=True,
+            drill_time_scale=self.cfg.drill_time_scale,
+        )  # fmt: skip
+        self.runner.prepare()
+
+    # ---- thread -----------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the rig thread (idempotent)."""
+        if self._thread is not None:
+            return
+        self._thread = threading.Thread(target=self._loop, name="jumboctl-rig", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop the rig thread and close the status memory (commits what it holds)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+        with self._qlock:
+            pending, self._queue = self._queue, []
+        for _, fut in pending:
+            fut.set_exception(RuntimeError("the rig service stopped"))
+        if self.memory is not None:
+            self.memory.close()
+            self.memory = None
+
+    @property
+    def running(self) -> bool:
+        """True while the rig thread runs."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def _loop(self) -> None:
+        self._thread_id = threading.get_ident()
+        rt = self.runtime
+        rt._wall0 = None  # the wall clock starts with the thread
+        try:
+            while not self._stop.is_set():
+                self._run_queue()
+                self._deadman(time.monotonic())
+                w0 = time.perf_counter()
+                due = None if rt._wall0 is None else rt._wall0 + rt.t / rt.speed
+                late = 0.0 if due is None else max(0.0, w0 - due)
+                busy0 = rt.wall_fast + rt.wall_super
+                rt.tick()
+                if self.runner is not None:
+                    self.runner.on_tick()
+                if self.memory is not None:
+                    self.memory.maybe_commit(rt.t)
+                scan = rt.wall_fast + rt.wall_super - busy0
+                now = time.time()
+                if now - self._last_publish >= 1.0 / self.cfg.publish_hz:
+                    p0 = time.perf_counter()
+                    self._publish(now)
+                    scan += time.perf_counter() - p0
+                k = self._k % _RING
+                self._scan[k] = scan
+                self._late[k] = late
+                self._k += 1
+        except BaseException as exc:  # the rig thread must not die silently: safe state
+            self.error = exc
+            self.program.request_safe_stop(f"rig thread error: {type(exc).__name__}: {exc}")
+            self._publish(time.time())
+            raise
+
+    def _run_queue(self) -> None:
+        with self._qlock:
+            todo, self._queue = self._queue, []
+        for fn, fut in todo:
+            if fut.cancelled():
+                continue
+            try:
+                fut.set_result(fn(self))
+            except BaseException as exc:
+                fut.set_exception(exc)
+
+    def call(self, fn: Callable[[RigService], T], timeout: float = 5.0) -> T:
+        """Run fn(service) on the rig thread and return its result (directly when not started
+        or when called from the rig thread)."""
+        if not self.running or threading.get_ident() == self._thread_id:
+            return fn(self)
+        fut: concurrent.futures.Future[T] = concurrent.futures.Future()
+        with self._qlock:
+            self._queue.append((fn, fut))
+        return fut.result(timeout)
+
+    async def acall(self, fn: Callable[[RigService], T], timeout: float = 5.0) -> T:
+        """`call` from an event loop without blocking it."""
+        if not self.running:
+            return fn(self)
+        fut: concurrent.futures.Future[T] = concurrent.futures.Future()
+        with self._qlock:
+            self._queue.append((fn, fut))
+        return await asyncio.wait_for(asyncio.wrap_future(fut), timeout)
+
+    # ---- commands (rig thread) ----------------------------------------------------------------
+    def execute(self, name: str, args: Any, who: Any, client: str) -> dict[str, Any]:
+        """Run one validated command (jumboctl.hmi._commands) for ``who`` (an Identity) from
+        ``client``; the program's records carry who sent it. Returns the Ack as a dict;
+        CommandError for a command that names what does not exist."""
+        pg = self.program
+        old = pg.command_source
+        pg.command_source = who.source
+        try:
+            ack = self._dispatch(name, args, who, client)
+        finally:
+            pg.command_source = old
+        return {"command": ack.command, "accepted": ack.accepted, "reason": ack.reason,
+                "move_id": ack.move_id}  # fmt: skip
+
+    def _ack(self, command: str, ok: bool, reason: str = "") -> Any:
+        from jumboctl.rig import Ack
+
+        self.log_event("command", self.program.command_source,
+                       f"{command}: {'accepted' if ok else 'refused'}"
+                       + (f" ({reason})" if reason else ""))  # fmt: skip
+        return Ack(command, ok, reason)
+
+    def log_event(self, kind: str, source: str, text: str) -> None:
+        """An event record in the status memory at the rig's time (rig thread)."""
+        if self.memory is not None:
+            self.memory.event(self.runtime.t, kind, source, text)
+
+    def _actuator(self, name: str | None, allow_enc: bool = False) -> None:
+        names = list(self.program.names)
+        if allow_enc:
+            names += [f"enc.{e.joint}" for e in self.rig_cfg.encoders]
+        if name is not None and name not in names:
+            raise CommandError(422, f"actuator: {name!r} is not one of {', '.join(names)}")
+
+    def _hole(self, hole_id: str | None) -> None:
+        if hole_id is None:
+            return
+        if self.plan is None:
+            raise CommandError(409, "no drill plan loaded (jumboctl serve --plan FILE)")
+        if hole_id not in {h.hole_id for h in self.plan.holes}:
+            raise CommandError(404, f"hole_id: {hole_id!r} is not in plan {self.plan.plan_id}")
+
+    def _dispatch(self, name: str, a: Any, who: Any, client: str) -> Any:
+        pg = self.program
+        rn = self.runner
+        round_busy = rn is not None and rn.state in ("running",)
+        if name == "reset":
+            return pg.reset()
+        if name == "acknowledge":
+            return pg.acknowledge(a.code, a.source)
+        if name == "pump_start":
+            return pg.pump_start()
+        if name == "pump_stop":
+            return pg.pump_stop()
+        if name == "operation":
+            if round_busy and a.mode == "manual":
+                return self._ack("operation", False, "a round is running; pause it first")
+            return pg.set_operation(a.mode)
+        if name == "stop":
+            if round_busy:
+                rn.pause(f"stop command ({who.name})")
+            self.jog_stop(None)
+            return pg.stop()
+        if name == "estop":
+            self.jog_stop(None)
+            if rn is not None and rn.state == "running":
+                rn.pause(f"e-stop ({who.name})")
+            return pg.request_safe_stop(f"HMI e-stop ({who.name})")
+        if name == "estop_release":
+            self.sim.set_panel(estop_ok=True)
+            return self._ack("estop_release", True, "cab e-stop released; reset to restart")
+        if name == "enable":
+            self.sim.set_panel(enable=a.on)
+            return self._ack("enable", True, "enabling device " + ("held" if a.on else "released"))
+        if name == "jog":
+            self._actuator(a.actuator)
+            return self.jog(client, a.actuator, a.lever)
+        if name == "jog_stop":
+            self._actuator(a.actuator)
+            return self.jog_stop(a.actuator)
+        if name in ("move_to_hole", "move_joints") and round_busy:
+            return self._ack(name, False, "a round is running; pause or abort it first")
+        if name == "move_to_hole":
+            self._hole(a.hole_id)
+            q = rn.targets_q(a.hole_id)
+            if q is None:
+                why = rn.skip_reason(a.hole_id) if hasattr(rn, "skip_reason") else "unreachable"
+                return self._ack("move_to_hole", False, f"hole {a.hole_id}: {why}")
+            self.selected_hole = a.hole_id
+            ack = pg.move_joints(q, mode=a.mode)
+            from jumboctl.rig import Ack
+
+            return Ack("move_to_hole", ack.accepted, ack.reason, ack.move_id)
+        if name == "move_joints":
+            return pg.move_joints(a.q, mode=a.mode, travel=a.travel_m)
+        if name == "select_hole":
+            self._hole(a.hole_id)
+            self.selected_hole = a.hole_id
+            return self._ack("select_hole", True, a.hole_id or "none")
+        if name.startswith("round_"):
+            if rn is None:
+                raise CommandError(409, "no drill plan loaded (jumboctl serve --plan FILE)")
+            if name == "round_start":
+                if rn.state in ("done", "aborted", "interrupted"):
+                    self._new_runner()
+                    rn = self.runner
+                ok, why = rn.start()
+            elif name == "round_pause":
+                res = rn.pause(f"operator ({who.name})")
+                ok, why = res if isinstance(res, tuple) else (True, "")
+            elif name == "round_resume":
+                ok, why = rn.resume()
+            else:
+                rn.abort(f"operator ({who.name})")
+                ok, why = True, ""
+            return self._ack(name, ok, why)
+        if name == "inject_fault":
+            self._actuator(a.actuator, allow_enc=True)
+            self.sim.inject_fault(a.actuator, a.kind, self.runtime.t + a.delay_s)
+            return self._ack("inject_fault", True, f"{a.kind} on {a.actuator} "
+                             f"at t = {self.runtime.t + a.delay_s:.2f} s")  # fmt: skip
+        raise CommandError(404, f"unknown command {name!r}")
+
+    # ---- plan and log -------------------------------------------------------------------------
+    def plan_view(self) -> dict[str, Any]:
+        """The plan's holes in the face (tunnel) frame and in the boom base frame (rig thread)."""
+        if self.plan is None or self.runner is None:
+            return {"plan_id": None, "holes": [], "profile_face_m": [], "order": []}
+        from jumboctl.boom._placement import transform_points
+
+        rn = self.runner
+        T = np.asarray(rn.base_from_tunnel, float)  # T_B<-N, from the laser-estimated rig pose
+        holes = []
+        for h in self.plan.holes:
+            q = rn.targets_q(h.hole_id)
+            holes.append({
+                "hole_id": h.hole_id, "type": str(h.hole_type),
+                "collar_face_m": [float(h.collar[1]), float(h.collar[2])],
+                "collar_base_m": transform_points(T, h.collar).tolist(),
+                "toe_base_m": transform_points(T, h.toe).tolist(),
+                "reachable": q is not None,
+                "reason": "" if q is not None else rn.skip_reason(h.hole_id),
+            })  # fmt: skip
+        prof = self.plan.profile
+        contour = prof.outline(91) if prof is not None else np.zeros((0, 2))
+        face_x = float(transform_points(T, self.plan.holes[0].collar)[0]) if holes else 0.0
+        return {
+            "plan_id": self.plan.plan_id, "holes": holes,
+            "profile_face_m": np.asarray(contour).tolist(), "face_x_base_m": face_x,
+            "order": list(rn.order),
+        }  # fmt: skip
+
+    def read_log(self, limit: int = 100) -> list[dict[str, Any]]:
+        """The newest ``limit`` events of this run (any thread: a read-only connection)."""
+        from jumboctl.rig import MemoryReader
+
+        if self.cfg.db is None or self.memory is None:
+            return []
+        run = self.memory.run_id
+        self.call(lambda s: s.memory.commit() if s.memory is not None else None)
+        with MemoryReader(self.cfg.db) as rd:
+            rows = rd.query("events", run=run)
+        return [
+            {"t_s": r["t"], "kind": r["kind"], "source": r["source"], "text": r["text"]}
+            for r in rows[-limit:]
+        ]
+
+    # ---- dead-man -----------------------------------------------------------------------------
+    def jog(self, client: str, actuator: str, lever: float) -> Any:
+        """A remote jog from ``client`` (rig thread): the program's jog + the wall dead-man."""
+        # the program's own dead-man (rig time) backs up the service's (wall time) at 2x
+        hold = max(2.0 * self.cfg.deadman * self.cfg.speed, 2 * self.program.ts)
+        ack = self.program.jog(actuator, lever, hold=hold)
+        if ack.accepted and lever != 0.0:
+            self._jogs[actuator] = (client, time.monotonic())
+        else:
+            self._jogs.pop(actuator, None)
+        return ack
+
+    def jog_stop(self, actuator: str | None) -> Any:
+        """End a remote jog (rig thread)."""
+        if actuator is None:
+            self._jogs.clear()
+        else:
+            self._jogs.pop(actuator, None)
+        return self.program.jog_stop(actuator)
+
+    def _deadman(self, now: float) -> None:
+        if not self._jogs:
+            return
+        live = self.program.jogging()
+        for act, (client, t_last) in list(self._jogs.items()):
+            if act not in live:
+                del self._jogs[act]
+            elif now - t_last > self.cfg.deadman:
+                del self._jogs[act]
+                self.program.jog_stop(act)
+                if self.memory is not None:
+                    self.memory.event(self.runtime.t, "safety", client,
+                                      f"jog of {act} stopped: no refresh for "
+                                      f"{self.cfg.deadman:.2f} s (dead-man)")  # fmt: skip
+
+    def drop_client(self, client: str) -> None:
+        """A client's connection closed: stop every jog it holds (rig thread)."""
+        for act, (c, _) in list(self._jogs.items()):
+            if c == client:
+                del self._jogs[act]
+                self.program.jog_stop(act)
+                if self.memory is not None:
+                    self.memory.event(self.runtime.t, "safety", client,
+                                      f"jog of {act} stopped: connection lost")  # fmt: skip
+
+    # ---- status -----------------------------------------------------------------------------
+    def _publish(self, now: float) -> None:
+        data = self.status()
+        self.seq += 1
+        text = json.dumps(
+            {"type": "status", "seq": self.seq, "t_wall": now, "data": data},
+            separators=(",", ":"), allow_nan=False, default=_json_default,
+        )  # fmt: skip
+        self.snapshot_data = data
+        self.snapshot_wall = now
+        self.snapshot_text = text
+        self._last_publish = now
+
+    def status(self) -> dict[str, Any]:
+        """The program's status with the boom's frame origins, the round, the panel (rig
+        thread; other threads read `snapshot_data`)."""
+        from jumboctl.boom import frames
+
+        pg = self.program
+        out = pg.status()
+        boom = pg.layout.boom
+        T = frames(boom, np.asarray(pg.q_meas, float))  # unchecked: a measured pose may sit
+        a_f = boom.params.geo[1]  # a hair outside the joint limits
+        cradle = T[6] @ np.array([0.0, 0.0, -a_f, 1.0])
+        collar, u = T[7, :3, 3], T[7, :3, 0]
+        # base, boom root, boom tip (wrist), feed cradle, collar (feed front)
+        pts = np.stack([T[0, :3, 3], T[1, :3, 3], T[3, :3, 3], cradle[:3], collar])
+        out["boom"] = {
+            "points_base_m": _finite(pts).tolist(),
+            "collar_base_m": _finite(collar).tolist(),
+            "direction": _finite(u).tolist(),
+            "bit_base_m": _finite(collar + max(0.0, pg.travel_meas) * u).tolist(),
+        }
+        out["round"] = None if self.runner is None else self.runner.status()
+        out["selected_hole"] = self.selected_hole
+        out["jog"] = pg.jogging()
+        di = self.sim.inputs
+        out["panel"] = {"estop_ok": di.get("estop_ok") >= 0.5, "enable": di.get("enable") >= 0.5}
+        out["speed"] = self.cfg.speed
+        out["error"] = None if self.error is None else str(self.error)
+        return _clean(out)
+
+    def diagnostics(self) -> dict[str, Any]:
+        """Scan time and lateness over the last ticks (s), ticks, overruns, clients."""
+        n = min(self._k, _RING)
+
+        def stats(a: np.ndarray) -> dict[str, float] | None:
+            if n == 0:
+                return None
+            v = a[:n]
+            return {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99)),
+                    "max": float(v.max()), "mean": float(v.mean())}  # fmt: skip
+
+        return {
+            "ticks": int(self.runtime.ticks), "window": n, "overruns": int(self.runtime.overruns),
+            "period_s": self.program.ts / self.cfg.speed, "speed": self.cfg.speed,
+            "scan_s": stats(self._scan), "lateness_s": stats(self._late),
+            "clients": self.clients, "rig_time_s": self.runtime.t,
+        }  # fmt: skip
+
+
+def _load_plan(spec: str | None) -> Any:
+    if spec is None:
+        return None
+    from jumboctl.plan import example_plan, load_plan
+
+    return example_plan() if spec == "example" else load_plan(spec)
+
+
+def _finite(a: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(a), a, 0.0)
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    return obj
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray | np.generic):
+        return _clean(o)
+    return str(o)
