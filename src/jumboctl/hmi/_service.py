@@ -160,6 +160,10 @@ class RigService:
 
     # ---- the round ------------------------------------------------------------------------------
     def _new_runner(self) -> None:
+        import jumboctl.plan as plan_pkg
+
+        if not hasattr(plan_pkg, "RoundRunner"):  # lands with the stepwise round (runner branch)
+            raise RuntimeError("jumboctl.plan.RoundRunner is not on this branch yet: use plan=None")
         from jumboctl.plan import RoundRunner, RoundSettings
 
         settings = RoundSettings(seed=self.cfg.seed, controller=self.cfg.controller or "fuzzy")
