@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One entry point for a fresh machine (Python 3.11 + pip):
 #   bash dev.sh run    set up .venv, install jumboctl, run the main job (jumboctl reproduce, jumboctl round)
-#   bash dev.sh test   set up .venv, install jumboctl with test tools, run ruff and the whole test suite
+#   bash dev.sh test   set up .venv, install jumboctl with test tools and Debian's chromium (apt,
+#                      for the HMI's browser tests), run ruff and the whole test suite
 set -euo pipefail
 cd "$(dirname "$0")"
 PY="${PYTHON:-python3}"
@@ -17,6 +18,17 @@ setup() {
         "$VENV/bin/python" -m pip install -q --upgrade pip
         "$VENV/bin/python" -m pip install -q -e '.[dev]'
         echo "$want" > "$STAMP"
+    fi
+}
+
+browser() {
+    # the HMI's browser tests drive Debian's chromium through Playwright (no browser download)
+    if [ ! -x /usr/bin/chromium ]; then
+        SUDO=""
+        if [ "$(id -u)" != 0 ] && command -v sudo >/dev/null; then SUDO=sudo; fi
+        $SUDO apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
+            chromium fonts-dejavu-core >/dev/null
     fi
 }
 
@@ -37,6 +49,7 @@ case "$cmd" in
         ;;
     test)
         setup
+        browser
         "$VENV/bin/ruff" check src tests benchmarks scripts
         export MPLBACKEND=Agg
         set +e
