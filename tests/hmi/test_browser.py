@@ -80,24 +80,52 @@ def get(url: str, path: str, token: str | None = None) -> Any:
     return r.json()
 
 
+def snapshot(url: str, token: str | None = None) -> dict[str, Any]:
+    """GET /api/v1/status: the snapshot's data."""
+    st = get(url, "status", token)
+    return st["data"] if "data" in st and "seq" in st else st
+
+
 def program_status(server: Any) -> dict[str, Any]:
     """The rig program's own status, read on the rig thread."""
     return server.service.call(lambda s: s.program.status())
 
 
 def start_rig(server: Any, token: str | None = None, operation: str = "auto") -> None:
-    """E-stop released, reset, pump started, enabled: wait until the program is ACTIVE."""
-    code, ack = post(server.url, "estop_release", {}, token)
-    assert code == 200 and ack["accepted"], ack
-    # the program reads the released e-stop on its next tick: a refused reset is repeated
-    wait_for(lambda: post(server.url, "reset", {}, token)[1]["accepted"], "reset", every=0.1)
-    code, ack = post(server.url, "operation", {"mode": operation}, token)
-    assert ack["accepted"], ack
-    code, ack = post(server.url, "enable", {"on": True}, token)
-    assert ack["accepted"], ack
-    code, ack = post(server.url, "pump_start", {}, token)
-    assert ack["accepted"], ack
-    wait_for(lambda: server.service.call(lambda s: s.program.state) == "active", "rig ACTIVE")
+    """E-stop released, reset, enabled, pump started: wait until the program is ACTIVE.
+
+    Setup only: a start that a scan overrun undoes (the runtime's watchdog trips when the shared
+    machine stalls the rig thread; see the module docstring) is repeated, up to 3 times."""
+    for _ in range(3):
+        if server.service.call(lambda s: s.program.state) == "active":
+            return
+        code, ack = post(server.url, "estop_release", {}, token)
+        assert code == 200 and ack["accepted"], ack
+        # the program reads the released e-stop on its next tick: a refused reset is repeated
+        wait_for(lambda: post(server.url, "reset", {}, token)[1]["accepted"], "reset", every=0.1)
+        for name, args in (("operation", {"mode": operation}), ("enable", {"on": True}),
+                           ("pump_start", {})):  # fmt: skip
+            code, ack = post(server.url, name, args, token)
+            assert code == 200 and ack["accepted"], ack
+        state = wait_for(
+            lambda: server.service.call(lambda s: s.program.state in ("active", "safe_stop")
+                                        and s.program.state),
+            "rig ACTIVE",
+        )  # fmt: skip
+        if state == "active":
+            return
+    raise AssertionError("the rig did not become ACTIVE: " + str(program_status(server)["state"]))
+
+
+def command_when_active(server: Any, name: str, args: dict[str, Any], **kw: Any) -> Any:
+    """A motion command, the rig restarted first if a watchdog trip stopped it (setup)."""
+    for _ in range(3):
+        if server.service.call(lambda s: s.program.state) != "active":
+            start_rig(server, **kw)
+        _, ack = post(server.url, name, args, kw.get("token"))
+        if ack["accepted"] or "not active" not in ack["reason"]:
+            return ack
+    return ack
 
 
 def joint(st: dict[str, Any], name: str) -> dict[str, Any]:
@@ -149,16 +177,16 @@ def jog_speed(server: Any, name: str) -> float:
 def test_page_loads_and_the_boom_view_moves_when_a_joint_is_jogged(
     live_server: Any, browser: Browser
 ) -> None:
-    server = live_server(speed=5.0)
+    server = live_server(speed=5.0, plan=None)
     page, errors = open_page(browser, server.url)
-    assert page.locator("#role").inner_text().endswith("operator")
+    assert page.get_attribute("#role", "data-role") == "operator"
     # start-up from the page itself: release, reset, manual, enable, pump
     page.locator("#btn-estop-release").click()
-    page.wait_for_selector('#panel-estop[data-level="normal"]', timeout=WAIT_MS)
-    steps = [
-        ("#btn-reset", "reset"), ("#btn-manual", "operation"), ("#btn-enable", "enable"),
-        ("#btn-pump-start", "pump_start"),
-    ]  # fmt: skip
+    page.wait_for_selector('#panel-estop[data-level="normal"]', state="attached", timeout=WAIT_MS)
+    steps = [("#btn-reset", "reset"), ("#btn-manual", "operation")]
+    if "ON" not in page.locator("#btn-enable").inner_text():  # the enabling device is a toggle
+        steps.append(("#btn-enable", "enable"))
+    steps.append(("#btn-pump-start", "pump_start"))
     for sel, name in steps:
         # the program reads the released e-stop on its next tick: a refused reset is repeated
         def accepted(sel: str = sel, name: str = name) -> bool:
@@ -203,9 +231,9 @@ def test_page_loads_and_the_boom_view_moves_when_a_joint_is_jogged(
 def test_an_injected_fault_raises_an_alarm_and_acknowledging_it_changes_its_state(
     live_server: Any, browser: Browser
 ) -> None:
-    server = live_server(speed=5.0)
-    start_rig(server)
+    server = live_server(speed=5.0, plan=None)
     page, errors = open_page(browser, server.url)
+    start_rig(server)
     code, ack = post(
         server.url, "inject_fault", {"actuator": "extension", "kind": "open_wire", "delay_s": 0.0}
     )
@@ -224,18 +252,14 @@ def test_an_injected_fault_raises_an_alarm_and_acknowledging_it_changes_its_stat
 
 
 def test_the_estop_stops_motion(live_server: Any, browser: Browser) -> None:
-    server = live_server(speed=5.0)
-    start_rig(server)
+    server = live_server(speed=5.0, plan=None)
     page, errors = open_page(browser, server.url)
-    plan = get(server.url, "plan")
-    st = program_status(server)
-    # a move to the farthest reachable hole: long enough to be caught moving
-    boom = get(server.url, "status")["boom"]["collar_base_m"]
-    far = max(
-        (h for h in plan["holes"] if h["reachable"]),
-        key=lambda h: math.dist(h["collar_base_m"], boom),
-    )
-    _, ack = post(server.url, "move_to_hole", {"hole_id": far["hole_id"], "mode": "sync"})
+    start_rig(server)
+    # a long move: every joint to the middle of its range
+    q = server.service.call(
+        lambda s: (0.5 * (s.program.layout.boom.params.lo + s.program.layout.boom.params.hi))
+    ).tolist()
+    ack = command_when_active(server, "move_joints", {"q": q, "mode": "sync", "travel_m": None})
     assert ack["accepted"], ack
     wait_for(
         lambda: any(abs(j["valve_V"]) > 0.2 for j in program_status(server)["joints"]),
@@ -264,13 +288,13 @@ def test_the_estop_stops_motion(live_server: Any, browser: Browser) -> None:
 def test_a_viewer_cannot_command(live_server: Any, browser: Browser) -> None:
     op, viewer = "op-token-7f3a9c2e51", "view-token-0b8d44e6a2"
     server = live_server(
-        speed=5.0, tokens={"olga": ("operator", op), "victor": ("viewer", viewer)}
+        speed=5.0, plan=None, tokens={"olga": ("operator", op), "victor": ("viewer", viewer)}
     )
-    start_rig(server, token=op)
     page, errors = open_page(browser, server.url, token=viewer)
+    start_rig(server, token=op)
     assert "token" not in page.url  # the fragment is dropped from the address bar
     assert page.evaluate("sessionStorage.getItem('jumboctl.token')") == viewer
-    assert "viewer" in page.locator("#role").inner_text()
+    assert page.get_attribute("#role", "data-role") == "viewer"
     # every command control is disabled and marked read-only; the e-stop is not
     page.wait_for_selector("body.readonly", timeout=WAIT_MS)
     n_cmd = page.locator(".btn.cmd").count()
@@ -280,15 +304,24 @@ def test_a_viewer_cannot_command(live_server: Any, browser: Browser) -> None:
     assert page.locator("#estop").is_enabled()
     before = program_status(server)
     refs = [j["ref_m"] for j in before["joints"]]
-    # a forced click (the control re-enabled by hand) reaches the server and is refused
-    page.evaluate("document.getElementById('btn-manual').disabled = false")
-    page.locator("#btn-manual").click()
-    page.wait_for_selector('#ack-last[data-accepted="false"]', timeout=WAIT_MS)
-    # a forced jog over the page's own socket
-    page.evaluate(
-        "document.querySelectorAll('.jog').forEach(b => b.disabled = false)"
+    # a forced click (the control re-enabled by hand, then clicked) reaches the server: refused
+    page.evaluate("() => { const b = document.getElementById('btn-manual');"
+                  " b.disabled = false; b.click(); }")  # fmt: skip
+    page.wait_for_selector(
+        '#ack-last[data-command="operation"][data-accepted="false"]', timeout=WAIT_MS
     )
-    page.locator(jog_button("extension", 1)).click()
+    assert "operator" in page.locator("#ack-last").inner_text()
+    # a forced jog press over the page's own socket: refused too
+    page.evaluate(
+        """sel => { const b = document.querySelector(sel); b.disabled = false;
+             b.dispatchEvent(new PointerEvent('pointerdown', {bubbles: true})); }""",
+        jog_button("extension", 1),
+    )
+    page.wait_for_selector('#ack-last[data-command="jog"][data-accepted="false"]', timeout=WAIT_MS)
+    page.evaluate(
+        "sel => document.querySelector(sel).dispatchEvent(new PointerEvent('pointerup'))",
+        jog_button("extension", 1),
+    )
     # a POST with the viewer's token from the page's origin
     status = page.evaluate(
         """tok => fetch('/api/v1/commands/pump_stop', {method: 'POST',
@@ -297,8 +330,8 @@ def test_a_viewer_cannot_command(live_server: Any, browser: Browser) -> None:
         viewer,
     )
     assert status == 403
-    code, _ = post(server.url, "move_to_hole", {"hole_id": get(server.url, "plan", op)["holes"][0]
-                                                ["hole_id"], "mode": "sync"}, viewer)
+    q = program_status(server)["q_measured"]
+    code, _ = post(server.url, "move_joints", {"q": q, "mode": "sync"}, viewer)
     assert code == 403
     # nothing moved, nothing changed
     after = program_status(server)
@@ -315,13 +348,13 @@ def test_a_viewer_cannot_command(live_server: Any, browser: Browser) -> None:
 
 def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) -> None:
     # real time: the 0.5 s dead-man is wall time, so the joint's travel after the drop counts
-    server = live_server(speed=1.0)
-    start_rig(server, operation="manual")
+    server = live_server(speed=1.0, plan=None)
     name = "extension"
     v = jog_speed(server, name)
 
     # (a) the page hangs with its socket open: no jog, no heartbeat -> the dead-man stops the jog
     page, _ = open_page(browser, server.url)
+    start_rig(server, operation="manual")
     x0 = joint(program_status(server), name)["ref_m"]
     hold(page, jog_button(name, 1))
     wait_for(lambda: joint(program_status(server), name)["ref_m"] > x0 + 0.01, "jog running")
@@ -337,6 +370,7 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
     # (b) the page's connection closes (context goes offline, then the page is gone):
     # the server stops every jog of that socket
     page, _ = open_page(browser, server.url)
+    start_rig(server, operation="manual")  # (again, if a scan overrun stopped it)
     x0 = joint(program_status(server), name)["ref_m"]
     hold(page, jog_button(name, -1))
     wait_for(lambda: joint(program_status(server), name)["ref_m"] < x0 - 0.01, "jog back running")
@@ -350,10 +384,10 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
 
 def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) -> None:
     server = live_server(speed=5.0)
-    start_rig(server)
     page, errors = open_page(browser, server.url)
+    start_rig(server)
     plan = get(server.url, "plan")
-    collar = get(server.url, "status")["boom"]["collar_base_m"]
+    collar = snapshot(server.url)["boom"]["collar_base_m"]
     # the nearest reachable hole the boom is not already at
     cands = [
         h for h in plan["holes"]
@@ -365,7 +399,7 @@ def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) 
     page.wait_for_selector(sel + '[data-selected="true"]', timeout=WAIT_MS)
     assert page.locator("#selected-hole").inner_text() == hole
     assert page.locator('#face-holes .hole[data-selected="true"]').count() == 1
-    assert get(server.url, "status")["selected_hole"] == hole
+    assert snapshot(server.url)["selected_hole"] == hole
     page.locator("#btn-move-hole").click()
     page.wait_for_selector(
         '#ack-last[data-command="move_to_hole"][data-accepted="true"]', timeout=WAIT_MS
@@ -389,7 +423,7 @@ def save_round_screenshot(server: Any, page: Page, path: str) -> None:
     page.locator("#btn-round-start").click()
 
     def several() -> bool:
-        st = get(server.url, "status").get("round") or {}
+        st = snapshot(server.url).get("round") or {}
         states = set((st.get("holes") or {}).values())
         return "drilled" in states and bool(states & {"positioning", "drilling"})
 

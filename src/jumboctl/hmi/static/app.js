@@ -164,7 +164,7 @@ function onMessage(m) {
     case "error": {
       const p = S.pending.get(m.id) || { name: "message", quiet: false };
       S.pending.delete(m.id);
-      onAck(p, { command: p.name, accepted: false, reason: m.detail || "error" });
+      onAck(p, { accepted: false, reason: m.detail || "error" });
       break;
     }
     default:
@@ -193,7 +193,7 @@ function command(name, args = {}, opts = {}) {
   api("/commands/" + name, "POST", args).then((r) => {
     const d = r.data || {};
     const accepted = r.ok && d.accepted !== false;
-    onAck(p, { command: name, accepted, reason: r.ok ? d.reason || "" : `HTTP ${r.status}: ${detailText(d)}`, move_id: d.move_id });
+    onAck(p, { accepted, reason: r.ok ? d.reason || "" : `HTTP ${r.status}: ${detailText(d)}`, move_id: d.move_id });
   });
 }
 
@@ -208,9 +208,10 @@ function onAck(p, a) {
     if (key === S.lastQuietAck) return;
     S.lastQuietAck = key;
   }
-  showAck(a.command || p.name, accepted, reason);
+  showAck(p.name, accepted, reason);
 }
 
+// The last acknowledgement, by the name of the command the page sent.
 function showAck(name, accepted, reason) {
   const el = $("ack-last");
   const t = new Date().toLocaleTimeString([], { hour12: false });
@@ -253,13 +254,16 @@ function stopJog(send = true) {
 }
 
 // ---------------------------------------------------------------- role and controls
+function who() { return S.name && S.name !== "anonymous" ? S.name + " · " : ""; }
+
 function setRole(role, name) {
   S.role = role;
   if (name !== undefined) S.name = name;
   const el = $("role");
   if (!role) { el.textContent = "no access"; el.dataset.level = "alarm"; }
-  else if (role === "viewer") { el.textContent = (S.name ? S.name + " · " : "") + "viewer · READ-ONLY"; el.dataset.level = "warn"; }
-  else { el.textContent = (S.name ? S.name + " · " : "") + role; el.dataset.level = "normal"; }
+  else if (role === "viewer") { el.textContent = who() + "viewer · READ-ONLY"; el.dataset.level = "warn"; }
+  else { el.textContent = who() + role; el.dataset.level = "normal"; }
+  el.dataset.role = role || "none";
   document.body.classList.toggle("readonly", role !== "operator");
   refreshControls();
 }
@@ -391,9 +395,10 @@ function render(d) {
   $("btn-auto").classList.toggle("on", d.operation === "auto");
   $("btn-manual").classList.toggle("on", d.operation === "manual");
   const panel = d.panel || {};
-  const pe = $("panel-estop");
-  setText(pe, panel.estop_ok === false ? "E-STOP PRESSED" : "e-stop clear");
+  const pe = $("panel-estop");   // shown only when abnormal
+  setText(pe, panel.estop_ok === false ? "CAB E-STOP PRESSED" : "cab e-stop clear");
   pe.dataset.level = panel.estop_ok === false ? "alarm" : "normal";
+  pe.hidden = panel.estop_ok !== false;
   const en = $("btn-enable");
   setText(en, "Enable: " + (panel.enable ? "ON" : "off"));
   en.classList.toggle("on", !!panel.enable);
@@ -415,10 +420,12 @@ function renderJoints(d) {
     let row = $("joints").querySelector(`.joint[data-name="${CSS.escape(j.name)}"]`);
     if (!row) { buildJoints((d.joints || []).map((x) => x.name)); row = $("joints").querySelector(`.joint[data-name="${CSS.escape(j.name)}"]`); }
     if (!row) continue;
-    const unit = S.units[j.name] || "m";
+    const unit = j.unit || S.units[j.name] || "m";
     setText(row.querySelector(".pos"), num(j.x_m) ? fmt.pos(j.x_m, unit) : "–");
-    const tgt = num(j.target_m) ? j.target_m : j.ref_m;
-    setText(row.querySelector(".tgt"), num(tgt) ? fmt.pos(tgt, unit) : "–");
+    // the target means something while the joint is controlled (the reference when jogged)
+    const tgt = j.mode === "manual" ? j.ref_m : j.target_m;
+    const live = j.mode === "auto" || j.mode === "hold" || j.mode === "manual";
+    setText(row.querySelector(".tgt"), live && num(tgt) ? fmt.pos(tgt, unit) : "–");
     setText(row.querySelector(".valve"), num(j.valve_V) ? fmt.V(j.valve_V) : "–");
     setText(row.querySelector(".pa"), num(j.p_a_Pa) ? fmt.MPa(j.p_a_Pa) : "–");
     setText(row.querySelector(".pb"), num(j.p_b_Pa) ? fmt.MPa(j.p_b_Pa) : "–");
@@ -559,6 +566,7 @@ function buildFace(plan) {
   const b = bounds(pts, 0.4);
   if (b) setViewBox(svg, b);
   $("face-profile").setAttribute("points", prof.map(([y, z]) => `${y.toFixed(3)},${(-z).toFixed(3)}`).join(" "));
+  $("face-empty").hidden = holes.length > 0;
   // hit radius: >= 24 px on the screen, but not more than half the gap to the nearest hole
   const rect = svg.getBoundingClientRect();
   const scale = b && rect.width > 0 ? Math.min(rect.width / (b.x1 - b.x0), rect.height / (b.y1 - b.y0)) : 60;
