@@ -17,7 +17,6 @@ memory with who sent them, refusals included. The WebSocket's token travels in i
 message, never in a URL, and no secret is logged.
 """
 
-
 import asyncio
 import contextlib
 import itertools
@@ -280,8 +279,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         finally:
             sender.cancel()
             svc.clients -= 1
-            with contextlib.suppress(Exception):
-                await svc.acall(lambda s: s.drop_client(client))
+            svc.submit(lambda s: s.drop_client(client))  # runs even if this task is cancelled
 
     # ---- the page ---------------------------------------------------------------------------
     static = resources.files("jumboctl.hmi") / "static"

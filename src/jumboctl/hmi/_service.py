@@ -255,6 +255,20 @@ class RigService:
             self._queue.append((fn, fut))
         return fut.result(timeout)
 
+    def submit(self, fn: Callable[[RigService], Any]) -> concurrent.futures.Future[Any]:
+        """Queue fn(service) for the rig thread without waiting (it runs even if nobody
+        waits: a connection's clean-up)."""
+        fut: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        if not self.running:
+            try:
+                fut.set_result(fn(self))
+            except Exception as exc:
+                fut.set_exception(exc)
+            return fut
+        with self._qlock:
+            self._queue.append((fn, fut))
+        return fut
+
     async def acall(self, fn: Callable[[RigService], T], timeout: float = 5.0) -> T:
         """`call` from an event loop without blocking it."""
         if not self.running:
@@ -461,18 +475,26 @@ class RigService:
                 del self._jogs[act]
             elif now - t_last > self.cfg.deadman:
                 del self._jogs[act]
-                self.program.jog_stop(act)
+                self._jog_stop_as(act, f"hmi:dead-man({client})")
                 if self.memory is not None:
                     self.memory.event(self.runtime.t, "safety", client,
                                       f"jog of {act} stopped: no refresh for "
                                       f"{self.cfg.deadman:.2f} s (dead-man)")  # fmt: skip
+
+    def _jog_stop_as(self, actuator: str, source: str) -> None:
+        pg = self.program
+        old, pg.command_source = pg.command_source, source
+        try:
+            pg.jog_stop(actuator)
+        finally:
+            pg.command_source = old
 
     def drop_client(self, client: str) -> None:
         """A client's connection closed: stop every jog it holds (rig thread)."""
         for act, (c, _) in list(self._jogs.items()):
             if c == client:
                 del self._jogs[act]
-                self.program.jog_stop(act)
+                self._jog_stop_as(act, f"hmi:connection({client})")
                 if self.memory is not None:
                     self.memory.event(self.runtime.t, "safety", client,
                                       f"jog of {act} stopped: connection lost")  # fmt: skip

@@ -1,0 +1,260 @@
+"""The HMI's HTTP API and WebSocket (FastAPI TestClient, the rig thread running)."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from jumboctl.hmi import COMMANDS, RigService, TokenStore, create_app
+from jumboctl.rig import _motion as mo
+
+from .conftest import OP_TOKEN, TOKENS, VIEW_TOKEN
+
+OP = {"Authorization": f"Bearer {OP_TOKEN}"}
+VW = {"Authorization": f"Bearer {VIEW_TOKEN}"}
+API = "/api/v1"
+
+
+@pytest.fixture
+def hmi(service: Callable[..., RigService]) -> Iterator[tuple[TestClient, RigService]]:
+    svc = service(speed=5.0, plan=None)
+    app = create_app(svc, TokenStore.from_tokens(TOKENS))
+    svc.start()
+    with TestClient(app) as client:
+        yield client, svc
+
+
+def wait(pred: Callable[[], bool], timeout: float = 15.0) -> bool:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return pred()
+
+
+def cmd(c: TestClient, name: str, body: dict[str, Any] | None = None, h: Any = OP) -> Any:
+    return c.post(f"{API}/commands/{name}", json=body, headers=h)
+
+
+def activate(c: TestClient, svc: RigService, manual: bool = False) -> None:
+    assert cmd(c, "reset").json()["accepted"]
+    assert cmd(c, "pump_start").json()["accepted"]
+    assert wait(lambda: svc.program.state == "active")
+    if manual:
+        assert cmd(c, "operation", {"mode": "manual"}).json()["accepted"]
+
+
+def log_texts(c: TestClient) -> list[tuple[str, str]]:
+    recs = c.get(f"{API}/log?limit=1000", headers=VW).json()["records"]
+    return [(r["source"], r["text"]) for r in recs]
+
+
+def test_reads_need_a_token_and_follow_the_contract(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    assert c.get(f"{API}/status").status_code == 401
+    assert c.get(f"{API}/status", headers={"Authorization": "Bearer wrong"}).status_code == 401
+    assert c.get(f"{API}/status", headers={"Authorization": "Basic abc"}).status_code == 401
+    info = c.get(f"{API}/info", headers=VW).json()
+    assert (info["role"], info["name"], info["api"]) == ("viewer", "office", 1)
+    assert [a["name"] for a in info["actuators"]] == list(svc.program.names)
+    st = c.get(f"{API}/status", headers=VW).json()
+    d = st["data"]
+    for key in ("state", "operation", "pump", "joints", "alarms", "boom", "jog", "panel", "speed"):
+        assert key in d
+    j = d["joints"][0]
+    for key in ("x_m", "ref_m", "target_m", "valve_V", "mode", "fault", "p_a_Pa", "p_b_Pa"):
+        assert key in j
+    assert len(d["boom"]["points_base_m"]) == 5
+    spec = c.get(f"{API}/openapi.json").json()
+    paths = set(spec["paths"])
+    assert {f"{API}/commands/{n}" for n in COMMANDS} <= paths
+
+
+def test_a_viewer_cannot_command_and_is_logged(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    for name in COMMANDS:
+        if name == "estop":
+            continue
+        r = cmd(c, name, {}, VW)
+        assert r.status_code in (403, 422), name  # 422: the body is checked first
+    body = {"actuator": "tilt", "lever": 0.5}
+    r = cmd(c, "jog", body, VW)
+    assert r.status_code == 403 and "operator role" in r.json()["detail"]
+    r = cmd(c, "pump_start", None, VW)
+    assert r.status_code == 403
+    time.sleep(0.3)
+    assert svc.program.state == "safe_stop" and svc.program.pump.state != "running"
+    assert ("hmi:office(viewer)", "pump_start: refused (viewer)") in log_texts(c) or any(
+        s == "hmi:office(viewer)" and "refused (viewer)" in t for s, t in log_texts(c)
+    )
+
+
+def test_the_estop_works_for_everyone(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    activate(c, svc)
+    r = cmd(c, "estop", None, VW)
+    assert r.status_code == 200 and r.json()["accepted"]
+    assert wait(lambda: svc.program.state == "safe_stop")
+    assert svc.program.pump.state != "running"
+    assert np.all(svc.program.cs[:, mo.CS_MODE] != mo.MODE_AUTO)
+    assert any("HMI e-stop (office)" in t for _, t in log_texts(c))
+
+
+def test_bad_commands_get_a_422_and_nothing_moves(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    activate(c, svc)
+    q = svc.program.q_meas.tolist()
+    bad = [
+        ("move_joints", {"q": q[:6]}, "at least 7"),
+        ("move_joints", {"q": q, "speed": 3}, "Extra inputs"),
+        ("move_joints", {"q": q, "mode": "fast"}, "mode"),
+        ("jog", {"actuator": "tilt", "lever": 2}, "less than or equal to 1"),
+        ("jog", {"actuator": "nose", "lever": 0.5}, "'nose' is not one of"),
+        ("operation", {"mode": "turbo"}, "mode"),
+        ("inject_fault", {"actuator": "tilt", "kind": "melt"}, "kind"),
+    ]
+    for name, body, words in bad:
+        r = cmd(c, name, body)
+        assert r.status_code == 422, (name, body)
+        assert words in r.json()["detail"], r.json()
+    r = c.post(f"{API}/commands/move_joints", content=json.dumps({"q": [float("nan")] * 7}),
+               headers={**OP, "Content-Type": "application/json"})  # fmt: skip
+    assert r.status_code == 422
+    r = c.post(f"{API}/commands/move_joints", content="q=1", headers=OP)
+    assert r.status_code == 422
+    time.sleep(0.2)
+    assert svc.program.move is None and not svc.program.moves
+    # a command the program refuses is not an HTTP error: accepted false, with the reason
+    hi = (np.asarray(svc.program.layout.boom.hi) + 1.0).tolist()
+    r = cmd(c, "move_joints", {"q": hi})
+    assert r.status_code == 200 and not r.json()["accepted"]
+    assert "outside the joint limits" in r.json()["reason"]
+
+
+def test_motion_needs_an_active_rig(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    r = cmd(c, "jog", {"actuator": "tilt", "lever": 0.5})
+    assert r.status_code == 200 and not r.json()["accepted"]
+    assert "not active" in r.json()["reason"]
+    r = cmd(c, "move_joints", {"q": svc.program.q_meas.tolist()})
+    assert not r.json()["accepted"] and "not active" in r.json()["reason"]
+    # the enabling device released: ACTIVE is left, motion refused
+    activate(c, svc)
+    assert cmd(c, "enable", {"on": False}).json()["accepted"]
+    assert wait(lambda: svc.program.state == "ready")
+    r = cmd(c, "move_joints", {"q": svc.program.q_meas.tolist()})
+    assert not r.json()["accepted"]
+
+
+def test_origin_and_host_checks(hmi: tuple[TestClient, RigService]) -> None:
+    c, _ = hmi
+    r = cmd(c, "acknowledge", {}, {**OP, "Origin": "http://evil.example"})
+    assert r.status_code == 403 and "origin" in r.json()["detail"]
+    assert cmd(c, "acknowledge", {}, {**OP, "Origin": "http://testserver"}).status_code == 200
+    r = c.get(f"{API}/info", headers={**VW, "Host": "rebind.example"})
+    assert r.status_code == 400
+    with (
+        pytest.raises(WebSocketDisconnect) as ei,
+        c.websocket_connect(f"{API}/ws", headers={"Origin": "http://evil.example"}) as ws,
+    ):
+        ws.receive_text()
+    assert ei.value.code == 4403
+
+
+def test_rate_limit_but_never_on_stops(hmi: tuple[TestClient, RigService]) -> None:
+    c, _ = hmi
+    codes = [cmd(c, "acknowledge", {}).status_code for _ in range(80)]
+    assert 429 in codes and codes[0] == 200
+    r = cmd(c, "acknowledge", {})
+    assert r.status_code == 429 and "rate limit" in r.json()["detail"]
+    assert all(cmd(c, "estop", None).status_code == 200 for _ in range(5))
+
+
+def test_websocket_hello_stream_and_commands(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    with pytest.raises(WebSocketDisconnect) as ei, c.websocket_connect(f"{API}/ws") as ws:
+        ws.send_json({"type": "hello", "token": "nope"})
+        ws.receive_text()
+    assert ei.value.code == 4401
+    with c.websocket_connect(f"{API}/ws") as ws:
+        ws.send_json({"type": "hello", "token": VIEW_TOKEN, "rate_hz": 20})
+        w = ws.receive_json()
+        assert (w["type"], w["role"]) == ("welcome", "viewer")
+        seqs, lat = [], []
+        for _ in range(10):
+            m = ws.receive_json()
+            assert m["type"] == "status"
+            seqs.append(m["seq"])
+            lat.append(time.time() - m["t_wall"])
+        assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+        assert max(lat) < 5.0  # fresh snapshots, not a replay (latency: bench_hmi.py)
+        ws.send_json({"type": "command", "id": 7, "name": "pump_start", "args": {}})
+        m = ws.receive_json()
+        while m["type"] == "status":
+            m = ws.receive_json()
+        assert (m["type"], m["id"], m["status"]) == ("error", 7, 403)
+        ws.send_json({"type": "command", "id": 8, "name": "estop", "args": {}})
+        m = ws.receive_json()
+        while m["type"] == "status":
+            m = ws.receive_json()
+        assert (m["type"], m["id"], m["accepted"]) == ("ack", 8, True)
+        ws.send_text("not json")
+        m = ws.receive_json()
+        while m["type"] == "status":
+            m = ws.receive_json()
+        assert m["type"] == "error" and "JSON" in m["detail"]
+    assert wait(lambda: svc.clients == 0)
+
+
+def _jog_ref(svc: RigService, name: str) -> float:
+    return float(svc.program.cs[svc.program.names.index(name), mo.CS_R])
+
+
+def test_http_jog_stops_by_the_deadman(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    activate(c, svc, manual=True)
+    r0 = _jog_ref(svc, "swing")
+    assert cmd(c, "jog", {"actuator": "swing", "lever": 1.0}).json()["accepted"]
+    assert wait(lambda: abs(_jog_ref(svc, "swing") - r0) > 1e-3)
+    assert wait(lambda: "swing" not in svc.program.jogging(), 5.0)  # no refresh: stopped
+    i = svc.program.names.index("swing")
+    assert wait(lambda: svc.program.cs[i, mo.CS_V] == 0.0, 5.0)  # ramped down at a_max
+    r1 = _jog_ref(svc, "swing")
+    time.sleep(0.3)
+    assert _jog_ref(svc, "swing") == pytest.approx(r1, abs=1e-9)  # holds where it stopped
+    assert any("dead-man" in t for _, t in log_texts(c))
+
+
+def test_a_closed_websocket_stops_its_jog(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    activate(c, svc, manual=True)
+    with c.websocket_connect(f"{API}/ws") as ws:
+        ws.send_json({"type": "hello", "token": OP_TOKEN})
+        assert ws.receive_json()["role"] == "operator"
+        ws.send_json({"type": "command", "id": 1, "name": "jog",
+                      "args": {"actuator": "tilt", "lever": -0.8}})  # fmt: skip
+        m = ws.receive_json()
+        while m["type"] == "status":
+            m = ws.receive_json()
+        assert m["accepted"], m
+        assert "tilt" in svc.program.jogging()
+    assert wait(lambda: "tilt" not in svc.program.jogging(), 5.0)
+    assert any("connection lost" in t for _, t in log_texts(c)), log_texts(c)[-6:]
+
+
+def test_every_command_is_logged_with_who_sent_it(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    activate(c, svc)
+    cmd(c, "acknowledge", {})
+    texts = log_texts(c)
+    assert ("hmi:cab(operator)", "reset: accepted") in texts
+    assert ("hmi:cab(operator)", "pump_start: accepted") in texts
+    assert any(s == "hmi:cab(operator)" and t.startswith("acknowledge: accepted") for s, t in texts)
