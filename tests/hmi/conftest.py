@@ -52,7 +52,9 @@ def start_server(
     svc = RigService(HMIConfig(speed=speed, plan=plan, db=str(tmp / "hmi.db"), port=port, **cfg))
     store = TokenStore.from_tokens(tokens) if tokens else None
     app = create_app(svc, store)
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False))
+    server = uvicorn.Server(
+        uvicorn.Config(app, log_level="warning", access_log=False, ws_per_message_deflate=False)
+    )
     th = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
     svc.start()
     th.start()

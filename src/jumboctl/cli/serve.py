@@ -79,6 +79,9 @@ def serve_cmd(
         float, typer.Option("--drill-time-scale", help="Shorten drilling in the round (0-1].")
     ] = 1.0,
     seed: Annotated[int, typer.Option("--seed", help="Noise seed.")] = 0,
+    rt_priority: Annotated[
+        int, typer.Option("--rt-priority", help="Rig thread under SCHED_FIFO at this priority.")
+    ] = 0,
     new_token: Annotated[
         str | None, typer.Option("--new-token", help="NAME:ROLE: add a token to --tokens, exit.")
     ] = None,
@@ -98,6 +101,7 @@ def serve_cmd(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),
             allow_hosts=tuple(allow_host or ()), drill_time_scale=drill_time_scale,
+            rt_priority=rt_priority,
         )  # fmt: skip
 
         def ready(url: str) -> None:

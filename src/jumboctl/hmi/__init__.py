@@ -51,6 +51,7 @@ def serve(
     """Run the rig service and its app under uvicorn until interrupted, then stop the rig.
     on_ready(url) is called once the socket is bound (port 0 picks a free port)."""
     import socket
+    import sys
 
     import uvicorn
 
@@ -59,12 +60,16 @@ def serve(
     sock = socket.socket(fam, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     sock.bind((cfg.host, cfg.port))
+    sock.listen(2048)  # connections wait in the backlog until uvicorn accepts them
     port = sock.getsockname()[1]
     svc = RigService(cfg)
     app = create_app(svc, tokens)
     server = uvicorn.Server(uvicorn.Config(
         app, log_level=log_level, access_log=False, ws_ping_interval=5.0, ws_ping_timeout=5.0,
+        ws_per_message_deflate=False,  # loopback / LAN: compression would cost the rig's CPU
     ))  # fmt: skip
+    # the rig thread waits at most 1 ms (not CPython's 5 ms) for the GIL the server's thread holds
+    sys.setswitchinterval(0.001)
     svc.start()
     host = f"[{cfg.host}]" if ":" in cfg.host else cfg.host
     if on_ready is not None:

@@ -196,9 +196,12 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         return {"records": await asyncio.to_thread(svc.read_log, limit)}
 
     @app.get(f"{PREFIX}/diagnostics", tags=["status"])
-    async def diagnostics(who: Who) -> dict[str, Any]:
-        """The control loop's scan time and lateness (jitter), overruns, clients."""
-        return svc.diagnostics()
+    async def diagnostics(who: Who, last: int | None = None) -> dict[str, Any]:
+        """The control loop's scan time and lateness (jitter) over the last ``last`` ticks
+        (default 4096), overruns, clients."""
+        if last is not None and not 1 <= last <= 4096:
+            raise HTTPException(422, f"last: {last} outside 1..4096")
+        return svc.diagnostics(last)
 
     # ---- commands ---------------------------------------------------------------------------
     async def run_command(request: Request, name: str, args: BaseModel, who: Identity,

@@ -30,6 +30,7 @@ import asyncio
 import concurrent.futures
 import json
 import math
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -75,6 +76,7 @@ class HMIConfig:
     allow_hosts: tuple[str, ...] = ()
     anonymous: str | None = "auto"
     drill_time_scale: float = 1.0
+    rt_priority: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -88,6 +90,8 @@ class HMIConfig:
         for key, v, lo, hi in checks:
             if not (isinstance(v, int | float) and math.isfinite(v) and lo <= v <= hi):
                 raise ParameterError(key, v, f"{lo} <= {key} <= {hi}")
+        if not (isinstance(self.rt_priority, int) and 0 <= self.rt_priority <= 99):
+            raise ParameterError("rt_priority", self.rt_priority, "0 (normal) .. 99 (SCHED_FIFO)")
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
             raise ParameterError("port", self.port, "0..65535 (0: any free port)")
         if self.anonymous not in (None, "auto", "viewer", "operator"):
@@ -155,6 +159,7 @@ class RigService:
         self._late = np.zeros(_RING)
         self._k = 0
         self.clients = 0
+        self.scheduling = "normal"
         self.error: BaseException | None = None
         self._publish(time.time())
 
@@ -203,6 +208,7 @@ class RigService:
 
     def _loop(self) -> None:
         self._thread_id = threading.get_ident()
+        self._set_scheduling()
         rt = self.runtime
         rt._wall0 = None  # the wall clock starts with the thread
         try:
@@ -233,6 +239,20 @@ class RigService:
             self.program.request_safe_stop(f"rig thread error: {type(exc).__name__}: {exc}")
             self._publish(time.time())
             raise
+
+    def _set_scheduling(self) -> None:
+        """SCHED_FIFO for the rig thread when rt_priority > 0 (Linux; needs CAP_SYS_NICE).
+        Refused: the thread runs under normal scheduling, and the memory says why."""
+        self.scheduling = "normal"
+        p = self.cfg.rt_priority
+        if p <= 0:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(p))  # this thread only
+            self.scheduling = f"SCHED_FIFO {p}"
+        except (AttributeError, OSError) as exc:
+            self.scheduling = f"normal (SCHED_FIFO {p} refused: {exc})"
+        self.log_event("event", "hmi", f"rig thread scheduling: {self.scheduling}")
 
     def _run_queue(self) -> None:
         with self._qlock:
@@ -503,10 +523,13 @@ class RigService:
     def _publish(self, now: float) -> None:
         data = self.status()
         self.seq += 1
-        text = json.dumps(
-            {"type": "status", "seq": self.seq, "t_wall": now, "data": data},
-            separators=(",", ":"), allow_nan=False, default=_json_default,
-        )  # fmt: skip
+        msg = {"type": "status", "seq": self.seq, "t_wall": now, "data": data}
+        try:  # the common case: plain JSON (a NaN or a numpy value makes it fail)
+            text = json.dumps(msg, separators=(",", ":"), allow_nan=False)
+        except (ValueError, TypeError):
+            data = _clean(data)
+            msg["data"] = data
+            text = json.dumps(msg, separators=(",", ":"), allow_nan=False, default=_json_default)
         self.snapshot_data = data
         self.snapshot_wall = now
         self.snapshot_text = text
@@ -514,18 +537,18 @@ class RigService:
 
     def status(self) -> dict[str, Any]:
         """The program's status with the boom's frame origins, the round, the panel (rig
-        thread; other threads read `snapshot_data`)."""
-        from jumboctl.boom import frames
+        thread; other threads read `snapshot_data`, the published copy made JSON-safe)."""
+        from jumboctl.boom import frames_nb
 
         pg = self.program
         out = pg.status()
-        boom = pg.layout.boom
-        T = frames(boom, np.asarray(pg.q_meas, float))  # unchecked: a measured pose may sit
-        a_f = boom.params.geo[1]  # a hair outside the joint limits
-        cradle = T[6] @ np.array([0.0, 0.0, -a_f, 1.0])
-        collar, u = T[7, :3, 3], T[7, :3, 0]
+        geo = pg.layout.boom.params.geo
+        # compiled frames, unchecked: a measured pose may sit a hair outside the joint limits
+        R, o = frames_nb(np.asarray(pg.q_meas, float), geo)
+        cradle = o[6] - geo[1] * R[6][:, 2]  # the feed cradle, a_f below the wrist
+        collar, u = o[7], R[7][:, 0]
         # base, boom root, boom tip (wrist), feed cradle, collar (feed front)
-        pts = np.stack([T[0, :3, 3], T[1, :3, 3], T[3, :3, 3], cradle[:3], collar])
+        pts = np.stack([o[0], o[1], o[3], cradle, collar])
         out["boom"] = {
             "points_base_m": _finite(pts).tolist(),
             "collar_base_m": _finite(collar).tolist(),
@@ -539,16 +562,19 @@ class RigService:
         out["panel"] = {"estop_ok": di.get("estop_ok") >= 0.5, "enable": di.get("enable") >= 0.5}
         out["speed"] = self.cfg.speed
         out["error"] = None if self.error is None else str(self.error)
-        return _clean(out)
+        return out
 
-    def diagnostics(self) -> dict[str, Any]:
-        """Scan time and lateness over the last ticks (s), ticks, overruns, clients."""
-        n = min(self._k, _RING)
+    def diagnostics(self, last: int | None = None) -> dict[str, Any]:
+        """Scan time and lateness over the last ``last`` ticks (s; default: up to 4096),
+        ticks, overruns, clients."""
+        n = min(self._k, _RING) if last is None else min(self._k, _RING, max(1, int(last)))
 
         def stats(a: np.ndarray) -> dict[str, float] | None:
             if n == 0:
                 return None
-            v = a[:n]
+            k = self._k % _RING
+            idx = (np.arange(k - n, k)) % _RING  # the newest n entries of the ring
+            v = a[idx]
             return {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99)),
                     "max": float(v.max()), "mean": float(v.mean())}  # fmt: skip
 
@@ -557,11 +583,12 @@ class RigService:
             "period_s": self.program.ts / self.cfg.speed, "speed": self.cfg.speed,
             "scan_s": stats(self._scan), "lateness_s": stats(self._late),
             "clients": self.clients, "rig_time_s": self.runtime.t,
+            "scheduling": self.scheduling, "state": self.program.state,
         }  # fmt: skip
 
 
 def _load_plan(spec: str | None) -> Any:
-    if spec is None:
+    if spec is None or spec == "none":
         return None
     from jumboctl.plan import example_plan, load_plan
 
