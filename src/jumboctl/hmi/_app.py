@@ -17,7 +17,6 @@ memory with who sent them, refusals included. The WebSocket's token travels in i
 message, never in a URL, and no secret is logged.
 """
 
-
 import asyncio
 import contextlib
 import itertools
@@ -197,9 +196,12 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         return {"records": await asyncio.to_thread(svc.read_log, limit)}
 
     @app.get(f"{PREFIX}/diagnostics", tags=["status"])
-    async def diagnostics(who: Who) -> dict[str, Any]:
-        """The control loop's scan time and lateness (jitter), overruns, clients."""
-        return svc.diagnostics()
+    async def diagnostics(who: Who, last: int | None = None) -> dict[str, Any]:
+        """The control loop's scan time and lateness (jitter) over the last ``last`` ticks
+        (default 4096), overruns, clients."""
+        if last is not None and not 1 <= last <= 4096:
+            raise HTTPException(422, f"last: {last} outside 1..4096")
+        return svc.diagnostics(last)
 
     # ---- commands ---------------------------------------------------------------------------
     async def run_command(request: Request, name: str, args: BaseModel, who: Identity,
@@ -280,8 +282,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         finally:
             sender.cancel()
             svc.clients -= 1
-            with contextlib.suppress(Exception):
-                await svc.acall(lambda s: s.drop_client(client))
+            svc.submit(lambda s: s.drop_client(client))  # runs even if this task is cancelled
 
     # ---- the page ---------------------------------------------------------------------------
     static = resources.files("jumboctl.hmi") / "static"
