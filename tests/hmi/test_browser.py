@@ -25,6 +25,9 @@ CHROMIUM_ARGS = [
 ]  # fmt: skip
 VIEWPORT = {"width": 1280, "height": 800}
 WAIT_MS = 30_000  # generous: a loaded 2-core machine
+#: a jog's travel after its connection drops, in seconds at full lever (jog speed x this):
+#: the 0.5 s wall dead-man + one tick + 0.35 s of slack (measured: 0.56 s hung page, 0.13 s closed)
+DROP_TRAVEL_S = 0.9
 
 
 # ---------------------------------------------------------------------------------- fixtures
@@ -361,9 +364,10 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
     page.evaluate("setTimeout(() => { for (;;) {} }, 0)")  # the page's script never runs again
     x_drop = joint(program_status(server), name)["ref_m"]
     x_stop = settled_ref(server, name)
-    # 0.5 s dead-man + one tick + generous slack for the loaded machine: far below the
-    # travel of a jog that went on (the stroke's end is several times further)
-    assert x_stop - x_drop < v * 2.0, (x_drop, x_stop, v)
+    # the travel after the drop: the 0.5 s dead-man + a tick + 0.35 s of slack at full lever
+    # (a jog that went on would run to the stroke's end, ~20 s away; the program's own
+    # backup expiry, 2 x 0.5 s, would give 1.0 s)
+    assert x_stop - x_drop < v * DROP_TRAVEL_S, (x_drop, x_stop, v)
     assert joint(program_status(server), name)["mode"] == "manual"
     page.context.close()
 
@@ -378,7 +382,7 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
     page.close()
     x_drop = joint(program_status(server), name)["ref_m"]
     x_stop = settled_ref(server, name)
-    assert x_drop - x_stop < v * 2.0, (x_drop, x_stop, v)
+    assert x_drop - x_stop < v * DROP_TRAVEL_S, (x_drop, x_stop, v)
     page.context.close()
 
 
@@ -421,12 +425,15 @@ def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) 
 def save_round_screenshot(server: Any, page: Page, path: str) -> None:
     """Start the round from the page and save it once holes are in several states."""
     page.locator("#btn-round-start").click()
+    ack = '#ack-last[data-command="round_start"]'
+    page.wait_for_selector(ack, timeout=WAIT_MS)
+    assert page.get_attribute(ack, "data-accepted") == "true", page.locator(ack).inner_text()
 
     def several() -> bool:
         st = snapshot(server.url).get("round") or {}
         states = set((st.get("holes") or {}).values())
         return "drilled" in states and bool(states & {"positioning", "drilling"})
 
-    wait_for(several, "a round with drilled and active holes", timeout=600.0, every=0.5)
+    wait_for(several, "a round with drilled and active holes", timeout=300.0, every=0.5)
     time.sleep(0.5)  # one more status frame drawn
     page.screenshot(path=path)
