@@ -82,6 +82,10 @@ def serve_cmd(
     rt_priority: Annotated[
         int, typer.Option("--rt-priority", help="Rig thread under SCHED_FIFO at this priority.")
     ] = 0,
+    bus: Annotated[
+        str | None,
+        typer.Option("--bus", help="virtual: the rig's I/O over CANopen nodes (jumboctl bus)."),
+    ] = None,
     new_token: Annotated[
         str | None, typer.Option("--new-token", help="NAME:ROLE: add a token to --tokens, exit.")
     ] = None,
@@ -101,7 +105,7 @@ def serve_cmd(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),
             allow_hosts=tuple(allow_host or ()), drill_time_scale=drill_time_scale,
-            rt_priority=rt_priority,
+            rt_priority=rt_priority, bus=bus,
         )  # fmt: skip
 
         def ready(url: str) -> None:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import json
+import logging
 import math
 import os
 import threading
@@ -43,6 +44,7 @@ import numpy as np
 from jumboctl.errors import ParameterError
 
 T = TypeVar("T")
+_log = logging.getLogger("jumboctl.hmi")
 _RING = 4096
 
 
@@ -77,6 +79,7 @@ class HMIConfig:
     anonymous: str | None = "auto"
     drill_time_scale: float = 1.0
     rt_priority: int = 0
+    bus: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -90,6 +93,8 @@ class HMIConfig:
         for key, v, lo, hi in checks:
             if not (isinstance(v, int | float) and math.isfinite(v) and lo <= v <= hi):
                 raise ParameterError(key, v, f"{lo} <= {key} <= {hi}")
+        if self.bus not in (None, "virtual"):
+            raise ParameterError("bus", self.bus, "none | virtual (CANopen on a virtual channel)")
         if not (isinstance(self.rt_priority, int) and 0 <= self.rt_priority <= 99):
             raise ParameterError("rt_priority", self.rt_priority, "0 (normal) .. 99 (SCHED_FIFO)")
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
@@ -129,11 +134,17 @@ class RigService:
             )  # fmt: skip
         self.sim = SimulatedRig(rcfg, seed=cfg.seed)
         self.program = RigProgram(rcfg, memory=self.memory, alarms=AlarmManager())
-        self.runtime = Runtime(
-            self.program, self.sim, record=False, realtime=True, speed=cfg.speed,
-            overrun_limit=rcfg.timing.watchdog_factor * rcfg.timing.supervision_period,
-        )  # fmt: skip
-        self.runtime.realtime = False
+        self.master: Any = None
+        if cfg.bus is None:
+            self.runtime = Runtime(self.program, self.sim, record=False)
+        else:  # the same program and plant, the process image over CANopen nodes
+            from jumboctl.bus import open_bus_rig
+
+            _, self.runtime, self.master = open_bus_rig(
+                rcfg, sim=self.sim, program=self.program, record=False
+            )
+        self.runtime.speed = cfg.speed
+        self.runtime.overrun_limit = rcfg.timing.watchdog_factor * rcfg.timing.supervision_period
         self.runtime.tick()  # first input image: the measured joints are known
         self.runtime.realtime = True
         self.plan = _load_plan(cfg.plan)
@@ -200,6 +211,11 @@ class RigService:
         if self.memory is not None:
             self.memory.close()
             self.memory = None
+        if self.master is not None:
+            self.master.close()
+            if self.master.nodes is not None:
+                self.master.nodes.close()
+            self.master = None
 
     @property
     def running(self) -> bool:
@@ -234,11 +250,11 @@ class RigService:
                 self._scan[k] = scan
                 self._late[k] = late
                 self._k += 1
-        except BaseException as exc:  # the rig thread must not die silently: safe state
+        except Exception as exc:  # the rig thread must not die silently: safe state, logged
             self.error = exc
+            _log.exception("rig thread stopped by an error; the rig is in safe stop")
             self.program.request_safe_stop(f"rig thread error: {type(exc).__name__}: {exc}")
             self._publish(time.time())
-            raise
 
     def _set_scheduling(self) -> None:
         """SCHED_FIFO for the rig thread when rt_priority > 0 (Linux; needs CAP_SYS_NICE).

@@ -1,0 +1,94 @@
+"""The rig service behind the HMI: its thread, commands, safe state on an error, the bus."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+from jumboctl.errors import ParameterError
+from jumboctl.hmi import HMIConfig, Identity, RigService, Role
+from jumboctl.hmi._commands import Empty, Jog, Operation
+
+OP = Identity("test", Role.OPERATOR)
+
+
+def wait(pred: Callable[[], bool], timeout: float = 20.0) -> bool:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return pred()
+
+
+def run(svc: RigService, name: str, args: Any = None) -> dict[str, Any]:
+    return svc.call(lambda s: s.execute(name, args or Empty(), OP, "test"))
+
+
+def activate(svc: RigService) -> None:
+    assert run(svc, "reset")["accepted"]
+    assert run(svc, "pump_start")["accepted"]
+    assert wait(lambda: svc.program.state == "active")
+
+
+def test_config_limits_name_the_key() -> None:
+    for kw, key in [({"speed": 0.0}, "speed"), ({"speed": 100.0}, "speed"),
+                    ({"port": 70000}, "port"), ({"deadman": 0.0}, "deadman"),
+                    ({"anonymous": "root"}, "anonymous"), ({"bus": "can0"}, "bus"),
+                    ({"rt_priority": 120}, "rt_priority")]:  # fmt: skip
+        with pytest.raises(ParameterError) as ei:
+            HMIConfig(**kw)
+        assert ei.value.key == key
+
+
+def test_the_thread_runs_in_real_time_and_publishes(service: Callable[..., RigService]) -> None:
+    svc = service(speed=4.0, plan=None)
+    svc.start()
+    t0, w0, s0 = svc.runtime.t, time.perf_counter(), svc.seq
+    time.sleep(1.0)
+    t1, w1 = svc.runtime.t, time.perf_counter()
+    ratio = (t1 - t0) / (w1 - w0)
+    assert 2.0 < ratio < 4.5  # paced at speed 4 (loose: a shared machine may lag)
+    assert svc.seq > s0 + 10
+    d = svc.diagnostics()
+    assert d["ticks"] > 0 and d["scan_s"]["p50"] > 0.0 and d["period_s"] == pytest.approx(0.005)
+
+
+def test_an_error_on_the_rig_thread_leaves_a_safe_state(
+    service: Callable[..., RigService],
+) -> None:
+    svc = service(speed=4.0, plan=None)
+    svc.start()
+    activate(svc)
+
+    class Broken:
+        state = "running"
+
+        def on_tick(self) -> None:
+            raise RuntimeError("boom")
+
+        def status(self) -> None:
+            return None
+
+    svc.call(lambda s: setattr(s, "runner", Broken()))
+    assert wait(lambda: not svc.running)
+    assert svc.program.state == "safe_stop"
+    assert "rig thread error" in svc.program.state_reason
+    assert svc.snapshot_data["state"] == "safe_stop" and "boom" in svc.snapshot_data["error"]
+
+
+def test_the_rig_over_the_virtual_canopen_bus(service: Callable[..., RigService]) -> None:
+    svc = service(speed=1.0, plan=None, bus="virtual")
+    svc.start()
+    activate(svc)
+    assert run(svc, "operation", Operation(mode="manual"))["accepted"]
+    i = svc.program.names.index("swing")
+    x0 = svc.program.status()["joints"][i]["x_m"]
+    for _ in range(8):  # a held jog: refreshed every 0.1 s
+        assert run(svc, "jog", Jog(actuator="swing", lever=1.0))["accepted"]
+        time.sleep(0.1)
+    assert wait(lambda: abs(svc.program.status()["joints"][i]["x_m"] - x0) > 5e-3)
+    assert wait(lambda: not svc.program.jogging(), 5.0)  # released: the dead-man stops it
