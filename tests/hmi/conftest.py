@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import socket
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -49,6 +51,10 @@ def start_server(
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]
+    # as `jumboctl serve` does: a 1 ms GIL switch interval; and the rig thread under
+    # SCHED_FIFO where allowed (root, as in CI), as on a rig PC (README)
+    sys.setswitchinterval(0.001)
+    cfg.setdefault("rt_priority", 20 if os.geteuid() == 0 else 0)
     svc = RigService(HMIConfig(speed=speed, plan=plan, db=str(tmp / "hmi.db"), port=port, **cfg))
     store = TokenStore.from_tokens(tokens) if tokens else None
     app = create_app(svc, store)
