@@ -20,6 +20,10 @@ Laser positioning
     estimate_pose(reading, point, direction) -> RigPose   rig pose from the reference line
 Round (on jumboctl.rig; imports the rig layer on first use)
     run_round(plan, RoundSettings, db) -> RoundResult; resume_round(db)   jumboctl.plan._round
+    RoundRunner(plan, settings, program=, runtime=, sim=, memory=, operator=, drill_in_rig_time=)
+        the round as a tick-driven state machine on a rig someone else owns (_runner):
+        prepare(), start(), on_tick(), pause/resume/abort/skip/select, status(), result()
+    HoleLog, RoundResult                     the as-drilled record of a hole, of a round
     DrillParams, drill_hole, penetration_rate   coarse-step drilling model (jumboctl.plan._drilling)
     write_outputs(result, outdir)            report.md, PNGs, CSV, Parquet, quality log (_report)
 """
@@ -99,3 +103,27 @@ from jumboctl.plan._positioning import LaserReading, LaserSetup, estimate_pose  
 from jumboctl.plan._positioning import measure as laser_measure  # noqa: E402
 
 __all__ += ["LaserReading", "LaserSetup", "estimate_pose", "laser_measure"]
+
+_LAZY = {
+    "run_round": "jumboctl.plan._round",
+    "resume_round": "jumboctl.plan._round",
+    "RoundSettings": "jumboctl.plan._round",
+    "RoundResult": "jumboctl.plan._round",
+    "HoleLog": "jumboctl.plan._round",
+    "RoundRunner": "jumboctl.plan._runner",
+    "DrillParams": "jumboctl.plan._drilling",
+    "drill_hole": "jumboctl.plan._drilling",
+    "penetration_rate": "jumboctl.plan._drilling",
+    "write_outputs": "jumboctl.plan._report",
+}
+__all__ += list(_LAZY)
+
+
+def __getattr__(name: str) -> object:
+    """The round section (module docstring), imported on first use."""
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'jumboctl.plan' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(mod), name)

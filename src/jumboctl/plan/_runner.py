@@ -1,0 +1,707 @@
+"""A drilling round as a state machine driven by the rig's ticks, on a rig someone else owns.
+
+`RoundRunner` runs the round of jumboctl.plan._round (seed Figure 7, steps 2–5) on a given
+program, runtime, simulated rig and status memory. It never ticks the runtime: the owner calls
+`runtime.tick()` and then `on_tick()`, which makes every transition that needs no rig time
+(issue a move, drill instantly, record a hole, pick the next one) and returns as soon as the
+machine waits for rig time (a move in progress, drilling in rig time, the simulated operator's
+pause). `jumboctl.plan.run_round` is this loop on a rig of its own.
+
+Round states: idle -> prepared (`prepare`) -> running (`start`) <-> paused (`pause`, a fault
+with operator='hmi'; `resume`) -> done | aborted (`abort`, max_failures) | interrupted
+(`interrupt`, max_holes: no closing record, `resume_round` continues it).
+Hole states: planned -> positioning -> drilling -> drilled; planned -> skipped. A paused hole
+goes back to planned and is retried (moved to and drilled afresh) on resume.
+
+Per hole (the rules of jumboctl.plan._round's module docstring): the 'sync' move; a move that
+only timed out on a healthy rig is re-issued up to twice, then a collar within
+accept_tolerance is accepted; otherwise (a fault, a safety stop, a refused move) the operator
+recovers. operator='simulated': pause_time of rig time, e-stop released, acknowledge, reset,
+pump start, then one retry; a second failure skips the hole, max_failures failed holes in a
+row abort. operator='hmi': the round pauses with the reason; a human resets the rig and calls
+`resume`. Drilling (the coarse-step model, jumboctl.plan._drilling) is instant (its time is
+added to the round clock) or, with drill_in_rig_time, held for its duration of rig time while
+the boom holds. The as-drilled data (from the TRUE joints and TRUE pose at collaring) and the
+'hole' record are committed at once when drilling ends, so no hole is recorded twice.
+
+Commands (`start`, `resume`, `pause`, `abort`, `skip`, `select`, `interrupt`) return
+(accepted, reason) and are not thread-safe: an owner that ticks in another thread holds its
+lock around them as around `runtime.tick(); on_tick()`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from jumboctl.boom import BoomMount, RigPose, base_in_tunnel, fk
+from jumboctl.boom._placement import transform_directions, transform_points, tunnel_to_base
+from jumboctl.errors import ParameterError
+from jumboctl.plan._drilling import DrillParams, drill_hole
+from jumboctl.plan._model import DrillPlan
+from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
+from jumboctl.plan._round import HoleLog, Progress, RoundResult, RoundSettings, alarm_activations
+from jumboctl.plan._sequence import MotionLimits, Targets, plan_targets, rig_envelope, sequence
+
+ROUND_STATES = ("idle", "prepared", "running", "paused", "done", "aborted", "interrupted")
+HOLE_STATES = ("planned", "positioning", "drilling", "drilled", "skipped")
+OPERATORS = ("simulated", "hmi")
+_ENDED = ("done", "aborted", "interrupted")
+Reply = tuple[bool, str]
+
+
+class RoundRunner:
+    """A round on a given rig, advanced by `on_tick` after each runtime tick (module docstring).
+
+    plan, settings: as for `run_round` (an empty settings.round_id gets '<plan_id>-<unix s>');
+    program, runtime, sim, memory: the rig (jumboctl.rig RigProgram, Runtime, SimulatedRig,
+    StatusMemory), owned by the caller; operator: 'simulated' | 'hmi'; drill_in_rig_time: hold
+    each hole in 'drilling' for the model's duration of rig time. done (hole id -> hole record)
+    and order: a resumed round's drilled holes and drilling order; max_holes: end the round
+    'interrupted' after that many holes of this run; progress(k, n, t): after each hole record.
+    """
+
+    def __init__(
+        self,
+        plan: DrillPlan,
+        settings: RoundSettings,
+        *,
+        program: Any,
+        runtime: Any,
+        sim: Any,
+        memory: Any,
+        operator: str = "simulated",
+        drill_in_rig_time: bool = False,
+        done: dict[str, dict[str, Any]] | None = None,
+        order: list[str] | None = None,
+        max_holes: int | None = None,
+        progress: Progress | None = None,
+    ) -> None:
+        if operator not in OPERATORS:
+            raise ParameterError("operator", operator, " | ".join(OPERATORS))
+        if max_holes is not None and max_holes < 0:
+            raise ParameterError("max_holes", max_holes, ">= 0 (or None: no limit)")
+        if not (math.isfinite(settings.pause_time) and settings.pause_time >= 0.0):
+            raise ParameterError("pause_time", settings.pause_time, "a finite number of s >= 0")
+        rid = settings.round_id or f"{plan.plan_id}-{int(time.time())}"
+        self.plan = plan
+        self.settings = replace(settings, round_id=rid)
+        self.round_id = rid
+        self.pg = program
+        self.rt = runtime
+        self.sim = sim
+        self.memory = memory
+        self.operator = operator
+        self.drill_in_rig_time = bool(drill_in_rig_time)
+        self.max_holes = max_holes
+        self.progress = progress
+        self.cfg = program.cfg
+        self.boom = program.layout.boom
+        self.rng = np.random.default_rng(self.settings.seed)
+        self.drill = DrillParams()
+        self.done_records = dict(done or {})
+        self._order_in = list(order) if order is not None else None
+        self.state = "idle"
+        self.reason = ""
+        self.current: str | None = None
+        self.pauses: list[dict[str, Any]] = []
+        self.logs: list[HoleLog] = []
+        self.drill_time = 0.0
+        self.failures = 0
+        self.n_new = 0
+        self.t_begin = float(runtime.t)
+        self.t0 = math.nan
+        self.order: list[str] = []
+        self.true_pose: RigPose | None = None
+        self.estimated_pose: RigPose | None = None
+        self.mount: BoomMount | None = None
+        self.base_from_tunnel: np.ndarray | None = None
+        self.targets: Targets | None = None
+        self._q: dict[str, np.ndarray] = {}
+        self._hole_state: dict[str, str] = {h.hole_id: "planned" for h in plan.holes}
+        for hid, rec in self.done_records.items():
+            self._hole_state[hid] = "drilled" if rec.get("status") == "drilled" else "skipped"
+        self._selected: str | None = None
+        self._estop_done = False
+        self._phase = ""
+        self._log: HoleLog | None = None
+        self._mv: Any = None
+        self._try = 0
+        self._recovered = 0
+        self._t_move = 0.0
+        self._t_end = 0.0
+        self._tick_due = 0
+        self._why = ""
+        self._t_pause = 0.0
+        self._pause_reason = ""
+        self._pending: tuple[Any, ...] | None = None
+        self._partial: dict[str, HoleLog] = {}  # paused holes: positioning time, attempts so far
+
+    # ---- planning ---------------------------------------------------------------------------
+    def prepare(self) -> Reply:
+        """Laser positioning, IK targets from the rig's measured joints, sequence (LKH-3)."""
+        if self.state != "idle":
+            return False, f"round is {self.state}; prepare only once"
+        s = self.settings
+        nx, ny, nh = s.pose_noise
+        g = np.random.default_rng(s.seed + 1000)
+        true = RigPose(
+            x=-s.standoff + float(g.normal(0, nx)), y=float(g.normal(0, ny)),
+            heading=float(g.normal(0, nh)),
+        )  # fmt: skip
+        mount = BoomMount.for_boom(self.boom)
+        rd = measure(true, self.plan.reference_point, self.plan.reference_direction,
+                     LaserSetup(), self.rng)  # fmt: skip
+        est = estimate_pose(rd, self.plan.reference_point, self.plan.reference_direction)
+        self.true_pose, self.estimated_pose, self.mount = true, est, mount
+        self.base_from_tunnel = tunnel_to_base(est, mount)
+        tg = plan_targets(
+            self.plan, self.boom, est, mount, q_start=self.pg.q_meas,
+            envelope=rig_envelope(self.cfg),
+        )  # fmt: skip
+        self.targets = tg
+        if self._order_in is None:
+            seq = sequence(tg, MotionLimits.from_rig(self.cfg), "lkh", q_start=self.pg.q_meas)
+            self.order = [self.plan.holes[i].hole_id for i in seq.order] + list(tg.skipped)
+        else:
+            self.order = list(self._order_in)
+        self._q = {
+            self.plan.holes[i].hole_id: self._soft_clip(tg.q[k]) for k, i in enumerate(tg.index)
+        }
+        self.state = "prepared"
+        return True, ""
+
+    def targets_q(self, hole_id: str) -> np.ndarray | None:
+        """The hole's joint target (rad|m, 7; feed extension inside the software limits), or
+        None for a hole IK could not reach (the reason in `skipped_ik`)."""
+        self.plan.hole(hole_id)  # KeyError-like error for an unknown hole
+        q = self._q.get(hole_id)
+        return None if q is None else q.copy()
+
+    @property
+    def skipped_ik(self) -> dict[str, str]:
+        """Holes IK could not reach: hole id -> reason."""
+        return {} if self.targets is None else dict(self.targets.skipped)
+
+    def _soft_clip(self, q: np.ndarray) -> np.ndarray:
+        """q with the feed extension q7 moved inside the rig's software limits (1 mm inside).
+
+        q7 slides the feed along its own axis, so the hole line is unchanged; only the
+        feed front's stand-off from the rock changes (the drill travel covers it)."""
+        from jumboctl.boom import joints_to_actuators
+
+        pg = self.pg
+        lay = pg.layout
+        i = lay.names.index("feed_extension")
+        s = joints_to_actuators(self.boom, q)[i]
+        s_lo = lay.s0[i] + lay.ratio[i] * pg.x_min[i] + 1e-3
+        s_hi = lay.s0[i] + lay.ratio[i] * pg.x_max[i] - 1e-3
+        out = np.array(q, dtype=float, copy=True)
+        out[6] = float(
+            np.clip(q[6] + (np.clip(s, s_lo, s_hi) - s), self.boom.lo[6], self.boom.hi[6])
+        )
+        return out
+
+    # ---- commands -----------------------------------------------------------------------------
+    def _rig_ready(self) -> Reply:
+        pg = self.pg
+        if pg.state != "active":
+            return False, f"rig not active ({pg.state}: {pg.state_reason}); reset, start the pump"
+        if pg.operation != "auto":
+            return False, "operator mode is manual; select auto"
+        if self._faulted():
+            return False, "joint(s) in fault; reset"
+        return True, ""
+
+    def start(self) -> Reply:
+        """Start the prepared round on an active rig in auto; writes the 'start' record."""
+        if self.state != "prepared":
+            return False, f"round is {self.state}; needs prepare() first"
+        ok, why = self._rig_ready()
+        if not ok:
+            return False, why
+        s = self.settings
+        self.t0 = float(self.rt.t)
+        for joint, kind, t in s.faults:
+            self.sim.inject_fault(joint, kind, self.t0 + t)
+        assert self.true_pose is not None and self.estimated_pose is not None
+        self.memory.round(self.rt.t, self.round_id, "start", data={
+            "plan": self.plan.to_dict(), "settings": s.to_dict(), "order": self.order,
+            "resumed": bool(self.done_records), "true_pose": self.true_pose.__dict__,
+            "estimated_pose": self.estimated_pose.__dict__,
+        })  # fmt: skip
+        self.memory.commit()
+        self.state = "running"
+        self.reason = ""
+        self._phase = "next"
+        return True, ""
+
+    def pause(self, reason: str = "operator pause") -> Reply:
+        """Pause: no new move; a move in progress is stopped; the hole goes back to planned."""
+        if self.state != "running":
+            return False, f"round is {self.state}; only a running round pauses"
+        self._pause(reason)
+        return True, ""
+
+    def resume(self) -> Reply:
+        """Resume a paused round (needs the rig active in auto); the paused hole is retried."""
+        if self.state != "paused":
+            return False, f"round is {self.state}; only a paused round resumes"
+        ok, why = self._rig_ready()
+        if not ok:
+            return False, why
+        self._close_pause(True)
+        self.memory.event(self.rt.t, "round", "round", "resumed")
+        self.state = "running"
+        self.reason = ""
+        self._phase = "next"
+        return True, ""
+
+    def abort(self, reason: str = "operator abort") -> Reply:
+        """Abort: a move in progress is stopped; the round closes with an 'aborted' record."""
+        if self.state not in ("running", "paused"):
+            return False, f"round is {self.state}; only a running or paused round aborts"
+        if self.state == "running":
+            self._drop_current()
+        else:
+            self._close_pause(False)
+        self._finish("aborted", reason)
+        return True, ""
+
+    def interrupt(self, reason: str = "interrupted") -> Reply:
+        """End this run without closing the round (no record): `resume_round` continues it."""
+        if self.state not in ("running", "paused"):
+            return False, f"round is {self.state}; only a running or paused round interrupts"
+        if self.state == "running":
+            self._drop_current()
+        else:
+            self._close_pause(False)
+        self._finish("interrupted", reason)
+        return True, ""
+
+    def skip(self, hole_id: str, reason: str = "") -> Reply:
+        """Skip a planned hole (its 'skipped' record is committed at once)."""
+        ok, why = self._check_planned(hole_id, "skip")
+        if not ok:
+            return ok, why
+        log = self._partial.pop(hole_id, None) or self._new_log(hole_id)
+        log.reason = "skipped by the operator" + (f": {reason}" if reason else "")
+        if self._selected == hole_id:
+            self._selected = None
+        self._record(log)
+        return True, ""
+
+    def select(self, hole_id: str) -> Reply:
+        """Make a planned, reachable hole the next one moved to and drilled."""
+        ok, why = self._check_planned(hole_id, "select")
+        if not ok:
+            return ok, why
+        if hole_id not in self._q:
+            return False, f"hole {hole_id} is not reachable: {self.skipped_ik.get(hole_id, '')}"
+        self._selected = hole_id
+        return True, ""
+
+    def _check_planned(self, hole_id: str, what: str) -> Reply:
+        if self.state not in ("running", "paused"):
+            return False, f"round is {self.state}; {what} needs a running or paused round"
+        st = self._hole_state.get(hole_id)
+        if st is None:
+            return False, f"no hole {hole_id!r} in plan {self.plan.plan_id}"
+        if st != "planned":
+            return False, f"hole {hole_id} is {st}; only a planned hole"
+        if self.state == "running" and hole_id == self.current:
+            return False, f"hole {hole_id} is in progress; pause first"
+        return True, ""
+
+    # ---- status ----------------------------------------------------------------------------
+    def hole_state(self, hole_id: str) -> str:
+        """'planned' | 'positioning' | 'drilling' | 'drilled' | 'skipped'."""
+        st = self._hole_state.get(hole_id)
+        if st is None:
+            raise ParameterError("hole_id", hole_id, f"a hole of plan {self.plan.plan_id}")
+        return st
+
+    @property
+    def ended(self) -> bool:
+        """True once the round is done, aborted or interrupted."""
+        return self.state in _ENDED
+
+    @property
+    def t_round(self) -> float:
+        """This run's round clock (s): rig time since start, plus instant drilling time."""
+        if math.isnan(self.t0):
+            return 0.0
+        return self.rt.t - self.t0 + (0.0 if self.drill_in_rig_time else self.drill_time)
+
+    def status(self) -> dict[str, Any]:
+        """JSON-able: state, reason, current hole, counts, per-hole state, round clock (s),
+        collar errors (m, face plane) of the holes drilled in this run and earlier runs."""
+        counts = {k: 0 for k in HOLE_STATES}
+        for st in self._hole_state.values():
+            counts[st] += 1
+        errors = {
+            hid: rec.get("collar_error")
+            for hid, rec in self.done_records.items()
+            if rec.get("status") == "drilled"
+        }
+        errors.update({g.hole_id: g.collar_error for g in self.logs if g.status == "drilled"})
+        return {
+            "round_id": self.round_id,
+            "plan_id": self.plan.plan_id,
+            "state": self.state,
+            "reason": self.reason,
+            "phase": self._phase if self.state == "running" else "",
+            "operator": self.operator,
+            "current": self.current,
+            "selected": self._selected,
+            "counts": counts,
+            "holes": dict(self._hole_state),
+            "order": list(self.order),
+            "t_round_s": self.t_round,
+            "t_rig_s": float(self.rt.t),
+            "drilling_time_s": self.drill_time,
+            "pauses": len(self.pauses),
+            "failures_in_a_row": self.failures,
+            "collar_error_m": errors,
+        }
+
+    def result(
+        self, *, alarms: list[dict[str, Any]] | None = None, wall_time: float = 0.0
+    ) -> RoundResult:
+        """The round as `run_round` returns it (state 'interrupted' while not ended).
+
+        alarms: this run's alarm activations (None: read from the status memory)."""
+        if self.true_pose is None or self.estimated_pose is None:
+            raise ValueError("round not prepared: no result yet")
+        if alarms is None:
+            with contextlib.suppress(ValueError):  # closed: everything is on disk
+                self.memory.commit()
+            alarms = alarm_activations(self.memory.path, self.memory.run_id)
+        prior = [HoleLog(**d) for d in self.done_records.values()]
+        return RoundResult(
+            round_id=self.round_id, plan=self.plan, holes=prior + self.logs,
+            state=self.state if self.ended else "interrupted", true_pose=self.true_pose,
+            estimated_pose=self.estimated_pose, rig_time=self.rt.t - self.t_begin,
+            drill_time=self.drill_time, pauses=list(self.pauses), alarms=alarms,
+            wall_time=wall_time, db=str(self.memory.path), settings=self.settings,
+            skipped_ik=self.skipped_ik,
+        )  # fmt: skip
+
+    # ---- the machine ------------------------------------------------------------------------
+    def on_tick(self) -> None:
+        """Advance after a runtime tick (also callable right after `start`, before the next
+        tick, to issue the first move at once). Never ticks the runtime."""
+        while self.state == "running" and self._step():
+            pass
+
+    def _step(self) -> bool:
+        """One transition; False when the machine waits for rig time."""
+        return bool(getattr(self, f"_ph_{self._phase}")())
+
+    def _faulted(self) -> bool:
+        from jumboctl.rig import _motion as mo
+
+        return bool(np.any(self.pg.cs[:, mo.CS_MODE] == mo.MODE_FAULT))
+
+    def _maybe_estop(self) -> None:
+        s = self.settings
+        due = s.estop_at is not None and self.rt.t >= self.t0 + s.estop_at - 1e-9
+        if due and not self._estop_done:
+            self.sim.set_panel(estop_ok=False)
+            self._estop_done = True
+            self.memory.event(self.rt.t, "round", "operator", "e-stop pressed")
+
+    def _next_hole(self) -> str | None:
+        sel = self._selected
+        if sel is not None and self._hole_state.get(sel) == "planned":
+            return sel
+        self._selected = None
+        for hid in self.order:
+            if self._hole_state.get(hid) == "planned":
+                return hid
+        return None
+
+    def _ph_next(self) -> bool:
+        hid = self._next_hole()
+        if hid is None:
+            self._finish("done", "")
+            return False
+        if self.max_holes is not None and self.n_new >= self.max_holes:
+            self._finish("interrupted", f"stopped after {self.n_new} holes")
+            return False
+        self._selected = None
+        self.current = hid
+        log = self._partial.pop(hid, None) or self._new_log(hid)
+        if hid not in self._q:
+            assert self.targets is not None
+            log.reason = self.targets.skipped.get(hid, "no joint target")
+            self._record(log)
+            return True
+        self._log = log
+        self._hole_state[hid] = "positioning"
+        self._try = 0
+        self._recovered = 0
+        self._phase = "move"
+        return True
+
+    def _new_log(self, hid: str) -> HoleLog:
+        h = self.plan.hole(hid)
+        return HoleLog(hid, h.hole_type, "skipped", planned_collar=h.collar.tolist(),
+                       planned_toe=h.toe.tolist())  # fmt: skip
+
+    def _ph_move(self) -> bool:
+        assert self._log is not None and self.current is not None
+        self._try += 1
+        self._log.attempts += 1
+        self._t_move = self.rt.t
+        ack = self.pg.move_joints(self._q[self.current], mode="sync")
+        if not ack.accepted:
+            self._mv = None
+            self._failed(ack.reason)
+            return True
+        self._mv = self.pg.move
+        self._t_end = self._mv.deadline + 1.0
+        self._phase = "moving"
+        self._maybe_estop()
+        return False
+
+    def _ph_moving(self) -> bool:
+        mv = self._mv
+        if self.rt.t < self._t_end and self.pg.move is mv:
+            self._maybe_estop()
+            return False
+        assert self._log is not None
+        self._log.t_position += self.rt.t - self._t_move
+        if mv.state == "done":
+            return self._drill_start()
+        self._failed(mv.reason or mv.state)
+        return True
+
+    def _failed(self, why: str) -> None:
+        """The attempt failed (move refused, aborted or late; drilling interrupted)."""
+        s = self.settings
+        mv = self._mv
+        healthy = self.pg.state == "active" and not self._faulted()
+        if healthy and self._try < 3:
+            self._phase = "move"  # not reached in time, rig healthy: re-align (no pause)
+            return
+        if (
+            healthy
+            and mv is not None
+            and mv.collar_error is not None
+            and mv.collar_error <= s.accept_tolerance
+            and (mv.direction_error or 0.0) <= math.radians(1.0)
+        ):
+            assert self._log is not None
+            self._log.reason = (
+                f"collared {mv.collar_error * 1000:.0f} mm off (rig tolerance "
+                f"{self.cfg.motion.collar_tolerance * 1000:.0f} mm not met in time)"
+            )
+            self._drill_start()
+            return
+        reason = f"hole {self.current}: {why}"
+        if self.operator == "hmi":
+            self._pause(reason)
+            return
+        if self._recovered >= 1 or self._try >= 4:
+            self._hole_failed(why)
+            return
+        # the simulated operator: pause_time, release the e-stop, acknowledge, reset, pump
+        self._why = why
+        self._t_pause = self.rt.t
+        self._pause_reason = reason
+        self.reason = f"operator recovering: {reason}"
+        self.memory.event(self.rt.t, "round", "round", f"paused: {reason}")
+        self._tick_due = self.rt.ticks + math.ceil(s.pause_time / self.pg.ts - 1e-9)
+        self._phase = "rec_pause"
+
+    def _after(self, n_ticks: int, phase: str) -> None:
+        self._tick_due = self.rt.ticks + n_ticks
+        self._phase = phase
+
+    def _ph_rec_pause(self) -> bool:
+        if self.rt.ticks < self._tick_due:
+            return False
+        self.sim.set_panel(estop_ok=True)
+        self._after(1, "rec_ack")
+        return True
+
+    def _ph_rec_ack(self) -> bool:
+        if self.rt.ticks < self._tick_due:
+            return False
+        self.pg.acknowledge()
+        self._after(1, "rec_reset")  # Runtime.start_up: tick, reset, tick, pump start, wait
+        return True
+
+    def _ph_rec_reset(self) -> bool:
+        if self.rt.ticks < self._tick_due:
+            return False
+        self.pg.reset()
+        self._after(1, "rec_pump")
+        return True
+
+    def _ph_rec_pump(self) -> bool:
+        if self.rt.ticks < self._tick_due:
+            return False
+        self.pg.pump_start()
+        self._t_end = self.rt.t + 20.0
+        self._phase = "rec_active"
+        return True
+
+    def _ph_rec_active(self) -> bool:
+        ok = self.pg.state == "active"
+        if not ok and self.rt.t < self._t_end - 1e-12:
+            return False
+        t_p = self._t_pause
+        self.pauses.append({"t_s": t_p, "reason": self._pause_reason, "resumed": ok,
+                            "duration_s": self.rt.t - t_p})  # fmt: skip
+        self.memory.event(self.rt.t, "round", "round", "resumed" if ok else "restart failed")
+        self.reason = ""
+        if ok:
+            self._recovered += 1
+            self._phase = "move"
+        else:
+            self._hole_failed(self._why)
+        return True
+
+    def _drill_start(self) -> bool:
+        """Collared: the as-drilled data from the true joints and pose; drill (coarse model)."""
+        assert self.current is not None and self.true_pose is not None and self.mount
+        h = self.plan.hole(self.current)
+        T = base_in_tunnel(self.true_pose, self.mount)
+        pose = fk(self.boom, self.sim.truth().q)
+        c = transform_points(T, pose.collar)
+        u = transform_directions(T, pose.direction)
+        u = u / np.linalg.norm(u)
+        res = drill_hole(h.length, h.diameter, self.drill, self.rng)
+        dev = self.rng.normal(0.0, self.drill.deviation * res.depth, 3)
+        dev -= dev.dot(u) * u
+        toe = c + res.depth * u + dev
+        self._pending = (c, u, res, toe)
+        self._hole_state[self.current] = "drilling"
+        if not self.drill_in_rig_time:
+            self._drill_end()
+            return True
+        self._t_end = self.rt.t + res.total
+        self._phase = "drilling"
+        return self._ph_drilling()
+
+    def _ph_drilling(self) -> bool:
+        if self.pg.state != "active" or self._faulted():
+            self._pending = None
+            assert self.current is not None
+            self._hole_state[self.current] = "positioning"
+            why = f"while drilling: rig {self.pg.state} ({self.pg.state_reason})"
+            if self.pg.state == "active":
+                why = "while drilling: joint fault"
+            self._failed(why)
+            return True
+        if self.rt.t < self._t_end - 1e-9:
+            return False
+        self._drill_end()
+        return True
+
+    def _drill_end(self) -> None:
+        assert self._pending is not None and self._log is not None and self.current is not None
+        c, u, res, toe = self._pending
+        self._pending = None
+        h = self.plan.hole(self.current)
+        log = self._log
+        log.status = "drilled"
+        log.actual_collar = c.tolist()
+        log.actual_toe = toe.tolist()
+        # collar error in the face plane (the plan's collar is on the face)
+        log.collar_error = float(np.linalg.norm((c - h.collar)[1:]))
+        log.toe_error = float(np.linalg.norm(toe - h.toe))
+        log.direction_error = float(math.acos(min(1.0, float(u @ h.direction))))
+        log.t_collar, log.t_drill, log.t_retract = res.t_collar, res.t_drill, res.t_retract
+        log.anti_jams = res.anti_jams
+        log.depth = res.depth
+        log.mwd = np.round(res.mwd[:, 1:], 5).tolist()
+        self.drill_time += res.total
+        self.failures = 0
+        if res.anti_jams:
+            self.memory.event(
+                self.rt.t, "drilling", self.current, f"anti-jamming retract x{res.anti_jams}"
+            )
+        self._record(log)
+
+    def _hole_failed(self, why: str) -> None:
+        assert self._log is not None
+        self._log.reason = f"move failed: {why}"
+        self.failures += 1
+        self._record(self._log)
+
+    def _record(self, log: HoleLog) -> None:
+        """Commit the hole's record (drilled or skipped), then the next hole or the end."""
+        self.logs.append(log)
+        self.memory.round(self.rt.t, self.round_id, "hole", hole=log.hole_id, data=log.to_dict())
+        self.memory.commit()  # a hole is on disk before the next one starts: no hole twice
+        self._hole_state[log.hole_id] = log.status
+        self.n_new += 1
+        if log.hole_id == self.current:
+            self.current = None
+            self._log = None
+        if self.progress is not None:
+            k = self.order.index(log.hole_id) if log.hole_id in self.order else len(self.order)
+            t = self.rt.t + (0.0 if self.drill_in_rig_time else self.drill_time)
+            self.progress(k + 1, len(self.order), t)
+        if self.state == "running" and self._log is None:
+            self._phase = "next"
+        if self.failures >= self.settings.max_failures:
+            self._drop_current()
+            self._finish("aborted", f"{self.failures} failed holes in a row")
+
+    def _drop_current(self) -> None:
+        """Stop a move in progress; the hole in progress goes back to planned."""
+        if self._phase == "moving" and self._mv is not None and self.pg.move is self._mv:
+            self.pg.stop()
+            if self._log is not None:
+                self._log.t_position += self.rt.t - self._t_move
+        if self._phase.startswith("rec_"):  # the simulated operator's pause, cut short
+            t_p = self._t_pause
+            self.pauses.append({"t_s": t_p, "reason": self._pause_reason, "resumed": False,
+                                "duration_s": self.rt.t - t_p})  # fmt: skip
+        self._pending = None
+        if self.current is not None and self._hole_state.get(self.current) in (
+            "positioning", "drilling",
+        ):  # fmt: skip
+            self._hole_state[self.current] = "planned"
+            if self._log is not None:
+                self._partial[self.current] = self._log
+            if self._selected is None:
+                self._selected = self.current  # retried first
+        self._log = None
+        self._mv = None
+        self._phase = "next"
+
+    def _pause(self, reason: str) -> None:
+        self._drop_current()
+        self.state = "paused"
+        self.reason = reason
+        self._t_pause = self.rt.t
+        self._pause_reason = reason
+        self.memory.event(self.rt.t, "round", "round", f"paused: {reason}")
+
+    def _close_pause(self, resumed: bool) -> None:
+        t_p = self._t_pause
+        self.pauses.append({"t_s": t_p, "reason": self._pause_reason, "resumed": resumed,
+                            "duration_s": self.rt.t - t_p})  # fmt: skip
+
+    def _finish(self, state: str, reason: str) -> None:
+        mem = self.memory
+        if state == "done":
+            mem.round(self.rt.t, self.round_id, "done", data={"holes": len(self.order)})
+        elif state == "aborted":
+            mem.round(self.rt.t, self.round_id, "aborted", data={"reason": reason})
+        mem.commit()
+        self.state = state
+        self.reason = reason
+        self.current = None
+        self._log = None
+        self._phase = ""
