@@ -179,7 +179,7 @@ class RoundRunner:
     def targets_q(self, hole_id: str) -> np.ndarray | None:
         """The hole's joint target (rad|m, 7; feed extension inside the software limits), or
         None for a hole IK could not reach (the reason in `skipped_ik`)."""
-        self.plan.hole(hole_id)  # KeyError-like error for an unknown hole
+        self.plan.hole(hole_id)  # ParameterError for an unknown hole
         q = self._q.get(hole_id)
         return None if q is None else q.copy()
 
