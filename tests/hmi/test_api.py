@@ -258,3 +258,61 @@ def test_every_command_is_logged_with_who_sent_it(hmi: tuple[TestClient, RigServ
     assert ("hmi:cab(operator)", "reset: accepted") in texts
     assert ("hmi:cab(operator)", "pump_start: accepted") in texts
     assert any(s == "hmi:cab(operator)" and t.startswith("acknowledge: accepted") for s, t in texts)
+
+
+@pytest.fixture
+def hmi_plan(service: Callable[..., RigService]) -> Iterator[tuple[TestClient, RigService]]:
+    svc = service(speed=10.0, plan="example", drill_time_scale=0.01)
+    app = create_app(svc, TokenStore.from_tokens(TOKENS))
+    svc.start()
+    with TestClient(app) as client:
+        yield client, svc
+
+
+def test_plan_view_and_move_to_a_hole(hmi_plan: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi_plan
+    pv = c.get(f"{API}/plan", headers=VW).json()
+    assert pv["plan_id"] and len(pv["holes"]) == len(svc.plan.holes)
+    assert sorted(pv["order"]) == sorted(h["hole_id"] for h in pv["holes"] if h["reachable"]) or (
+        set(pv["order"]) >= {h["hole_id"] for h in pv["holes"] if h["reachable"]}
+    )
+    h = pv["holes"][0]
+    assert len(h["collar_base_m"]) == 3 and len(h["collar_face_m"]) == 2
+    assert h["collar_base_m"][0] == pytest.approx(pv["face_x_base_m"], abs=0.5)
+    assert cmd(c, "select_hole", {"hole_id": "NOPE"}).status_code == 404
+    assert cmd(c, "move_to_hole", {"hole_id": "NOPE"}).status_code == 404
+    activate(c, svc)
+    hid = pv["order"][2]
+    assert cmd(c, "select_hole", {"hole_id": hid}).json()["accepted"]
+    ack = cmd(c, "move_to_hole", {"hole_id": hid}).json()
+    assert ack["accepted"], ack
+    assert wait(lambda: svc.program.move is None, 30.0)
+    mv = svc.program.moves[-1]
+    assert mv.state == "done" and mv.collar_error is not None and mv.collar_error <= 0.02
+    assert c.get(f"{API}/status", headers=VW).json()["data"]["selected_hole"] == hid
+
+
+def test_round_start_pause_resume_abort(hmi_plan: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi_plan
+    r = cmd(c, "round_start").json()
+    assert not r["accepted"] and r["reason"]  # the rig is not active yet
+    activate(c, svc)
+    assert cmd(c, "round_start").json()["accepted"]
+
+    def rnd() -> dict[str, Any]:
+        return c.get(f"{API}/status", headers=VW).json()["data"]["round"]
+
+    assert wait(lambda: rnd()["counts"]["drilled"] >= 1, 60.0)
+    assert cmd(c, "move_to_hole", {"hole_id": rnd()["order"][-1]}).json()["accepted"] is False
+    assert cmd(c, "round_pause").json()["accepted"]
+    assert wait(lambda: rnd()["state"] == "paused")
+    n = rnd()["counts"]["drilled"]
+    time.sleep(1.0)
+    assert rnd()["counts"]["drilled"] == n and svc.program.move is None  # nothing goes on
+    assert cmd(c, "round_resume").json()["accepted"]
+    assert wait(lambda: rnd()["counts"]["drilled"] > n, 60.0)
+    assert cmd(c, "round_abort").json()["accepted"]
+    assert wait(lambda: rnd()["state"] == "aborted")
+    states = set(rnd()["holes"].values())
+    assert "drilled" in states and states <= {"planned", "positioning", "drilling", "drilled",
+                                               "skipped"}  # fmt: skip

@@ -176,10 +176,6 @@ class RigService:
 
     # ---- the round ------------------------------------------------------------------------------
     def _new_runner(self) -> None:
-        import jumboctl.plan as plan_pkg
-
-        if not hasattr(plan_pkg, "RoundRunner"):  # lands with the stepwise round (runner branch)
-            raise RuntimeError("jumboctl.plan.RoundRunner is not on this branch yet: use plan=None")
         from jumboctl.plan import RoundRunner, RoundSettings
 
         settings = RoundSettings(seed=self.cfg.seed, controller=self.cfg.controller or "fuzzy")
@@ -188,7 +184,9 @@ class RigService:
             memory=self.memory, operator="hmi", drill_in_rig_time=True,
             drill_time_scale=self.cfg.drill_time_scale,
         )  # fmt: skip
-        self.runner.prepare()
+        ok, why = self.runner.prepare()
+        if not ok:
+            raise RuntimeError(f"the round could not be prepared: {why}")
 
     # ---- thread -----------------------------------------------------------------------------
     def start(self) -> None:
@@ -401,7 +399,7 @@ class RigService:
             self._hole(a.hole_id)
             q = rn.targets_q(a.hole_id)
             if q is None:
-                why = rn.skip_reason(a.hole_id) if hasattr(rn, "skip_reason") else "unreachable"
+                why = rn.skipped_ik.get(a.hole_id, "no joint target")
                 return self._ack("move_to_hole", False, f"hole {a.hole_id}: {why}")
             self.selected_hole = a.hole_id
             ack = pg.move_joints(q, mode=a.mode)
@@ -423,13 +421,11 @@ class RigService:
                     rn = self.runner
                 ok, why = rn.start()
             elif name == "round_pause":
-                res = rn.pause(f"operator ({who.name})")
-                ok, why = res if isinstance(res, tuple) else (True, "")
+                ok, why = rn.pause(f"operator ({who.name})")
             elif name == "round_resume":
                 ok, why = rn.resume()
             else:
-                rn.abort(f"operator ({who.name})")
-                ok, why = True, ""
+                ok, why = rn.abort(f"operator ({who.name})")
             return self._ack(name, ok, why)
         if name == "inject_fault":
             self._actuator(a.actuator, allow_enc=True)
@@ -456,7 +452,7 @@ class RigService:
                 "collar_base_m": transform_points(T, h.collar).tolist(),
                 "toe_base_m": transform_points(T, h.toe).tolist(),
                 "reachable": q is not None,
-                "reason": "" if q is not None else rn.skip_reason(h.hole_id),
+                "reason": "" if q is not None else rn.skipped_ik.get(h.hole_id, ""),
             })  # fmt: skip
         prof = self.plan.profile
         contour = prof.outline(91) if prof is not None else np.zeros((0, 2))

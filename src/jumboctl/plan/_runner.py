@@ -61,9 +61,11 @@ class RoundRunner:
     plan, settings: as for `run_round` (an empty settings.round_id gets '<plan_id>-<unix s>');
     program, runtime, sim, memory: the rig (jumboctl.rig RigProgram, Runtime, SimulatedRig,
     StatusMemory), owned by the caller; operator: 'simulated' | 'hmi'; drill_in_rig_time: hold
-    each hole in 'drilling' for the model's duration of rig time. done (hole id -> hole record)
-    and order: a resumed round's drilled holes and drilling order; max_holes: end the round
-    'interrupted' after that many holes of this run; progress(k, n, t): after each hole record.
+    each hole in 'drilling' for the model's duration of rig time, times drill_time_scale (0..1:
+    a shorter wait for a demonstration; the records keep the model's times). done (hole id ->
+    hole record) and order: a resumed round's drilled holes and drilling order; max_holes: end
+    the round 'interrupted' after that many holes of this run; progress(k, n, t): after each
+    hole record.
     """
 
     def __init__(
@@ -81,7 +83,10 @@ class RoundRunner:
         order: list[str] | None = None,
         max_holes: int | None = None,
         progress: Progress | None = None,
+        drill_time_scale: float = 1.0,
     ) -> None:
+        if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
+            raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
         if operator not in OPERATORS:
             raise ParameterError("operator", operator, " | ".join(OPERATORS))
         if max_holes is not None and max_holes < 0:
@@ -98,6 +103,7 @@ class RoundRunner:
         self.memory = memory
         self.operator = operator
         self.drill_in_rig_time = bool(drill_in_rig_time)
+        self.drill_time_scale = float(drill_time_scale)
         self.max_holes = max_holes
         self.progress = progress
         self.cfg = program.cfg
@@ -587,7 +593,7 @@ class RoundRunner:
         if not self.drill_in_rig_time:
             self._drill_end()
             return True
-        self._t_end = self.rt.t + res.total
+        self._t_end = self.rt.t + res.total * self.drill_time_scale
         self._phase = "drilling"
         return self._ph_drilling()
 
