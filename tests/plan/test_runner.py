@@ -285,6 +285,21 @@ def test_drilling_in_rig_time_holds_the_boom_for_the_drilling_duration(rig: Rig)
     assert r.abort()[0]
 
 
+def test_drill_time_scale_shortens_the_wait_not_the_record(rig: Rig) -> None:
+    plan = two_holes()
+    r = rig.started(plan, drill_in_rig_time=True, drill_time_scale=0.1)
+    rig.until(r, lambda: r.current is not None and r.hole_state(r.current) == "drilling")
+    hid = r.current
+    assert hid is not None
+    t0 = rig.rt.t
+    rig.until(r, lambda: r.hole_state(hid) != "drilling", timeout=1000.0)
+    log = r.result().holes[0]
+    total = log.t_collar + log.t_drill + log.t_retract
+    assert total > 10.0  # the record keeps the model's times
+    assert rig.rt.t - t0 == pytest.approx(0.1 * total, abs=rig.pg.ts + 1e-9)
+    assert r.abort()[0]
+
+
 def test_pause_while_drilling_drills_the_hole_once_after_resume(rig: Rig) -> None:
     plan = two_holes()
     r = rig.started(plan, drill_in_rig_time=True)
