@@ -387,7 +387,9 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
 
 
 def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) -> None:
-    server = live_server(speed=5.0)
+    shot = os.environ.get("JUMBOCTL_SCREENSHOT")
+    # for the screenshot's round, drilling waits a tenth of the model's time (demonstration)
+    server = live_server(speed=5.0, drill_time_scale=0.1 if shot else 1.0)
     page, errors = open_page(browser, server.url)
     start_rig(server)
     plan = get(server.url, "plan")
@@ -416,7 +418,6 @@ def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) 
     )  # fmt: skip
     page.wait_for_selector(sel + '[data-reached="true"][data-selected="true"]', timeout=WAIT_MS)
     assert page.locator('#face-holes .hole[data-reached="true"]').count() == 1
-    shot = os.environ.get("JUMBOCTL_SCREENSHOT")
     if shot:
         save_round_screenshot(server, page, shot)
     assert not errors, errors
@@ -432,8 +433,9 @@ def save_round_screenshot(server: Any, page: Page, path: str) -> None:
     def several() -> bool:
         st = snapshot(server.url).get("round") or {}
         states = set((st.get("holes") or {}).values())
-        return "drilled" in states and bool(states & {"positioning", "drilling"})
+        n_drilled = sum(v == "drilled" for v in (st.get("holes") or {}).values())
+        return n_drilled >= 3 and bool(states & {"positioning", "drilling"})
 
-    wait_for(several, "a round with drilled and active holes", timeout=300.0, every=0.5)
-    time.sleep(0.5)  # one more status frame drawn
+    wait_for(several, "a round with drilled and active holes", timeout=300.0, every=0.2)
+    page.wait_for_selector('#face-holes .hole[data-state="drilled"]', timeout=WAIT_MS)
     page.screenshot(path=path)

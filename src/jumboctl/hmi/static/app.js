@@ -273,7 +273,12 @@ function refreshControls() {
   const st = S.status;
   for (const b of document.querySelectorAll(".btn.cmd")) {
     let dis = !op;
-    if (b.id === "btn-move-hole") dis = dis || !(st && st.selected_hole);
+    const rs = st && st.round ? st.round.state : null;
+    if (b.id === "btn-move-hole") dis = dis || !(st && st.selected_hole) || rs === "running";
+    if (b.id === "btn-round-start") dis = dis || rs === "running" || rs === "paused";
+    if (b.id === "btn-round-pause") dis = dis || rs !== "running";
+    if (b.id === "btn-round-resume") dis = dis || rs !== "paused";
+    if (b.id === "btn-round-abort") dis = dis || !(rs === "running" || rs === "paused");
     b.disabled = dis;
     b.title = op ? "" : "read-only: the operator role is needed";
   }
@@ -540,6 +545,7 @@ function setPlan(plan) {
   S.views.side = null;   // re-fit the boom views to the new plan
   S.views.top = null;
   buildProjectedHoles(plan);
+  buildTunnel(plan);
   if (S.status) render(S.status);
 }
 
@@ -622,22 +628,54 @@ function buildProjectedHoles(plan) {
   }
 }
 
-// Least-squares affine map base (y, z) -> face (y, z) from the plan's holes (both frames given);
-// used only to draw where the boom's feed line meets the face.
-function fitFaceMap(holes) {
-  if (holes.length < 3) return null;
+// The tunnel in the boom views: floor and roof (side), walls (top), from the contour mapped
+// into the base frame, drawn from the rig back to the face.
+function buildTunnel(plan) {
+  const prof = plan.profile_face_m || [];
+  const m = S.faceMap && S.faceMap.toBase;
+  for (const id of ["side-tunnel", "top-tunnel"]) $(id).setAttribute("d", "");
+  S.tunnel = null;
+  if (!m || prof.length < 3 || !num(plan.face_x_base_m)) return;
+  const pts = prof.map((p) => applyAffine(m, p));
+  const ys = pts.map((p) => p[0]), zs = pts.map((p) => p[1]);
+  S.tunnel = { y0: Math.min(...ys), y1: Math.max(...ys), z0: Math.min(...zs), z1: Math.max(...zs), fx: plan.face_x_base_m };
+}
+
+function drawTunnel(key, b) {
+  const t = S.tunnel;
+  if (!t) return;
+  const [lo, hi] = key === "side" ? [t.z0, t.z1] : [t.y0, t.y1];
+  const x0 = b.x0.toFixed(3), fx = t.fx.toFixed(3);
+  setAttr($(key + "-tunnel"), "d", `M ${x0} ${(-lo).toFixed(3)} H ${fx} M ${x0} ${(-hi).toFixed(3)} H ${fx}`);
+}
+
+// Least-squares affine map between two planar point sets (2 x 3 coefficients; null when the
+// points are degenerate). The plan gives every hole in both frames, so base (y, z) <-> face
+// (y, z) follows; used only for drawing (the boom's aim on the face, the tunnel in the views).
+function fitAffine(src, dst) {
+  if (src.length < 3) return null;
   const A = [[0, 0, 0], [0, 0, 0], [0, 0, 0]];
   const bY = [0, 0, 0], bZ = [0, 0, 0];
-  for (const h of holes) {
-    const r = [h.collar_base_m[1], h.collar_base_m[2], 1];
+  for (let n = 0; n < src.length; n++) {
+    const r = [src[n][0], src[n][1], 1];
     for (let i = 0; i < 3; i++) {
       for (let k = 0; k < 3; k++) A[i][k] += r[i] * r[k];
-      bY[i] += r[i] * h.collar_face_m[0];
-      bZ[i] += r[i] * h.collar_face_m[1];
+      bY[i] += r[i] * dst[n][0];
+      bZ[i] += r[i] * dst[n][1];
     }
   }
   const cy = solve3(A, bY), cz = solve3(A, bZ);
   return cy && cz ? { cy, cz } : null;
+}
+
+function applyAffine(m, p) {
+  return [m.cy[0] * p[0] + m.cy[1] * p[1] + m.cy[2], m.cz[0] * p[0] + m.cz[1] * p[1] + m.cz[2]];
+}
+
+function fitFaceMap(holes) {
+  const base = holes.map((h) => [h.collar_base_m[1], h.collar_base_m[2]]);
+  const face = holes.map((h) => h.collar_face_m);
+  return { toFace: fitAffine(base, face), toBase: fitAffine(face, base) };
 }
 
 function solve3(A, b) {
@@ -662,6 +700,10 @@ function fitView(key, svg, pts, faceX, holeAxis) {
   all.push([0, 0]);
   if (num(faceX)) all.push([faceX, 0]);
   if (S.plan) for (const h of S.plan.holes || []) all.push([h.collar_base_m[0], h.collar_base_m[holeAxis]]);
+  if (S.tunnel) {
+    const [lo, hi] = holeAxis === 2 ? [S.tunnel.z0, S.tunnel.z1] : [S.tunnel.y0, S.tunnel.y1];
+    all.push([S.tunnel.fx, lo], [S.tunnel.fx, hi]);
+  }
   const cur = S.views[key];
   const need = bounds(all, 0.6);
   if (!need) return cur;
@@ -684,6 +726,7 @@ function renderBoom(boom) {
     const tip = pts[pts.length - 1];
     if (tip) { setAttr($(key + "-tip"), "cx", tip[0].toFixed(4)); setAttr($(key + "-tip"), "cy", (-tip[1]).toFixed(4)); }
     if (b) {
+      drawTunnel(key, b);
       const face = $(key + "-face");
       if (num(faceX)) {
         face.setAttribute("x1", faceX); face.setAttribute("x2", faceX);
@@ -708,8 +751,7 @@ function aimOnFace(boom) {
   if (!c || !dv) return null;
   let p = c;
   if (num(fx) && dv[0] > 0.1) { const t = (fx - c[0]) / dv[0]; p = [c[0] + t * dv[0], c[1] + t * dv[1], c[2] + t * dv[2]]; }
-  const { cy, cz } = S.faceMap;
-  return [cy[0] * p[1] + cy[1] * p[2] + cy[2], cz[0] * p[1] + cz[1] * p[2] + cz[2]];
+  return S.faceMap.toFace ? applyAffine(S.faceMap.toFace, [p[1], p[2]]) : null;
 }
 
 function renderHoles(d) {
