@@ -150,6 +150,15 @@ def hold(page: Page, selector: str) -> None:
     page.mouse.down()
 
 
+def estop_on_top(page: Page) -> bool:
+    """The e-stop is the element a finger at its centre meets (nothing covers it)."""
+    return page.evaluate(
+        """() => { const e = document.getElementById('estop'), r = e.getBoundingClientRect();
+             return r.width >= 100 && document.elementFromPoint(r.x + r.width / 2,
+                                                                 r.y + r.height / 2) === e; }"""
+    )
+
+
 def jog_button(name: str, sign: int) -> str:
     return f'#joints .joint[data-name="{name}"] .jog[data-dir="{sign}"]'
 
@@ -183,6 +192,7 @@ def test_page_loads_and_the_boom_view_moves_when_a_joint_is_jogged(
     server = live_server(speed=5.0, plan=None)
     page, errors = open_page(browser, server.url)
     assert page.get_attribute("#role", "data-role") == "operator"
+    assert estop_on_top(page)
     # start-up from the page itself: release, reset, manual, enable, pump
     page.locator("#btn-estop-release").click()
     page.wait_for_selector('#panel-estop[data-level="normal"]', state="attached", timeout=WAIT_MS)
@@ -305,6 +315,10 @@ def test_a_viewer_cannot_command(live_server: Any, browser: Browser) -> None:
     assert page.locator(".btn.cmd:disabled").count() == n_cmd
     assert page.locator(".jog").count() == page.locator(".jog:disabled").count() >= 8
     assert page.locator("#estop").is_enabled()
+    page.locator("#login-btn").click()  # the token dialog is open: the e-stop is still on top
+    page.wait_for_selector("#login[open]", timeout=WAIT_MS)
+    assert estop_on_top(page)
+    page.locator("#login-cancel").click()
     before = program_status(server)
     refs = [j["ref_m"] for j in before["joints"]]
     # a forced click (the control re-enabled by hand, then clicked) reaches the server: refused

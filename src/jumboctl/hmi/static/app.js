@@ -50,7 +50,7 @@ function openLogin(msg) {
   $("login-msg").textContent = msg || "Enter your token (kept in this tab only).";
   $("login-token").value = "";
   const d = $("login");
-  if (!d.open) d.showModal();
+  if (!d.open) d.show();   // not modal: nothing may cover the e-stop (a modal's top layer would)
   $("login-token").focus();
 }
 
