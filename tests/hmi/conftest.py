@@ -95,6 +95,8 @@ def service(tmp_path: Path) -> Iterator[Callable[..., RigService]]:
 
     def make(**kw: Any) -> RigService:
         kw.setdefault("db", str(tmp_path / "hmi.db"))
+        sys.setswitchinterval(0.001)
+        kw.setdefault("rt_priority", 20 if os.geteuid() == 0 else 0)
         s = RigService(HMIConfig(**kw))
         made.append(s)
         return s

@@ -47,7 +47,10 @@ def cmd(c: TestClient, name: str, body: dict[str, Any] | None = None, h: Any = O
 def activate(c: TestClient, svc: RigService, manual: bool = False) -> None:
     assert cmd(c, "reset").json()["accepted"]
     assert cmd(c, "pump_start").json()["accepted"]
-    assert wait(lambda: svc.program.state == "active")
+    assert wait(lambda: svc.program.state == "active"), (
+        svc.program.state_reason,
+        svc.diagnostics(),
+    )
     if manual:
         assert cmd(c, "operation", {"mode": "manual"}).json()["accepted"]
 
@@ -309,7 +312,8 @@ def test_round_start_pause_resume_abort(hmi_plan: tuple[TestClient, RigService])
     n = rnd()["counts"]["drilled"]
     time.sleep(1.0)
     assert rnd()["counts"]["drilled"] == n and svc.program.move is None  # nothing goes on
-    assert cmd(c, "round_resume").json()["accepted"]
+    r = cmd(c, "round_resume").json()
+    assert r["accepted"], (r, svc.program.state_reason, svc.diagnostics())
     assert wait(lambda: rnd()["counts"]["drilled"] > n, 60.0)
     assert cmd(c, "round_abort").json()["accepted"]
     assert wait(lambda: rnd()["state"] == "aborted")

@@ -31,7 +31,10 @@ def run(svc: RigService, name: str, args: Any = None) -> dict[str, Any]:
 def activate(svc: RigService) -> None:
     assert run(svc, "reset")["accepted"]
     assert run(svc, "pump_start")["accepted"]
-    assert wait(lambda: svc.program.state == "active")
+    assert wait(lambda: svc.program.state == "active"), (
+        svc.program.state_reason,
+        svc.diagnostics(),
+    )
 
 
 def test_config_limits_name_the_key() -> None:
@@ -81,7 +84,7 @@ def test_an_error_on_the_rig_thread_leaves_a_safe_state(
 
 
 def test_the_rig_over_the_virtual_canopen_bus(service: Callable[..., RigService]) -> None:
-    svc = service(speed=1.0, plan=None, bus="virtual")
+    svc = service(speed=0.5, plan=None, bus="virtual")  # headroom: the bus path is Python
     svc.start()
     activate(svc)
     assert run(svc, "operation", Operation(mode="manual"))["accepted"]
