@@ -279,12 +279,13 @@ function refreshControls() {
     if (b.id === "btn-round-pause") dis = dis || rs !== "running";
     if (b.id === "btn-round-resume") dis = dis || rs !== "paused";
     if (b.id === "btn-round-abort") dis = dis || !(rs === "running" || rs === "paused");
-    b.disabled = dis;
-    b.title = op ? "" : "read-only: the operator role is needed";
+    if (b.disabled !== dis) b.disabled = dis;
+    const title = op ? "" : "read-only: the operator role is needed";
+    if (b.title !== title) b.title = title;
   }
   const jogOk = op && S.wsReady;
-  for (const b of document.querySelectorAll(".jog")) b.disabled = !jogOk;
-  for (const b of document.querySelectorAll(".seg-btn")) b.disabled = !op;
+  for (const b of document.querySelectorAll(".jog")) if (b.disabled === jogOk) b.disabled = !jogOk;
+  for (const b of document.querySelectorAll(".seg-btn")) if (b.disabled === op) b.disabled = !op;
   $("face-view").classList.toggle("readonly", !op);
   $("estop").disabled = false;   // the stop function is available at every station
 }
