@@ -4,6 +4,10 @@ chromium package (/usr/bin/chromium, installed by apt; never a browser download)
 Every wait is on a state (a DOM attribute, the rig program's state) with a generous limit; no test
 measures a duration. With JUMBOCTL_SCREENSHOT=<path> the hole test also saves the page at 1280x800
 mid-round (docs/img/hmi.png is made that way).
+
+Setup only (`start_rig`, `command_when_active`) repeats a start that a scan overrun undid: on the
+shared 2-core machine the runtime's watchdog (60 ms of wall lateness) can trip while chromium
+starts, which puts the rig in safe stop. The behaviour under test is never retried.
 """
 
 from __future__ import annotations
@@ -98,7 +102,7 @@ def start_rig(server: Any, token: str | None = None, operation: str = "auto") ->
     """E-stop released, reset, enabled, pump started: wait until the program is ACTIVE.
 
     Setup only: a start that a scan overrun undoes (the runtime's watchdog trips when the shared
-    machine stalls the rig thread; see the module docstring) is repeated, up to 3 times."""
+    machine stalls the rig thread; module docstring) is repeated, up to 3 times."""
     for _ in range(3):
         if server.service.call(lambda s: s.program.state) == "active":
             return
