@@ -145,7 +145,10 @@ class RigService:
             )
         self.runtime.speed = cfg.speed
         self.runtime.overrun_limit = rcfg.timing.watchdog_factor * rcfg.timing.supervision_period
-        self.runtime.tick()  # first input image: the measured joints are known
+        # warm-up, unpaced: the first input image (the measured joints are known) and every
+        # compiled kernel of a tick loaded, so that the paced ticks start on time
+        for _ in range(5):
+            self.runtime.tick()
         self.runtime.realtime = True
         self.plan = _load_plan(cfg.plan)
         self.runner: Any = None
@@ -324,7 +327,8 @@ class RigService:
             ack = self._dispatch(name, args, who, client)
         finally:
             pg.command_source = old
-        return {"command": ack.command, "accepted": ack.accepted, "reason": ack.reason,
+        # the answer names the command sent (the program's own name may differ: 'move')
+        return {"command": name, "accepted": ack.accepted, "reason": ack.reason,
                 "move_id": ack.move_id}  # fmt: skip
 
     def _ack(self, command: str, ok: bool, reason: str = "") -> Any:

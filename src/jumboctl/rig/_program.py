@@ -955,6 +955,8 @@ class RigProgram:
             },
             "joints": joints,
             "move": None if self.move is None else self.move.summary(),
+            # the newest move, running or ended (an HMI shows its result after it ends)
+            "last_move": self.moves[-1].summary() if self.moves else None,
         }
         if not brief:
             out["alarms"] = [
