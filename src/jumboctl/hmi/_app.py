@@ -39,6 +39,11 @@ from jumboctl.hmi._service import CommandError, RigService
 
 API = 1
 PREFIX = f"/api/v{API}"
+#: the page loads nothing but its own files and talks only to its own server
+_CSP = (
+    "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+    "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'"
+)
 
 
 class AckOut(BaseModel):
@@ -132,6 +137,8 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         resp.headers.setdefault("X-Frame-Options", "DENY")
         resp.headers.setdefault("Referrer-Policy", "no-referrer")
         resp.headers.setdefault("Cache-Control", "no-store")
+        if not request.url.path.startswith("/api/docs"):  # Swagger UI loads its own assets
+            resp.headers.setdefault("Content-Security-Policy", _CSP)
         return resp
 
     @app.exception_handler(RequestValidationError)
