@@ -28,20 +28,32 @@ All bounds are searched in log10 (every fitted value is positive). Fixed: the pa
 K1, K2, K3, its FIS (Table 2), the sample time, Kf = 1/x_ref, the 10 kN impact.
 
 Objective (evaluate()): per band, with d = |metric - target| / tol,
-10 max(0, d - 0.6)^2 + 0.05 d^2 (almost free inside 60 % of the band, a gentle pull to the
-paper's figure) + FAIL_PENALTY = 5 if d > 1; per violated ordering 10 (1 + (a - b) / scale)^2;
-an undetermined settling time uses a surrogate (window + 2 s per band of final deviation), any
-other undetermined metric costs NAN_PENALTY; a soft term prefers a PID overshoot at least 0.5 %
-above the fuzzy PID's (ORDER_MARGIN; the check itself is only fuzzy < PID); and a run whose
-normalised output ripples by more than RIPPLE_MAX about its 21-ms moving average (a chattering
-gain correction) costs w (ripple / RIPPLE_MAX - 1)^2 (w = --ripple-weight, default 1: a
-preference, not a band).
+10 max(0, d - inner)^2 + 0.05 d^2 (almost free inside the fraction inner of the band,
+--inner, default 0.6; a gentle pull to the paper's figure) + FAIL_PENALTY = 5 if d > 1; per
+violated ordering 10 (1 + (a - b) / scale)^2; an undetermined settling time uses a surrogate
+(window + 2 s per band of final deviation), any other undetermined metric costs NAN_PENALTY;
+a soft term prefers a PID overshoot at least 0.5 % above the fuzzy PID's (ORDER_MARGIN; the
+check itself is only fuzzy < PID); and a run whose normalised output ripples by more than
+RIPPLE_MAX about its 21-ms moving average (a chattering gain correction) costs
+w (ripple / RIPPLE_MAX - 1)^2 (w = --ripple-weight, default 1: a preference, not a band).
 
 Usage (re-runnable; seeded; one process; keep each run under ~15 min):
     nice -n 10 .venv/bin/python scripts/calibrate_paper.py --scenario paper_linear \
         --seed 7 --maxiter 60 --popsize 8 --time-limit 600 --polish 3000
 Options: --dry-run (fit and print, write nothing), --start-from-file (DE population includes
-the values now in the files), --write-from best.json (write a checkpoint), --checkpoint PATH.
+the values now in the files), --write-from best.json (write a checkpoint), --checkpoint PATH,
+--box B (search within the file values x/÷ B), --inner F (see Objective).
+
+What found the `paper_linear` point that holds every band (issue 15): a staged search. The PID
+alone was fitted first (its bands depend on Kp0, Ki0, Kd0 and the plant only), restricted to a
+small leakage pole (a <= 0.25 1/s: after the fuzzy PID's fast rise the leak leaves an offset of
+about a / (a + Kv Kf Kp) for the slow integral to remove, which sets the fuzzy settling time)
+and omega_h 15-60 rad/s (slow enough for the controller to shape the impact peak). Scaling the
+velocity gain by l and Kp0, Ki0, Kd0 by 1/l leaves the PID's response unchanged but changes the
+authority of the fuzzy corrections K1, K2, K3 (fixed, additive); (l, signal_scale) were then
+fitted to the fuzzy bands, the result polished (Nelder-Mead, --inner 0.4) and used as the start
+of a --box 3 differential evolution on every fitted value. The starting values and commands are
+in the scenario's [calibration] history.
 Writes the fitted values into the scenario file (and joints/paper.toml for `paper`), lines
 marked [fit], and a [calibration] table recording what was fitted, how and by which command.
 """
@@ -123,6 +135,7 @@ SPECS: dict[str, list[Param]] = {"paper": NONLINEAR, "paper_linear": LINEAR}
 
 RIPPLE_MAX = 0.003  # normalised output: the largest ripple before the objective penalises it
 RIPPLE_WEIGHT = 1.0
+INNER = 0.6  # fraction of a band that is almost free (the objective pulls harder outside it)
 ORDER_MARGIN = {"overshoot_pct": 0.5}  # %: the gap the objective prefers (the check is a < b)
 ORDER_SCALE = {
     "rise_time": 0.1,
@@ -163,6 +176,7 @@ class Problem:
         self.name = name
         self.params = list(SPECS[name])
         self.ripple_weight = RIPPLE_WEIGHT
+        self.inner = INNER
         self.path = scenario_file(name)
         self.base = load_scenario(self.path)
 
@@ -199,7 +213,9 @@ class Problem:
                 continue
             d = abs(v - c.target) / max(c.tol, 1e-12)
             cost += (
-                10.0 * max(0.0, d - 0.6) ** 2 + 0.05 * d * d + (FAIL_PENALTY if d > 1.0 else 0.0)
+                10.0 * max(0.0, d - self.inner) ** 2
+                + 0.05 * d * d
+                + (FAIL_PENALTY if d > 1.0 else 0.0)
             )
         for o in sc.orderings:
             a, b = value(o.smaller, o.metric), value(o.larger, o.metric)
@@ -438,6 +454,13 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument("--ripple-weight", type=float, default=RIPPLE_WEIGHT)
     ap.add_argument(
+        "--inner",
+        type=float,
+        default=INNER,
+        help="fraction of each band that is almost free in the objective (smaller: pull harder "
+        "to the paper's figure)",
+    )
+    ap.add_argument(
         "--box",
         type=float,
         default=0.0,
@@ -457,6 +480,12 @@ def main(argv: list[str] | None = None) -> None:
         default="",
         help="with --write-from: the command (and its evaluations) that produced the checkpoint",
     )
+    ap.add_argument(
+        "--fit-evaluations",
+        type=int,
+        default=0,
+        help="with --write-from: the objective evaluations that produced the checkpoint",
+    )
     args = ap.parse_args(argv)
     if args.warm_start_from_linear:
         if args.scenario != "paper":
@@ -467,6 +496,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     problem = Problem(args.scenario)
     problem.ripple_weight = args.ripple_weight
+    if not 0.0 <= args.inner <= 1.0:
+        ap.error(f"--inner {args.inner}: must be in [0, 1]")
+    problem.inner = args.inner
     for spec in args.bound:
         name, _, rng = spec.partition("=")
         lo_s, _, hi_s = rng.partition(":")
@@ -489,6 +521,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.write_from is not None:
         values = json.loads(read_text_capped(args.write_from))
         method.append(f"values from checkpoint {args.write_from.name} of: {args.fit_command}")
+        nfev += max(0, args.fit_evaluations)
     else:
         current = problem.current_values()
         if args.warm_start_from_linear:
@@ -554,7 +587,8 @@ def main(argv: list[str] | None = None) -> None:
         "seed": args.seed,
         "evaluations": nfev,
         "objective": (
-            "the scenario's own bands and orderings: per band 10*max(0, d - 0.6)^2 + 0.05*d^2 "
+            f"the scenario's own bands and orderings: per band 10*max(0, d - {args.inner:g})^2 "
+            "+ 0.05*d^2 "
             "+ 5 if d > 1 "
             "with d = |m - target|/tol; per violated ordering 10*(1 + (a - b)/scale)^2; soft "
             "overshoot gap (1 - (b - a)/0.5 %)^2; ripple penalty w*(ripple/0.003 - 1)^2 "
@@ -563,6 +597,7 @@ def main(argv: list[str] | None = None) -> None:
         ),
         "objective_value": round(float(cost), 5),
         "ripple_weight": args.ripple_weight,
+        "inner": args.inner,
         "fitted": [p.name for p in params]
         + (["controller.feedback_gain = 1/x_ref"] if "setpoint.amplitude" in values else [])
         + (["controller.pid.u_min/u_max = -/+1/Ka"] if "joint.amplifier.gain" in values else []),

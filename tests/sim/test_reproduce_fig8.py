@@ -18,8 +18,10 @@ from jumboctl.sim.reproduce import (
     sensitivity,
 )
 
-# the paper scenarios whose [calibration] reached every band (see the report's summary table)
+# the paper scenarios whose [calibration] reached every band (see the report's summary table);
+# the others are reported band by band (test_partial_scenario_reports_which_bands_hold)
 CALIBRATED = ("paper_linear",)
+PARTIAL = ("paper",)
 
 
 @pytest.fixture(scope="module")
@@ -45,17 +47,35 @@ def test_paper_scenarios_carry_the_issue_15_bands(outcomes, name: str) -> None:
     _check_bands_are_issue_15s(outcomes[name])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 15 not fully resolved: paper_linear misses the PID rise band (0.83 s < 0.85 s) "
-    "and paper misses five bands; strict, so this turns into a failure once every band holds",
-)
 @pytest.mark.parametrize("name", CALIBRATED)
 def test_every_band_holds_on_the_calibrated_scenario(outcomes, name: str) -> None:
     o = outcomes[name]
     _check_bands_are_issue_15s(o)
     failed = [c["text"] for c in o.checks if not c["passed"]]
     assert not failed, failed
+    assert o.passed and ReproduceOutcome({name: o}).passed  # `jumboctl reproduce` exits 0
+
+
+@pytest.mark.parametrize("name", PARTIAL)
+def test_partial_scenario_reports_which_bands_hold(outcomes, name: str) -> None:
+    # the nonlinear `paper` scenario does not hold every band; the report and the exit rule say
+    # so, band by band (when it does hold them all, move it to CALIBRATED)
+    o = outcomes[name]
+    failed = [c for c in o.checks if not c["passed"]]
+    assert failed, f"{name} now holds every band: move it to CALIBRATED"
+    assert not o.passed
+    assert o.bands_held == f"{len(o.checks) - len(failed)} of {len(o.checks)} checks hold"
+    text = render_report(ReproduceOutcome(dict(outcomes)))
+    summary = text.split("## Which bands hold, per scenario")[1].split("**Correction")[0]
+    rows = [line for line in summary.splitlines() if line.startswith("| ") and "±" in line]
+    col = 1 + list(outcomes).index(name)
+    cells = [line.split(" | ")[col] for line in rows]
+    bands = [c for c in o.checks if c["kind"] == "band"]
+    assert len(cells) == len(bands)
+    for cell, c in zip(cells, bands, strict=True):
+        assert ("**FAIL**" in cell) == (not c["passed"]), (cell, c["text"])
+    # one passing paper scenario is enough for the exit status
+    assert ReproduceOutcome(dict(outcomes)).passed == any(outcomes[n].passed for n in CALIBRATED)
 
 
 @pytest.mark.parametrize("name", CALIBRATED)
@@ -65,11 +85,14 @@ def test_kp_is_raised_during_the_rise(outcomes, name: str) -> None:
     res = o.results["fuzzy"]
     kp0 = float(o.scenario.controller.pid["kp"])
     xn = res.normalised("x")
-    t90 = res.t[(xn >= 0.9).argmax()]
-    rise = (res.t > 0.02) & (res.t <= t90)
+    lo, hi = o.scenario.metrics.rise_limits  # the window of the rise time (10 % -> 90 %)
+    t10, t90 = res.t[(xn >= lo).argmax()], res.t[(xn >= hi).argmax()]
+    rise = (res.t >= t10) & (res.t <= t90)
     assert rise.sum() > 50
-    assert res.kp[rise].mean() > 1.2 * kp0
+    assert res.kp[rise].mean() > 1.5 * kp0
     assert (res.kp[rise] > kp0).mean() > 0.6  # above Kp0 for most of the rise
+    start = (res.t > 0.0) & (res.t <= t90)  # from the step: E large, EC small, Kp lowered first
+    assert res.kp[start].mean() > 1.2 * kp0
     # the conventional PID keeps Kp0 throughout
     assert (o.results["pid"].kp == kp0).all()
     m = mechanism(o)
@@ -113,7 +136,8 @@ def test_sensitivity_table_covers_every_fitted_value(outcomes) -> None:
     assert {r["change"] for r in rows} == {-0.05, 0.05}
     for r in rows:
         assert set(r["metrics"]) == {"fuzzy", "pid"}
-        assert r["band_shift"] is not None and r["band_shift"] >= 0.0
+        # None: a metric undetermined after the change (e.g. no recovery), which fails a band
+        assert (r["band_shift"] is None and r["failed"]) or r["band_shift"] >= 0.0
     # a change of Kp0 must move the PID's rise time (the table is computed, not copied)
     kp = [r for r in rows if r["parameter"] == "controller.pid.kp"]
     base = o.metrics["pid"]["rise_time"]
@@ -178,6 +202,7 @@ def test_scenario_file_records_its_calibration(name: str, monkeypatch) -> None: 
     assert cal["command"].startswith("scripts/calibrate_paper.py --scenario " + name)
     problem = cp.Problem(name)
     problem.ripple_weight = cal.get("ripple_weight", cp.RIPPLE_WEIGHT)
+    problem.inner = cal.get("inner", cp.INNER)
     assert fitted_names(problem.base) == [p.name for p in problem.params]
     cost, _ = problem.evaluate(problem.current_values())
     assert cost == pytest.approx(cal["objective_value"], abs=2e-4)
