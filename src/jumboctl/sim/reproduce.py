@@ -289,7 +289,8 @@ def _fuzzy_inputs(res: SimResult, sc: Scenario) -> tuple[np.ndarray, np.ndarray]
 def mechanism(o: ScenarioOutcome) -> dict[str, Any] | None:
     """Gains of the fuzzy PID during the rise, at rest and after the impact; counterfactuals.
 
-    rise = from the step to the first 90 % crossing (metrics.rise_limits[1]); rest = the last
+    rise = from the step to the first 90 % crossing (metrics.rise_limits[1]); rise window = from
+    the first 10 % to the first 90 % crossing (the rise time's own window); rest = the last
     0.5 s before the impact; impact = from the impact to the recovery (or 1 s). Counterfactual
     rise times: the fuzzy PID with only dKp active (K2 = K3 = 0) and with dKp off (K1 = 0).
     None without a fuzzy run.
@@ -310,6 +311,10 @@ def mechanism(o: ScenarioOutcome) -> dict[str, Any] | None:
     after = np.nonzero((t >= t0) & (xn >= hi))[0]
     t90 = float(t[after[0]]) if len(after) else math.nan
     rise = (t >= t0) & (t <= t90)
+    lo = sc.metrics.rise_limits[0]
+    up = np.nonzero((t >= t0) & (xn >= lo))[0]
+    t10 = float(t[up[0]]) if len(up) else math.nan
+    rise_win = (t >= t10) & (t <= t90)  # the window of the rise time (10 % -> 90 %)
     rest = (t >= t_d - 0.5) & (t < t_d)
     rec = o.metrics["fuzzy"].get("disturbance_settling_time", math.nan)
     imp = (t >= t_d) & (t < t_d + (rec if math.isfinite(rec) else 1.0))
@@ -329,6 +334,10 @@ def mechanism(o: ScenarioOutcome) -> dict[str, Any] | None:
         "kp_rise_mean": stat(res.kp, rise, np.mean),
         "kp_rise_max": stat(res.kp, rise, np.max),
         "kp_rise_above_kp0_fraction": stat(res.kp > kp0, rise, np.mean),
+        "t10_s": t10,
+        "kp_rise_window_mean": stat(res.kp, rise_win, np.mean),
+        "kp_rise_window_above_kp0_fraction": stat(res.kp > kp0, rise_win, np.mean),
+        "kp_step": float(res.kp[np.nonzero(t >= t0)[0][0]]) if np.any(t >= t0) else math.nan,
         "kp_rest": stat(res.kp, rest, np.mean),
         "kp_impact_max": stat(res.kp, imp, np.max),
         "kp_impact_mean": stat(res.kp, imp, np.mean),
@@ -741,7 +750,12 @@ CORRECTION = (
     "correction clipped Kp at its floor), it searched the gains on linear scales, it found "
     "signal_scale near 20 (the region lies near 60-100 and above), it kept the PID rise out "
     "of its objective (later only as 1.0 +/- 0.5 s), and it did not try a plant with a "
-    "leakage pole in place of the integrator."
+    "leakage pole in place of the integrator. The calibration before the one that holds every "
+    "band (10 of 11, PID rise 0.83 s) then searched only x/÷ 2 boxes around signal_scale 19, "
+    "Kp0 32 and a = 0.13 1/s; the point holding every band lies outside them (see the "
+    "calibration history of `paper_linear`) and was found by fitting the PID's bands alone "
+    "first, then the fuzzy PID's authority (the velocity gain scaled against the base gains, "
+    "which leaves the PID unchanged) and signal_scale, then all values together."
 )
 
 
@@ -792,7 +806,13 @@ def _mechanism_lines(name: str, o: ScenarioOutcome) -> list[str]:
         f"averages {f(mean)} ({f(mean / kp0 if mean is not None else None)} × Kp0 = {kp0:.3g}) "
         f"and peaks at {f(peak)} ({f(peak / kp0 if peak is not None else None)} × Kp0): EC falls "
         f"to {f(m['ec_rise_min'])} while E is at most {f(m['e_rise_max'])}, and Kp is above Kp0 "
-        f"for {f(pct(m['kp_rise_above_kp0_fraction']))} % of the rise. At rest Kp is {f(rest)}; "
+        f"for {f(pct(m['kp_rise_above_kp0_fraction']))} % of that time (at the step itself, with E "
+        f"large and EC near 0, Table 2 lowers Kp to {f(m.get('kp_step'))}). Over the rise time's "
+        f"own window (10 % to 90 %, t = {f(m.get('t10_s'))} to {f(m['t90_s'])} s) Kp averages "
+        f"{f(m.get('kp_rise_window_mean'))} "
+        f"({f(m['kp_rise_window_mean'] / kp0 if m.get('kp_rise_window_mean') else None)} × "
+        f"Kp0) and is above Kp0 for {f(pct(m.get('kp_rise_window_above_kp0_fraction')))} % of "
+        f"it. At rest Kp is {f(rest)}; "
         f"after the impact it peaks at "
         f"{f(m['kp_impact_max'])} (mean {f(m['kp_impact_mean'])} until the recovery). Ki moves "
         f"by at most {f(pct(m['ki_max_rel_change']))} % "
@@ -870,10 +890,12 @@ def _sensitivity_lines(name: str, o: ScenarioOutcome) -> list[str]:
         shifts.append((math.inf if shift is None else shift, f"{r['parameter']} {sign}"))
         newly = {t.split(" = ")[0] for t in r["failed"]} - base_failed
         broken += bool(newly)
-        line += f" {_fmt(shift)} | {len(r['failed'])} |"
+        shown = "undetermined" if shift is None else _fmt(shift)
+        line += f" {shown} | {len(r['failed'])} |"
         lines.append(line)
     worst = sorted(shifts, reverse=True)[:3]
     n = len(rows)
+    undetermined = [lab for v, lab in shifts if not math.isfinite(v)]
     pre = (
         f"The calibrated point itself fails {len(base_failed)} check(s); counted below are "
         "changes that break another. "
@@ -884,15 +906,27 @@ def _sensitivity_lines(name: str, o: ScenarioOutcome) -> list[str]:
         verdict = pre + "The result holds only at one point: every ±5 % change breaks a band."
     elif broken > 0:
         verdict = pre + (
-            f"The region is narrow: {broken} of {n} single ±5 % changes break at least one band."
+            f"The region is narrow: {broken} of {n} single ±5 % changes break at least one band"
+            + (
+                f" (it is not a single point: the other {n - broken} keep every band)."
+                if not base_failed
+                else f" (the other {n - broken} break no further band)."
+            )
         )
     else:
         verdict = pre + f"No single ±5 % change breaks a band ({n} tried)."
+    if undetermined:
+        verdict += (
+            f" After {', '.join(undetermined)} a metric cannot be determined at all (the run no "
+            "longer settles into a band it must reach: undetermined band shift)."
+        )
     lines += [
         "",
         verdict
         + " Largest band shifts: "
-        + ", ".join(f"{lab} ({_fmt(v)})" for v, lab in worst)
+        + ", ".join(
+            f"{lab} ({'undetermined' if not math.isfinite(v) else _fmt(v)})" for v, lab in worst
+        )
         + ".",
         "",
     ]
