@@ -21,6 +21,16 @@ VIEW_TOKEN = "viewer-token-0123456789ab"
 TOKENS = {"cab": ("operator", OP_TOKEN), "office": ("viewer", VIEW_TOKEN)}
 
 
+def wait(pred: Callable[[], bool], timeout: float = 20.0) -> bool:
+    """Poll pred() every 20 ms until it holds or ``timeout`` s of wall time pass."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return pred()
+
+
 @dataclass
 class Server:
     """A live HMI on loopback: url, the service (rig thread) and the uvicorn server."""

@@ -15,7 +15,7 @@ from starlette.websockets import WebSocketDisconnect
 from jumboctl.hmi import COMMANDS, RigService, TokenStore, create_app
 from jumboctl.rig import _motion as mo
 
-from .conftest import OP_TOKEN, TOKENS, VIEW_TOKEN
+from .conftest import OP_TOKEN, TOKENS, VIEW_TOKEN, wait
 
 OP = {"Authorization": f"Bearer {OP_TOKEN}"}
 VW = {"Authorization": f"Bearer {VIEW_TOKEN}"}
@@ -29,15 +29,6 @@ def hmi(service: Callable[..., RigService]) -> Iterator[tuple[TestClient, RigSer
     svc.start()
     with TestClient(app) as client:
         yield client, svc
-
-
-def wait(pred: Callable[[], bool], timeout: float = 15.0) -> bool:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return pred()
 
 
 def cmd(c: TestClient, name: str, body: dict[str, Any] | None = None, h: Any = OP) -> Any:

@@ -222,9 +222,7 @@ def test_page_loads_and_the_boom_view_moves_when_a_joint_is_jogged(
     assert before_side and len(before_side.split()) >= 3
 
     hold(page, jog_button("extension", 1))
-    wait_for(
-        lambda: joint(program_status(server), "extension")["x_m"] > x0 + 0.03, "extension out"
-    )
+    wait_for(lambda: joint(program_status(server), "extension")["x_m"] > x0 + 0.03, "extension out")
     page.wait_for_function(
         "before => document.getElementById('boom-side').getAttribute('points') !== before",
         arg=before_side, timeout=WAIT_MS,
@@ -274,7 +272,7 @@ def test_the_estop_stops_motion(live_server: Any, browser: Browser) -> None:
     start_rig(server)
     # a long move: every joint to the middle of its range
     q = server.service.call(
-        lambda s: (0.5 * (s.program.layout.boom.params.lo + s.program.layout.boom.params.hi))
+        lambda s: 0.5 * (s.program.layout.boom.params.lo + s.program.layout.boom.params.hi)
     ).tolist()
     ack = command_when_active(server, "move_joints", {"q": q, "mode": "sync", "travel_m": None})
     assert ack["accepted"], ack

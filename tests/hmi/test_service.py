@@ -12,16 +12,9 @@ from jumboctl.errors import ParameterError
 from jumboctl.hmi import HMIConfig, Identity, RigService, Role
 from jumboctl.hmi._commands import Empty, Jog, Operation
 
+from .conftest import wait
+
 OP = Identity("test", Role.OPERATOR)
-
-
-def wait(pred: Callable[[], bool], timeout: float = 20.0) -> bool:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return pred()
 
 
 def run(svc: RigService, name: str, args: Any = None) -> dict[str, Any]:
