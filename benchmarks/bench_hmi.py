@@ -15,7 +15,10 @@ asyncio). Reported:
   per 20 ms tick (program + plant + the status snapshot, without the wait), lateness of each
   tick's start against its schedule (the jitter), overruns (ticks later than the watchdog's
   60 ms: none may occur);
-- the same loop without clients (baseline, the first S/3 s before the load).
+- the same loop without clients (baseline, the first S/3 s before the load);
+- with --browser: the operator page open in Debian's chromium (Playwright, headless) during the
+  load, and the status latency measured in the page: Date.now() at the page's WebSocket message
+  event − t_wall (a wrapper around the page's WebSocket, installed before the page loads).
 The machine is shared (2 cores); the load average is printed with the result.
 """
 
@@ -62,6 +65,64 @@ def _mover(url: str, stop: threading.Event) -> None:
         stop.wait(0.5)
 
 
+_HOOK = """
+(() => {
+  const W = window.WebSocket;
+  window.__lat = [];
+  window.WebSocket = function (u, p) {
+    const ws = p === undefined ? new W(u) : new W(u, p);
+    ws.addEventListener("message", (e) => {
+      try {
+        const m = JSON.parse(e.data);
+        if (m.type === "status") window.__lat.push(Date.now() / 1000 - m.t_wall);
+      } catch (_) {}
+    });
+    return ws;
+  };
+  window.WebSocket.prototype = W.prototype;
+  Object.assign(window.WebSocket, W);
+})();
+"""
+
+
+def _page(url: str, seconds: float, out: list[float]) -> None:
+    """The operator page in headless chromium for ``seconds``; its status latencies into out."""
+    from playwright.sync_api import sync_playwright
+
+    args = [
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+    ]
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path="/usr/bin/chromium", args=args)
+        page = b.new_page(viewport={"width": 1280, "height": 800})
+        page.add_init_script(_HOOK)
+        page.goto(url)
+        page.wait_for_timeout(seconds * 1000)
+        out.extend(page.evaluate("window.__lat"))
+        b.close()
+
+
+def _pct(v: list[float]) -> dict[str, float] | None:
+    import numpy as np
+
+    if not v:
+        return None
+    a = np.asarray(v[20:] if len(v) > 40 else v)  # without the page's first second
+    return {
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "p99": float(np.percentile(a, 99)),
+        "max": float(a.max()),
+        "n": int(a.size),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
@@ -69,6 +130,7 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=20.0)
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--rt-priority", type=int, default=0, help="serve --rt-priority")
+    ap.add_argument("--browser", action="store_true", help="also the page in chromium")
     a = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_hmi_"))
     cmd = [sys.executable, "-m", "jumboctl.cli.main", "serve", "--port", "0", "--json",
@@ -91,7 +153,14 @@ def main() -> None:
         base_s = max(2.0, a.seconds / 3)
         time.sleep(base_s)
         base = _req(url, f"diagnostics?last={int(base_s / 0.02 * 0.9)}")
+        page_lat: list[float] = []
+        browser = None
+        if a.browser:
+            browser = threading.Thread(target=_page, args=(url, a.seconds, page_lat), daemon=True)
+            browser.start()
         res = load_test(url, clients=a.clients, rate_hz=a.rate, duration=a.seconds)
+        if browser is not None:
+            browser.join(a.seconds + 60)
         final = _req(url, "status")["data"]
     finally:
         stop.set()
@@ -105,6 +174,7 @@ def main() -> None:
         "loop_baseline": {k: base[k] for k in ("scan_s", "lateness_s", "window")},
         "period_s": base["period_s"], "rig_state_after": final["state"],
         "scheduling": base["scheduling"],
+        "page_latency_s": _pct(page_lat) if a.browser else None,
         "load_average": os.getloadavg(),
     }  # fmt: skip
     if a.json:

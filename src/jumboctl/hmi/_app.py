@@ -235,8 +235,12 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     def _route(name: str, model: type[BaseModel]) -> None:
         async def handler(request: Request, who: Who,
                           body: model = None) -> dict[str, Any]:  # type: ignore[valid-type]  # fmt: skip
-            args = body if body is not None else model()
-            return await run_command(request, name, args, who, f"http:{who.name}")
+            if body is None:  # no body: only a command without required fields is complete
+                try:
+                    body = model()
+                except ValidationError as exc:
+                    raise HTTPException(422, f"{name}: {_one_line(exc)} (no body sent)") from None
+            return await run_command(request, name, body, who, f"http:{who.name}")
 
         handler.__doc__ = (model.__doc__ or name).strip()
         app.post(f"{PREFIX}/commands/{name}", response_model=AckOut, tags=["commands"],

@@ -325,6 +325,9 @@ class RigService:
         pg.command_source = who.source
         try:
             ack = self._dispatch(name, args, who, client)
+        except ParameterError as exc:  # the rig layer names the key, value and allowed range
+            self.log_event("command", who.source, f"{name}: refused (invalid: {exc})")
+            raise CommandError(422, f"{name}: {exc}") from None
         finally:
             pg.command_source = old
         # the answer names the command sent (the program's own name may differ: 'move')
