@@ -185,6 +185,43 @@ def test_manual_jog_moves_at_the_lever_rate_and_holds_on_release(make_rig) -> No
     assert abs(rig.sim.js[i, 3] - x1) < 1e-3
 
 
+def test_remote_jog_is_a_dead_man_and_gives_way_to_the_cab_lever(make_rig) -> None:
+    rig = make_rig()
+    pg = rig.pg
+    i = pg.names.index("swing")
+    assert not pg.jog("swing", 0.5).accepted  # auto operation: refused
+    assert "manual" in pg.jog("swing", 0.5).reason
+    assert pg.set_operation("manual").accepted
+    rig.rt.tick()
+    for bad in (("nose", 0.5, 0.5), ("swing", 1.5, 0.5), ("swing", math.nan, 0.5),
+                ("swing", 0.5, 0.0), ("swing", 0.5, 100.0)):  # fmt: skip
+        assert not pg.jog(*bad).accepted, bad
+    x0 = rig.sim.js[i, 3]
+    assert pg.jog("swing", 1.0, hold=0.5).accepted
+    rig.rt.run(0.3)
+    assert pg.jog("swing", 1.0, hold=0.5).accepted  # a refresh within the hold keeps it
+    rig.rt.run(0.3)
+    assert pg.jogging() == {"swing": 1.0}
+    assert rig.sim.js[i, 3] > x0 + 0.01
+    rig.rt.run(0.3)  # no refresh for 0.5 s of rig time: the program stops the jog
+    assert pg.jogging() == {}
+    rig.rt.run(1.0)
+    x1 = rig.sim.js[i, 3]
+    rig.rt.run(0.5)
+    assert abs(rig.sim.js[i, 3] - x1) < 1e-3  # holds where it stopped
+    # the cab lever, when moved, has priority over the remote jog
+    assert pg.jog("swing", 1.0, hold=2.0).accepted
+    rig.sim.set_panel(lever={"swing": -1.0})
+    x2 = rig.sim.js[i, 3]
+    rig.rt.run(1.0)
+    assert rig.sim.js[i, 3] < x2 - 0.01
+    rig.sim.set_panel(lever={"swing": 0.0})
+    # leaving manual operation ends a remote jog
+    assert pg.jog("swing", 1.0, hold=2.0).accepted
+    assert pg.set_operation("auto").accepted
+    assert pg.jogging() == {} and rig.mode("swing") == "hold"
+
+
 def test_switch_manual_to_auto_is_bumpless(make_rig) -> None:
     rig = make_rig()
     rig.pg.set_operation("manual")
