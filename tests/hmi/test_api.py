@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Callable, Iterator
@@ -311,3 +312,40 @@ def test_round_start_pause_resume_abort(hmi_plan: tuple[TestClient, RigService])
     states = set(rnd()["holes"].values())
     assert "drilled" in states and states <= {"planned", "positioning", "drilling", "drilled",
                                                "skipped"}  # fmt: skip
+
+
+def test_a_plan_is_loaded_through_the_api_safely(hmi_plan: tuple[TestClient, RigService]) -> None:
+    from jumboctl.plan import example_plan, iredes_bytes, plan_json_text
+
+    c, svc = hmi_plan
+    plan = example_plan()
+    small = dataclasses.replace(plan, plan_id="SMALL-1", holes=plan.holes[:6])
+    xml = iredes_bytes(small)
+    url = f"{API}/plan"
+    assert c.put(url, content=xml, headers=VW).status_code == 403
+    r = c.put(url, content=xml, headers=OP)
+    assert r.status_code == 200, r.text
+    assert (r.json()["plan_id"], r.json()["holes"]) == ("SMALL-1", 6)
+    pv = c.get(url, headers=VW).json()
+    assert pv["plan_id"] == "SMALL-1" and len(pv["holes"]) == 6
+    r = c.put(f"{url}?format=json", content=plan_json_text(plan).encode(), headers=OP)
+    assert r.status_code == 200 and r.json()["holes"] == len(plan.holes)
+    # malformed: one line naming the upload, the line and the problem; the plan is kept
+    bad = xml.replace(b"</", b"<", 1)
+    r = c.put(url, content=bad, headers=OP)
+    assert r.status_code == 422 and r.json()["detail"].startswith("plan: upload.xml:")
+    evil = (b'<?xml version="1.0"?><!DOCTYPE d [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+            b"<d>&x;</d>")  # fmt: skip
+    r = c.put(url, content=evil, headers=OP)
+    assert r.status_code == 422 and "root:" not in r.text
+    assert c.put(f"{url}?format=exe", content=b"x", headers=OP).status_code == 422
+    assert c.get(url, headers=VW).json()["plan_id"] == plan.plan_id  # the last good one
+    # not while a round runs
+    activate(c, svc)
+    assert cmd(c, "round_start").json()["accepted"]
+    r = c.put(url, content=xml, headers=OP)
+    assert r.status_code == 409 and "abort" in r.json()["detail"]
+    assert cmd(c, "round_abort").json()["accepted"]
+    assert wait(lambda: svc.runner.state == "aborted")
+    assert c.put(url, content=xml, headers=OP).status_code == 200
+    assert any("plan: accepted (SMALL-1" in t for _, t in log_texts(c))

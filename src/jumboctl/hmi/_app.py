@@ -39,6 +39,7 @@ from jumboctl.hmi._service import CommandError, RigService
 
 API = 1
 PREFIX = f"/api/v{API}"
+_PLAN_MAX = 8 * 2**20  # bytes of an uploaded drill plan
 #: the page loads nothing but its own files and talks only to its own server
 _CSP = (
     "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
@@ -194,6 +195,28 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     async def plan(who: Who) -> dict[str, Any]:
         """The loaded drill plan: holes in the face (tunnel) and boom base frames."""
         return await svc.acall(lambda s: s.plan_view())
+
+    @app.put(f"{PREFIX}/plan", tags=["plan"])
+    async def put_plan(request: Request, who: Who, format: str = "xml") -> dict[str, Any]:
+        """Load a drill plan (operator): the request body is an IREDES DRPPlan XML, a JSON or a
+        CSV plan (``format`` = xml | json | csv), at most 8 MiB; refused while a round runs."""
+        if format not in ("xml", "json", "csv"):
+            raise HTTPException(422, f"format: {format!r}; allowed: xml, json, csv")
+        if not gate.origin_ok(request.headers.get("origin"), request.headers.get("host")):
+            raise HTTPException(403, "origin not allowed")
+        if who.role != Role.OPERATOR:
+            raise HTTPException(403, f"plan: needs the operator role (you are {who.role.value})")
+        if not gate.limiter.allow(who.source):
+            raise HTTPException(429, "rate limit")
+        data = bytearray()
+        async for chunk in request.stream():
+            data += chunk
+            if len(data) > _PLAN_MAX:
+                raise HTTPException(413, f"plan: larger than {_PLAN_MAX} bytes")
+        try:
+            return await svc.acall(lambda s: s.replace_plan(bytes(data), format, who), 30.0)
+        except CommandError as exc:
+            raise HTTPException(exc.status, exc.detail) from None
 
     @app.get(f"{PREFIX}/log", tags=["status"])
     async def log(who: Who, limit: int = 100) -> dict[str, Any]:

@@ -470,6 +470,41 @@ class RigService:
             "order": list(rn.order),
         }  # fmt: skip
 
+    def replace_plan(self, data: bytes, fmt: str, who: Any) -> dict[str, Any]:
+        """Load a drill plan sent by a client (rig thread): IREDES XML, JSON or CSV bytes,
+        parsed as a file named upload.<fmt> (safe XML: no entities, no network; errors name
+        the line); refused while a round runs or is paused. The round is prepared afresh."""
+        import tempfile
+
+        from jumboctl.errors import ConfigFormatError
+        from jumboctl.plan import load_plan, validate_plan
+
+        rn = self.runner
+        if rn is not None and rn.state in ("running", "paused"):
+            raise CommandError(409, f"a round is {rn.state}; abort it before loading a plan")
+        with tempfile.TemporaryDirectory(prefix="jumboctl-plan-") as tmp:
+            path = Path(tmp) / f"upload.{fmt}"
+            path.write_bytes(data)
+            try:
+                plan = load_plan(path)
+            except (ConfigFormatError, ParameterError, ValueError) as exc:
+                text = str(exc).replace(str(path.parent) + "/", "")
+                self.log_event("command", who.source, f"plan: refused ({text})")
+                raise CommandError(422, f"plan: {text}") from None
+        old_plan, old_runner = self.plan, self.runner
+        self.plan = plan
+        try:
+            self._new_runner()
+        except Exception as exc:
+            self.plan, self.runner = old_plan, old_runner
+            raise CommandError(422, f"plan: {exc}") from None
+        self.selected_hole = None
+        findings = [f.to_dict() for f in validate_plan(plan)]
+        self.log_event("command", who.source,
+                       f"plan: accepted ({plan.plan_id}, {len(plan.holes)} holes)")  # fmt: skip
+        return {"plan_id": plan.plan_id, "holes": len(plan.holes),
+                "reachable": len(self.runner.order), "findings": findings}  # fmt: skip
+
     def read_log(self, limit: int = 100) -> list[dict[str, Any]]:
         """The newest ``limit`` events of this run (any thread: a read-only connection)."""
         from jumboctl.rig import MemoryReader
