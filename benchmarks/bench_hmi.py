@@ -69,18 +69,17 @@ _HOOK = """
 (() => {
   const W = window.WebSocket;
   window.__lat = [];
-  window.WebSocket = function (u, p) {
-    const ws = p === undefined ? new W(u) : new W(u, p);
-    ws.addEventListener("message", (e) => {
-      try {
-        const m = JSON.parse(e.data);
-        if (m.type === "status") window.__lat.push(Date.now() / 1000 - m.t_wall);
-      } catch (_) {}
-    });
-    return ws;
+  window.WebSocket = class extends W {  // the page's own socket, with a listener added
+    constructor(u, p) {
+      super(u, p);
+      this.addEventListener("message", (e) => {
+        try {
+          const m = JSON.parse(e.data);
+          if (m.type === "status") window.__lat.push(Date.now() / 1000 - m.t_wall);
+        } catch (_) {}
+      });
+    }
   };
-  window.WebSocket.prototype = W.prototype;
-  Object.assign(window.WebSocket, W);
 })();
 """
 
@@ -196,6 +195,10 @@ def main() -> None:
               f"max {sc['max'] * ms:.2f} | lateness ms p50 {lt['p50'] * ms:.2f} "
               f"p99 {lt['p99'] * ms:.2f} max {lt['max'] * ms:.2f} (period "
               f"{base['period_s'] * ms:.0f} ms, {d['window']} ticks)")  # fmt: skip
+    pl = out["page_latency_s"]
+    if pl:
+        print(f"in the page (chromium): p50 {pl['p50'] * ms:.1f}  p95 {pl['p95'] * ms:.1f}  "
+              f"p99 {pl['p99'] * ms:.1f}  max {pl['max'] * ms:.1f} ms ({pl['n']} messages)")
     print(
         f"overruns during the load: {res['overruns_during']}; rig {final['state']}; "
         f"rig thread {base['scheduling']}"
