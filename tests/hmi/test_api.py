@@ -48,6 +48,7 @@ def activate(c: TestClient, svc: RigService, manual: bool = False) -> None:
 
 
 def log_texts(c: TestClient) -> list[tuple[str, str]]:
+    time.sleep(0.4)  # the rig commits its memory every 0.2 s of rig time (speed >= 5 here)
     recs = c.get(f"{API}/log?limit=1000", headers=VW).json()["records"]
     return [(r["source"], r["text"]) for r in recs]
 
@@ -349,3 +350,24 @@ def test_a_plan_is_loaded_through_the_api_safely(hmi_plan: tuple[TestClient, Rig
     assert wait(lambda: svc.runner.state == "aborted")
     assert c.put(url, content=xml, headers=OP).status_code == 200
     assert any("plan: accepted (SMALL-1" in t for _, t in log_texts(c))
+
+
+def test_commands_are_strict_and_the_heartbeat_keeps_a_jog(
+    hmi: tuple[TestClient, RigService],
+) -> None:
+    c, svc = hmi
+    for body in ({"actuator": "tilt", "lever": True}, {"actuator": "tilt", "lever": "1"}):
+        assert cmd(c, "jog", body).status_code == 422, body  # no coercion to a full lever
+    activate(c, svc, manual=True)
+    with c.websocket_connect(f"{API}/ws") as ws:
+        ws.send_json({"type": "hello", "token": OP_TOKEN})
+        assert ws.receive_json()["role"] == "operator"
+        ws.send_json({"type": "command", "id": 1, "name": "jog",
+                      "args": {"actuator": "tilt", "lever": 0.3}})  # fmt: skip
+        t_end = time.monotonic() + 1.5  # three dead-man periods, held by heartbeats only
+        while time.monotonic() < t_end:
+            ws.send_json({"type": "heartbeat"})
+            time.sleep(0.1)
+        assert svc.program.jogging() == {"tilt": 0.3}
+        ws.send_json({"type": "command", "id": 2, "name": "jog_stop", "args": {}})
+        assert wait(lambda: not svc.program.jogging(), 5.0)

@@ -80,9 +80,12 @@ def test_bind_policy() -> None:
         check_bind("0.0.0.0", None)
     with pytest.raises(ParameterError, match="--tokens"):
         check_bind("192.168.1.20", TokenStore())
-    check_bind("0.0.0.0", store)
+    check_bind("192.168.1.20", store)
+    with pytest.raises(ParameterError, match="--allow-host"):
+        check_bind("0.0.0.0", store)  # every interface: the Host names must be given
+    check_bind("0.0.0.0", store, "auto", ("rig-cab.local",))
     with pytest.raises(ParameterError, match="--anonymous"):
-        check_bind("0.0.0.0", store, "operator")
+        check_bind("0.0.0.0", store, "operator", ("rig-cab.local",))
 
 
 def test_rate_limiter_bucket() -> None:

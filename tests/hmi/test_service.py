@@ -88,3 +88,81 @@ def test_the_rig_over_the_virtual_canopen_bus(service: Callable[..., RigService]
         time.sleep(0.1)
     assert wait(lambda: abs(svc.program.status()["joints"][i]["x_m"] - x0) > 5e-3)
     assert wait(lambda: not svc.program.jogging(), 5.0)  # released: the dead-man stops it
+
+
+def test_a_slow_command_times_out_without_harming_the_rig_and_the_estop_gets_through(
+    service: Callable[..., RigService],
+) -> None:
+    import asyncio
+
+    from jumboctl.hmi import CommandError
+
+    svc = service(speed=2.0, plan=None)
+    svc.start()
+    activate(svc)
+    # a command that outlives its caller's patience: 503 for the caller, the rig thread lives
+    with pytest.raises(CommandError) as ei:
+        asyncio.run(svc.acall(lambda s: time.sleep(0.3), timeout=0.05))
+    assert ei.value.status == 503 and "busy" in ei.value.detail
+    time.sleep(0.5)
+    assert svc.running and svc.error is None
+    # the queue stuck behind a 3-s job (the stall itself trips the scan watchdog, as it
+    # should): the e-stop is answered within its 2-s wait and is not lost with its timeout
+    svc.submit(lambda s: time.sleep(3.0))
+    time.sleep(0.1)
+    ack = asyncio.run(svc.aexecute("estop", Empty(), OP, "test"))
+    assert ack["accepted"] and "requested" in ack["reason"]
+    assert wait(lambda: svc.program.state == "safe_stop", 10.0)
+    assert wait(lambda: any("e-stop taken: HMI e-stop (test)" in r["text"]
+                            for r in svc.read_log(50)), 10.0)  # fmt: skip
+
+
+def test_a_dead_rig_thread_refuses_commands_but_takes_the_estop(
+    service: Callable[..., RigService],
+) -> None:
+    import asyncio
+
+    from jumboctl.hmi import CommandError
+
+    svc = service(speed=4.0, plan=None)
+    svc.start()
+    activate(svc)
+
+    def boom(s: RigService) -> None:
+        raise RuntimeError("boom")
+
+    svc.call(lambda s: setattr(s, "_deadman", lambda now: boom(s)))
+    assert wait(lambda: not svc.running)
+    for name in ("reset", "pump_start"):
+        with pytest.raises(CommandError) as ei:
+            asyncio.run(svc.aexecute(name, Empty(), OP, "test"))
+        assert ei.value.status == 503 and "boom" in ei.value.detail
+    assert asyncio.run(svc.aexecute("estop", Empty(), OP, "test"))["accepted"]
+    assert svc.program.state == "safe_stop"
+
+
+def test_plans_are_prepared_off_the_rig_thread_and_capped(
+    service: Callable[..., RigService],
+) -> None:
+    import dataclasses
+
+    from jumboctl.hmi import CommandError
+    from jumboctl.hmi._service import MAX_HOLES
+    from jumboctl.plan import example_plan, plan_json_text
+
+    svc = service(speed=1.0, plan="example")
+    svc.start()
+    activate(svc)
+    ticks = svc.runtime.ticks
+    plan, runner, view, _ = svc.parse_plan(plan_json_text(example_plan()).encode(), "json")
+    assert svc.runtime.ticks > ticks  # the rig kept ticking while the plan was prepared
+    svc.call(lambda s: s.install_plan(plan, runner, view, OP))
+    assert svc.plan_view()["plan_id"] == plan.plan_id
+    assert svc.program.state == "active"
+    big = dataclasses.replace(
+        plan, holes=[dataclasses.replace(plan.holes[0], hole_id=f"H{k}")
+                     for k in range(MAX_HOLES + 1)],
+    )  # fmt: skip
+    with pytest.raises(CommandError) as ei:
+        svc.parse_plan(plan_json_text(big).encode(), "json")
+    assert ei.value.status == 422 and f"at most {MAX_HOLES}" in ei.value.detail

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -123,3 +125,19 @@ def test_bad_method(setup) -> None:  # type: ignore[no-untyped-def]
     _, tg, lim = setup
     with pytest.raises(ParameterError, match="method"):
         sequence(tg, lim, "random")  # type: ignore[arg-type]
+
+
+def test_lkh_on_a_big_costly_plan_does_not_overflow() -> None:
+    """300 holes with travel times up to 100 s: in ms the rank penalty (max x (n + 1)) passed
+    LKH's 32-bit cost range and the solver aborted the process (an assertion in C)."""
+    from jumboctl.plan._sequence import _lkh
+
+    rng = np.random.default_rng(3)
+    n = 300
+    p = rng.uniform(0.0, 50.0, (n, 2))
+    C = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2) * 2.0  # up to ~140 s
+    start = C[0] + 1.0
+    ranks = (np.arange(n) >= n // 2).astype(int)  # two ranks: the first half first
+    order = _lkh(C, start, ranks, runs=1)
+    assert sorted(order) == list(range(n))
+    assert all(ranks[a] <= ranks[b] for a, b in itertools.pairwise(order))

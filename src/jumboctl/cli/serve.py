@@ -100,7 +100,7 @@ def serve_cmd(
 
         store = TokenStore.from_file(tokens) if tokens is not None else None
         anon = None if anonymous == "none" else anonymous
-        check_bind(host, store, anon)
+        check_bind(host, store, anon, tuple(allow_host or ()))
         cfg = HMIConfig(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),

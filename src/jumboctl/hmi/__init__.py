@@ -55,7 +55,7 @@ def serve(
 
     import uvicorn
 
-    check_bind(cfg.host, tokens, cfg.anonymous)
+    check_bind(cfg.host, tokens, cfg.anonymous, cfg.allow_hosts)
     fam = socket.AF_INET6 if ":" in cfg.host else socket.AF_INET
     sock = socket.socket(fam, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -67,6 +67,7 @@ def serve(
     server = uvicorn.Server(uvicorn.Config(
         app, log_level=log_level, access_log=False, ws_ping_interval=5.0, ws_ping_timeout=5.0,
         ws_per_message_deflate=False,  # loopback / LAN: compression would cost the rig's CPU
+        limit_concurrency=128,  # connections and requests at once; beyond: 503 (a flood)
     ))  # fmt: skip
     # the rig thread waits at most 1 ms (not CPython's 5 ms) for the GIL the server's thread holds
     sys.setswitchinterval(0.001)

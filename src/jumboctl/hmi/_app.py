@@ -21,6 +21,7 @@ import asyncio
 import contextlib
 import itertools
 import json
+import threading
 import time
 from importlib import resources
 from typing import Annotated, Any
@@ -33,7 +34,7 @@ from pydantic import BaseModel, ValidationError
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 import jumboctl
-from jumboctl.hmi._auth import Identity, RateLimiter, Role, TokenStore, is_loopback
+from jumboctl.hmi._auth import WILDCARDS, Identity, RateLimiter, Role, TokenStore, is_loopback
 from jumboctl.hmi._commands import COMMANDS, UNLIMITED
 from jumboctl.hmi._service import CommandError, RigService
 
@@ -76,7 +77,19 @@ class _Gate:
         self.anonymous = None if anon is None else Identity("anonymous", Role(anon))
         self.origins = {o.rstrip("/") for o in svc.cfg.allow_origins}
         self.limiter = RateLimiter(svc.cfg.command_rate, svc.cfg.command_burst)
+        # a held jog refreshes 10 times a second: its own bucket, not the commands'
+        self.jog_limiter = RateLimiter(40.0, 40.0)
+        self.read_limiter = RateLimiter(100.0, 200.0)
         self._last_refusal_log: dict[str, float] = {}
+        self._log_lock = threading.Lock()
+
+    def allow(self, name: str, who: Identity) -> bool:
+        """The rate limit of command ``name`` for ``who`` (the stops are never limited)."""
+        if name in UNLIMITED:
+            return True
+        if name == "jog":
+            return self.jog_limiter.allow(who.source)
+        return self.limiter.allow(who.source)
 
     def identify(self, token: str | None) -> Identity | None:
         if token:
@@ -92,13 +105,16 @@ class _Gate:
         return host is not None and o in (f"http://{host}", f"https://{host}")
 
     def log_refusal(self, who: str, text: str) -> None:
-        """A refused command into the status memory (at most one line per client per s)."""
+        """A refused command into the status memory, written by the rig thread (never waits;
+        at most one line per client per second, so a flood cannot flood the memory)."""
         now = time.monotonic()
-        if now - self._last_refusal_log.get(who, -1e9) < 1.0:
-            return
-        self._last_refusal_log[who] = now
-        with contextlib.suppress(Exception):
-            self.svc.call(lambda s: s.log_event("command", who, text), timeout=2.0)
+        with self._log_lock:
+            if now - self._last_refusal_log.get(who, -1e9) < 1.0:
+                return
+            self._last_refusal_log[who] = now
+            if len(self._last_refusal_log) > 10_000:
+                self._last_refusal_log.clear()
+        self.svc.submit(lambda s: s.log_event("command", who, text))
 
 
 def _bearer(request: Request) -> str | None:
@@ -125,10 +141,8 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     app.state.service = svc
     app.state.gate = gate
     hosts = ["127.0.0.1", "localhost", "::1", "[::1]", "testserver", *svc.cfg.allow_hosts]
-    if svc.cfg.host in ("0.0.0.0", "::"):
-        hosts = ["*"]  # any name: every client must hold a token (check_bind)
-    elif not is_loopback(svc.cfg.host):
-        hosts.append(svc.cfg.host)
+    if not is_loopback(svc.cfg.host) and svc.cfg.host not in WILDCARDS:
+        hosts.append(svc.cfg.host)  # a wildcard bind answers to --allow-host names only
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=hosts)
 
     @app.middleware("http")
@@ -147,7 +161,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         name = request.url.path.rsplit("/", 1)[-1]
         who = getattr(request.state, "who", "unknown")
         text = f"{name}: refused (invalid: {_one_line(exc)})"
-        await asyncio.to_thread(gate.log_refusal, who, text)
+        gate.log_refusal(who, text)
         return JSONResponse({"detail": f"{name}: {_one_line(exc)}"}, status_code=422)
 
     async def reader(request: Request) -> Identity:  # the dependency of every route
@@ -156,6 +170,8 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         if who is None:
             raise HTTPException(401, "a valid token is needed (Authorization: Bearer <token>)")
         request.state.who = who.source
+        if request.method == "GET" and not gate.read_limiter.allow(who.source):
+            raise HTTPException(429, "rate limit: 100 reads/s (bursts of 200) per client")
         return who
 
     Who = Annotated[Identity, Depends(reader)]
@@ -184,7 +200,8 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     async def status(who: Who) -> dict[str, Any]:
         """The latest status snapshot (what the WebSocket streams), with its sequence number
         and wall time."""
-        return {"seq": svc.seq, "t_wall": svc.snapshot_wall, "data": svc.snapshot_data}
+        seq, wall, data, _ = svc.snapshot
+        return {"seq": seq, "t_wall": wall, "data": data, "running": svc.running}
 
     @app.get(f"{PREFIX}/alarms", tags=["status"])
     async def alarms(who: Who) -> dict[str, Any]:
@@ -194,7 +211,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     @app.get(f"{PREFIX}/plan", tags=["plan"])
     async def plan(who: Who) -> dict[str, Any]:
         """The loaded drill plan: holes in the face (tunnel) and boom base frames."""
-        return await svc.acall(lambda s: s.plan_view())
+        return svc.plan_view()
 
     @app.put(f"{PREFIX}/plan", tags=["plan"])
     async def put_plan(request: Request, who: Who, format: str = "xml") -> dict[str, Any]:
@@ -203,20 +220,30 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         if format not in ("xml", "json", "csv"):
             raise HTTPException(422, f"format: {format!r}; allowed: xml, json, csv")
         if not gate.origin_ok(request.headers.get("origin"), request.headers.get("host")):
+            gate.log_refusal(who.source, "plan: refused (origin)")
             raise HTTPException(403, "origin not allowed")
-        if who.role != Role.OPERATOR:
-            raise HTTPException(403, f"plan: needs the operator role (you are {who.role.value})")
         if not gate.limiter.allow(who.source):
+            gate.log_refusal(who.source, "plan: refused (rate)")
             raise HTTPException(429, "rate limit")
+        if who.role != Role.OPERATOR:
+            gate.log_refusal(who.source, "plan: refused (viewer)")
+            raise HTTPException(403, f"plan: needs the operator role (you are {who.role.value})")
         data = bytearray()
         async for chunk in request.stream():
             data += chunk
             if len(data) > _PLAN_MAX:
+                gate.log_refusal(who.source, "plan: refused (too large)")
                 raise HTTPException(413, f"plan: larger than {_PLAN_MAX} bytes")
-        try:
-            return await svc.acall(lambda s: s.replace_plan(bytes(data), format, who), 30.0)
+        try:  # parsed and prepared off the rig thread (IK and LKH take 0.1-2 s)
+            plan, runner, view, findings = await asyncio.to_thread(
+                svc.parse_plan, bytes(data), format
+            )
+            await svc.acall(lambda s: s.install_plan(plan, runner, view, who))
         except CommandError as exc:
+            gate.log_refusal(who.source, f"plan: refused ({exc.detail})")
             raise HTTPException(exc.status, exc.detail) from None
+        return {"plan_id": plan.plan_id, "holes": len(plan.holes),
+                "reachable": len(runner.order), "findings": findings}  # fmt: skip
 
     @app.get(f"{PREFIX}/log", tags=["status"])
     async def log(who: Who, limit: int = 100) -> dict[str, Any]:
@@ -239,19 +266,19 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         need = COMMANDS[name][1]
         origin = request.headers.get("origin")
         if not gate.origin_ok(origin, request.headers.get("host")):
-            await asyncio.to_thread(gate.log_refusal, who.source, f"{name}: refused (origin)")
+            gate.log_refusal(who.source, f"{name}: refused (origin)")
             raise HTTPException(403, f"origin {origin!r} not allowed")
-        if need == "operator" and who.role != Role.OPERATOR:
-            await asyncio.to_thread(gate.log_refusal, who.source, f"{name}: refused (viewer)")
-            raise HTTPException(403, f"{name}: needs the operator role (you are {who.role.value})")
-        if name not in UNLIMITED and not gate.limiter.allow(who.source):
-            await asyncio.to_thread(gate.log_refusal, who.source, f"{name}: refused (rate)")
+        if not gate.allow(name, who):
+            gate.log_refusal(who.source, f"{name}: refused (rate)")
             raise HTTPException(
                 429, f"rate limit: {svc.cfg.command_rate:g} commands/s "
                 f"(bursts of {svc.cfg.command_burst:g}) per client",
             )  # fmt: skip
+        if need == "operator" and who.role != Role.OPERATOR:
+            gate.log_refusal(who.source, f"{name}: refused (viewer)")
+            raise HTTPException(403, f"{name}: needs the operator role (you are {who.role.value})")
         try:
-            return await svc.acall(lambda s: s.execute(name, args, who, client))
+            return await svc.aexecute(name, args, who, client)
         except CommandError as exc:
             raise HTTPException(exc.status, exc.detail) from None
 
@@ -262,6 +289,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
                 try:
                     body = model()
                 except ValidationError as exc:
+                    gate.log_refusal(who.source, f"{name}: refused (no body)")
                     raise HTTPException(422, f"{name}: {_one_line(exc)} (no body sent)") from None
             return await run_command(request, name, body, who, f"http:{who.name}")
 
@@ -341,9 +369,10 @@ async def _stream(sock: WebSocket, svc: RigService, rate: float) -> None:
     nxt = time.monotonic()
     with contextlib.suppress(Exception):
         while True:
-            if svc.seq != last:
-                last = svc.seq
-                await sock.send_text(svc.snapshot_text)
+            seq, _, _, text = svc.snapshot  # one snapshot, read whole
+            if seq != last:
+                last = seq
+                await sock.send_text(text)
             nxt += period
             delay = nxt - time.monotonic()
             if delay < -period:  # fell behind (a slow client): start afresh
@@ -363,29 +392,32 @@ async def _ws_message(
         return {"type": "error", "id": None, "detail": "message must be a JSON object"}
     kind = m.get("type")
     mid = m.get("id")
-    if kind == "heartbeat":
+    if kind == "heartbeat":  # keeps this client's jogs alive (the dead-man)
+        svc.submit(lambda s: s.heartbeat(client))
         return None
     if kind != "command":
         return {"type": "error", "id": mid, "detail": f"unknown message type {kind!r}"}
     name = m.get("name")
     if name not in COMMANDS:
+        gate.log_refusal(who.source, f"{str(name)[:40]}: refused (unknown command)")
         return {"type": "error", "id": mid, "status": 404,
                 "detail": f"unknown command {name!r}; allowed: {', '.join(COMMANDS)}"}  # fmt: skip
     model, need = COMMANDS[name]
     try:
         args = model.model_validate(m.get("args") or {})
     except ValidationError as exc:
-        await asyncio.to_thread(gate.log_refusal, who.source, f"{name}: refused (invalid)")
+        gate.log_refusal(who.source, f"{name}: refused (invalid)")
         return {"type": "error", "id": mid, "status": 422, "detail": f"{name}: {_one_line(exc)}"}
-    if need == "operator" and who.role != Role.OPERATOR:
-        await asyncio.to_thread(gate.log_refusal, who.source, f"{name}: refused (viewer)")
-        detail = f"{name}: needs the operator role (you are {who.role.value})"
-        return {"type": "error", "id": mid, "status": 403, "detail": detail}
-    if name not in UNLIMITED and not gate.limiter.allow(who.source):
+    if not gate.allow(name, who):
+        gate.log_refusal(who.source, f"{name}: refused (rate)")
         detail = f"rate limit: {svc.cfg.command_rate:g} commands/s per client"
         return {"type": "error", "id": mid, "status": 429, "detail": detail}
+    if need == "operator" and who.role != Role.OPERATOR:
+        gate.log_refusal(who.source, f"{name}: refused (viewer)")
+        detail = f"{name}: needs the operator role (you are {who.role.value})"
+        return {"type": "error", "id": mid, "status": 403, "detail": detail}
     try:
-        ack = await svc.acall(lambda s: s.execute(name, args, who, client))
+        ack = await svc.aexecute(name, args, who, client)
     except CommandError as exc:
         return {"type": "error", "id": mid, "status": exc.status, "detail": exc.detail}
     return {"type": "ack", "id": mid, **ack}

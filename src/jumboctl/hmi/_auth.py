@@ -168,6 +168,8 @@ def _nth_table_line(text: list[str], k: int) -> int | None:
 
 
 LOOPBACK_NAMES = ("localhost",)
+#: addresses that bind every interface
+WILDCARDS = ("0.0.0.0", "::", "[::]")
 
 
 def is_loopback(host: str) -> bool:
@@ -180,9 +182,14 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def check_bind(host: str, tokens: TokenStore | None, anonymous: str | None = "auto") -> None:
-    """Refuse a non-loopback bind without tokens, or with anonymous operators (ParameterError
-    naming the way out)."""
+def check_bind(
+    host: str,
+    tokens: TokenStore | None,
+    anonymous: str | None = "auto",
+    allow_hosts: tuple[str, ...] | list[str] = (),
+) -> None:
+    """Refuse a non-loopback bind without tokens, with anonymous operators, or on every
+    interface without the Host names clients use (ParameterError naming the way out)."""
     if is_loopback(host):
         return
     if not (tokens and len(tokens)):
@@ -195,6 +202,12 @@ def check_bind(host: str, tokens: TokenStore | None, anonymous: str | None = "au
         raise ParameterError(
             "--anonymous", anonymous, "viewer or none when binding a non-loopback address"
         )
+    if host in WILDCARDS and not allow_hosts:
+        raise ParameterError(
+            "--allow-host", None,
+            f"the names or addresses clients use (repeatable) when binding {host}: the server "
+            "answers no other Host (no DNS rebinding)",
+        )  # fmt: skip
 
 
 class RateLimiter:

@@ -44,6 +44,8 @@ import numpy as np
 from jumboctl.errors import ParameterError
 
 T = TypeVar("T")
+#: the most holes a plan served by the HMI may have (a round of a large face has 150-250)
+MAX_HOLES = 500
 _log = logging.getLogger("jumboctl.hmi")
 _RING = 4096
 
@@ -99,6 +101,13 @@ class HMIConfig:
             raise ParameterError("rt_priority", self.rt_priority, "0 (normal) .. 99 (SCHED_FIFO)")
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
             raise ParameterError("port", self.port, "0..65535 (0: any free port)")
+        if 2.0 * self.deadman * self.speed > 60.0:
+            why = (f"<= {30.0 / self.speed:g} s at speed {self.speed:g} (the program's jog "
+                   "hold, 2 x deadman x speed, is at most 60 s)")
+            raise ParameterError("deadman", self.deadman, why)
+        if self.plan is not None and self.plan != "none" and self.db is None:
+            raise ParameterError("db", None, "a status memory file when a plan is loaded (the "
+                                 "round records every hole there)")  # fmt: skip
         if self.anonymous not in (None, "auto", "viewer", "operator"):
             raise ParameterError("anonymous", self.anonymous, "auto | viewer | operator | none")
 
@@ -150,22 +159,25 @@ class RigService:
         for _ in range(5):
             self.runtime.tick()
         self.runtime.realtime = True
-        self.plan = _load_plan(cfg.plan)
+        self.plan: Any = None
         self.runner: Any = None
-        if self.plan is not None:
-            self._new_runner()
         self.selected_hole: str | None = None
+        self._plan_view: dict[str, Any] = _plan_view(None, None)
+        plan = _load_plan(cfg.plan)
+        if plan is not None:
+            self._install(plan, *self._build_runner(plan))
         # command queue (rig thread) and snapshot (any thread)
         self._queue: list[tuple[Callable[[RigService], Any], concurrent.futures.Future[Any]]] = []
         self._qlock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._thread_id: int | None = None
-        self.seq = 0
-        self.snapshot_text = ""
-        self.snapshot_data: dict[str, Any] = {}
-        self.snapshot_wall = 0.0
+        #: the newest published snapshot: (seq, wall time, data, JSON text), replaced whole
+        self.snapshot: tuple[int, float, dict[str, Any], str] = (0, 0.0, {}, "")
+        self._seq = 0
         self._last_publish = -math.inf
+        self._estop: str | None = None  # an e-stop request that bypasses the command queue
+        self._started = False
         # dead-man: actuator -> (client id, wall time of the last refresh)
         self._jogs: dict[str, tuple[str, float]] = {}
         # scan statistics
@@ -178,24 +190,53 @@ class RigService:
         self._publish(time.time())
 
     # ---- the round ------------------------------------------------------------------------------
-    def _new_runner(self) -> None:
+    def _build_runner(self, plan: Any) -> tuple[Any, dict[str, Any]]:
+        """A prepared RoundRunner for ``plan`` and its plan view (any thread: laser positioning,
+        IK of every hole and LKH sequencing take 0.1-2 s, which must not stall the rig thread;
+        it reads the measured joints, nothing else of the rig)."""
         from jumboctl.plan import RoundRunner, RoundSettings
 
+        if len(plan.holes) > MAX_HOLES:
+            raise ParameterError("plan.holes", len(plan.holes), f"at most {MAX_HOLES} holes")
         settings = RoundSettings(seed=self.cfg.seed, controller=self.cfg.controller or "fuzzy")
-        self.runner = RoundRunner(
-            self.plan, settings, program=self.program, runtime=self.runtime, sim=self.sim,
+        runner = RoundRunner(
+            plan, settings, program=self.program, runtime=self.runtime, sim=self.sim,
             memory=self.memory, operator="hmi", drill_in_rig_time=True,
             drill_time_scale=self.cfg.drill_time_scale,
         )  # fmt: skip
-        ok, why = self.runner.prepare()
+        ok, why = runner.prepare()
         if not ok:
-            raise RuntimeError(f"the round could not be prepared: {why}")
+            raise ParameterError("plan", plan.plan_id, f"a plan the rig can prepare ({why})")
+        return runner, _plan_view(plan, runner)
+
+    def _install(self, plan: Any, runner: Any, view: dict[str, Any]) -> None:
+        """Make a prepared plan and round current (rig thread, or before the thread starts)."""
+        self.plan, self.runner, self._plan_view = plan, runner, view
+        self.selected_hole = None
+
+    async def aexecute(self, name: str, args: Any, who: Any, client: str) -> dict[str, Any]:
+        """`execute` from the event loop: an e-stop is also requested past the command queue
+        (it acts before the next tick even if the queue is stuck), and a round started after
+        the last one ended is prepared afresh off the rig thread first."""
+        if name == "estop":
+            self.request_estop(f"HMI e-stop ({who.name})")
+            try:
+                return await self.acall(lambda s: s.execute(name, args, who, client), 2.0)
+            except CommandError:
+                why = "e-stop requested; the rig takes it before its next tick"
+                return {"command": name, "accepted": True, "move_id": None, "reason": why}
+        rn = self.runner
+        if name == "round_start" and rn is not None and rn.ended:
+            runner, view = await asyncio.to_thread(self._build_runner, self.plan)
+            await self.acall(lambda s: s._install(s.plan, runner, view) if s.runner is rn else None)
+        return await self.acall(lambda s: s.execute(name, args, who, client))
 
     # ---- thread -----------------------------------------------------------------------------
     def start(self) -> None:
         """Start the rig thread (idempotent)."""
         if self._thread is not None:
             return
+        self._started = True
         self._thread = threading.Thread(target=self._loop, name="jumboctl-rig", daemon=True)
         self._thread.start()
 
@@ -230,18 +271,20 @@ class RigService:
         rt._wall0 = None  # the wall clock starts with the thread
         try:
             while not self._stop.is_set():
-                self._run_queue()
-                self._deadman(time.monotonic())
                 w0 = time.perf_counter()
                 due = None if rt._wall0 is None else rt._wall0 + rt.t / rt.speed
                 late = 0.0 if due is None else max(0.0, w0 - due)
+                self._take_estop()
+                self._run_queue()
+                self._deadman(time.monotonic())
                 busy0 = rt.wall_fast + rt.wall_super
+                q_work = time.perf_counter() - w0  # commands and the dead-man, in the scan
                 rt.tick()
                 if self.runner is not None:
                     self.runner.on_tick()
                 if self.memory is not None:
                     self.memory.maybe_commit(rt.t)
-                scan = rt.wall_fast + rt.wall_super - busy0
+                scan = rt.wall_fast + rt.wall_super - busy0 + q_work
                 now = time.time()
                 if now - self._last_publish >= 1.0 / self.cfg.publish_hz:
                     p0 = time.perf_counter()
@@ -256,6 +299,7 @@ class RigService:
             _log.exception("rig thread stopped by an error; the rig is in safe stop")
             self.program.request_safe_stop(f"rig thread error: {type(exc).__name__}: {exc}")
             self._publish(time.time())
+            self._fail_pending(f"the rig thread stopped: {type(exc).__name__}: {exc}")
 
     def _set_scheduling(self) -> None:
         """SCHED_FIFO for the rig thread when rt_priority > 0 (Linux; needs CAP_SYS_NICE).
@@ -275,45 +319,92 @@ class RigService:
         with self._qlock:
             todo, self._queue = self._queue, []
         for fn, fut in todo:
-            if fut.cancelled():
+            if not fut.set_running_or_notify_cancel():  # its caller gave up before it ran
                 continue
-            try:
+            try:  # running: a caller's timeout can no longer cancel it
                 fut.set_result(fn(self))
-            except BaseException as exc:
+            except Exception as exc:
                 fut.set_exception(exc)
+
+    def _fail_pending(self, why: str) -> None:
+        with self._qlock:
+            todo, self._queue = self._queue, []
+        for _, fut in todo:
+            if fut.set_running_or_notify_cancel():
+                fut.set_exception(CommandError(503, why))
+
+    def request_estop(self, reason: str) -> None:
+        """An e-stop that does not wait in the command queue (any thread): the rig thread
+        takes it before its next tick; with the rig thread stopped, at once."""
+        self._estop = reason
+        if self._started and not self.running:
+            self._take_estop()
+
+    def _take_estop(self) -> None:
+        reason, self._estop = self._estop, None
+        if reason is not None:
+            self.log_event("safety", "hmi", f"e-stop taken: {reason}")
+            self.jog_stop(None)
+            rn = self.runner
+            if rn is not None and rn.state == "running":
+                rn.pause(reason)
+            self.program.request_safe_stop(reason)
+
+    def _dead(self) -> CommandError | None:
+        if self._started and not self.running:
+            why = "stopped" if self.error is None else f"stopped on an error: {self.error}"
+            return CommandError(503, f"the rig thread {why}; restart jumboctl serve")
+        return None
 
     def call(self, fn: Callable[[RigService], T], timeout: float = 5.0) -> T:
         """Run fn(service) on the rig thread and return its result (directly when not started
         or when called from the rig thread)."""
-        if not self.running or threading.get_ident() == self._thread_id:
+        if threading.get_ident() == self._thread_id or not self._started:
             return fn(self)
+        dead = self._dead()
+        if dead is not None:
+            raise dead
         fut: concurrent.futures.Future[T] = concurrent.futures.Future()
         with self._qlock:
             self._queue.append((fn, fut))
-        return fut.result(timeout)
+        try:
+            return fut.result(timeout)
+        except concurrent.futures.TimeoutError:
+            raise CommandError(503, f"rig busy: no answer within {timeout:g} s") from None
 
     def submit(self, fn: Callable[[RigService], Any]) -> concurrent.futures.Future[Any]:
         """Queue fn(service) for the rig thread without waiting (it runs even if nobody
         waits: a connection's clean-up)."""
         fut: concurrent.futures.Future[Any] = concurrent.futures.Future()
-        if not self.running:
+        if not self._started:
             try:
                 fut.set_result(fn(self))
             except Exception as exc:
                 fut.set_exception(exc)
+            return fut
+        if self._dead() is not None:  # nothing left to clean up on a stopped rig
+            fut.set_exception(self._dead())  # type: ignore[arg-type]
             return fut
         with self._qlock:
             self._queue.append((fn, fut))
         return fut
 
     async def acall(self, fn: Callable[[RigService], T], timeout: float = 5.0) -> T:
-        """`call` from an event loop without blocking it."""
-        if not self.running:
+        """`call` from an event loop without blocking it (CommandError 503 when the rig thread
+        does not answer in time or has stopped)."""
+        if not self._started:
             return fn(self)
+        dead = self._dead()
+        if dead is not None:
+            raise dead
         fut: concurrent.futures.Future[T] = concurrent.futures.Future()
         with self._qlock:
             self._queue.append((fn, fut))
-        return await asyncio.wait_for(asyncio.wrap_future(fut), timeout)
+        try:
+            return await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(fut)), timeout)
+        except TimeoutError:
+            fut.cancel()  # not run yet: it never will; running: it finishes, unobserved
+            raise CommandError(503, f"rig busy: no answer within {timeout:g} s") from None
 
     # ---- commands (rig thread) ----------------------------------------------------------------
     def execute(self, name: str, args: Any, who: Any, client: str) -> dict[str, Any]:
@@ -423,10 +514,7 @@ class RigService:
             if rn is None:
                 raise CommandError(409, "no drill plan loaded (jumboctl serve --plan FILE)")
             if name == "round_start":
-                if rn.state in ("done", "aborted", "interrupted"):
-                    self._new_runner()
-                    rn = self.runner
-                ok, why = rn.start()
+                ok, why = rn.start()  # an ended round is renewed first (aexecute)
             elif name == "round_pause":
                 ok, why = rn.pause(f"operator ({who.name})")
             elif name == "round_resume":
@@ -443,94 +531,77 @@ class RigService:
 
     # ---- plan and log -------------------------------------------------------------------------
     def plan_view(self) -> dict[str, Any]:
-        """The plan's holes in the face (tunnel) frame and in the boom base frame (rig thread)."""
-        if self.plan is None or self.runner is None:
-            return {"plan_id": None, "holes": [], "profile_face_m": [], "order": []}
-        from jumboctl.boom._placement import transform_points
+        """The plan's holes in the face (tunnel) frame and the boom base frame (any thread:
+        built when the plan is installed)."""
+        return self._plan_view
 
-        rn = self.runner
-        T = np.asarray(rn.base_from_tunnel, float)  # T_B<-N, from the laser-estimated rig pose
-        holes = []
-        for h in self.plan.holes:
-            q = rn.targets_q(h.hole_id)
-            holes.append({
-                "hole_id": h.hole_id, "type": str(h.hole_type),
-                "collar_face_m": [float(h.collar[1]), float(h.collar[2])],
-                "collar_base_m": transform_points(T, h.collar).tolist(),
-                "toe_base_m": transform_points(T, h.toe).tolist(),
-                "reachable": q is not None,
-                "reason": "" if q is not None else rn.skipped_ik.get(h.hole_id, ""),
-            })  # fmt: skip
-        prof = self.plan.profile
-        contour = prof.outline(91) if prof is not None else np.zeros((0, 2))
-        face_x = float(transform_points(T, self.plan.holes[0].collar)[0]) if holes else 0.0
-        return {
-            "plan_id": self.plan.plan_id, "holes": holes,
-            "profile_face_m": np.asarray(contour).tolist(), "face_x_base_m": face_x,
-            "order": list(rn.order),
-        }  # fmt: skip
-
-    def replace_plan(self, data: bytes, fmt: str, who: Any) -> dict[str, Any]:
-        """Load a drill plan sent by a client (rig thread): IREDES XML, JSON or CSV bytes,
-        parsed as a file named upload.<fmt> (safe XML: no entities, no network; errors name
-        the line); refused while a round runs or is paused. The round is prepared afresh."""
+    def parse_plan(self, data: bytes, fmt: str) -> tuple[Any, Any, dict[str, Any], list[Any]]:
+        """A drill plan sent by a client (any thread): IREDES XML, JSON or CSV bytes parsed as
+        a file named upload.<fmt> (safe XML: no entities, no network; errors name the line),
+        then prepared (`_build_runner`). Returns (plan, runner, view, findings); CommandError
+        422 for a file that does not parse or a plan the rig cannot prepare."""
         import tempfile
 
         from jumboctl.errors import ConfigFormatError
         from jumboctl.plan import load_plan, validate_plan
 
-        rn = self.runner
-        if rn is not None and rn.state in ("running", "paused"):
-            raise CommandError(409, f"a round is {rn.state}; abort it before loading a plan")
         with tempfile.TemporaryDirectory(prefix="jumboctl-plan-") as tmp:
             path = Path(tmp) / f"upload.{fmt}"
             path.write_bytes(data)
             try:
                 plan = load_plan(path)
+                runner, view = self._build_runner(plan)
             except (ConfigFormatError, ParameterError, ValueError) as exc:
                 text = str(exc).replace(str(path.parent) + "/", "")
-                self.log_event("command", who.source, f"plan: refused ({text})")
                 raise CommandError(422, f"plan: {text}") from None
-        old_plan, old_runner = self.plan, self.runner
-        self.plan = plan
-        try:
-            self._new_runner()
-        except Exception as exc:
-            self.plan, self.runner = old_plan, old_runner
-            raise CommandError(422, f"plan: {exc}") from None
-        self.selected_hole = None
-        findings = [f.to_dict() for f in validate_plan(plan)]
+        return plan, runner, view, [f.to_dict() for f in validate_plan(plan)]
+
+    def install_plan(self, plan: Any, runner: Any, view: dict[str, Any], who: Any) -> None:
+        """Make an uploaded plan current (rig thread); CommandError 409 while a round runs or
+        is paused."""
+        rn = self.runner
+        if rn is not None and rn.state in ("running", "paused"):
+            raise CommandError(409, f"a round is {rn.state}; abort it before loading a plan")
+        self._install(plan, runner, view)
         self.log_event("command", who.source,
                        f"plan: accepted ({plan.plan_id}, {len(plan.holes)} holes)")  # fmt: skip
-        return {"plan_id": plan.plan_id, "holes": len(plan.holes),
-                "reachable": len(self.runner.order), "findings": findings}  # fmt: skip
 
     def read_log(self, limit: int = 100) -> list[dict[str, Any]]:
-        """The newest ``limit`` events of this run (any thread: a read-only connection)."""
+        """The newest ``limit`` events of this run that are on disk (any thread: a read-only
+        connection; the rig commits every commit_period of rig time)."""
         from jumboctl.rig import MemoryReader
 
         if self.cfg.db is None or self.memory is None:
             return []
         run = self.memory.run_id
-        self.call(lambda s: s.memory.commit() if s.memory is not None else None)
-        with MemoryReader(self.cfg.db) as rd:
-            rows = rd.query("events", run=run)
+        with MemoryReader(self.cfg.db) as rd:  # what is committed (every commit_period)
+            rows = rd.query("events", run=run, limit=limit, newest=True)
         return [
             {"t_s": r["t"], "kind": r["kind"], "source": r["source"], "text": r["text"]}
-            for r in rows[-limit:]
+            for r in rows
         ]
 
     # ---- dead-man -----------------------------------------------------------------------------
     def jog(self, client: str, actuator: str, lever: float) -> Any:
         """A remote jog from ``client`` (rig thread): the program's jog + the wall dead-man."""
         # the program's own dead-man (rig time) backs up the service's (wall time) at 2x
-        hold = max(2.0 * self.cfg.deadman * self.cfg.speed, 2 * self.program.ts)
+        hold = min(60.0, max(2.0 * self.cfg.deadman * self.cfg.speed, 2 * self.program.ts))
         ack = self.program.jog(actuator, lever, hold=hold)
         if ack.accepted and lever != 0.0:
             self._jogs[actuator] = (client, time.monotonic())
         else:
             self._jogs.pop(actuator, None)
         return ack
+
+    def heartbeat(self, client: str) -> None:
+        """The page's heartbeat (rig thread): refreshes the dead-man of every jog ``client``
+        holds (the wall clock here, the program's hold by re-issuing the same lever)."""
+        now = time.monotonic()
+        live = self.program.jogging()
+        for act, (c, _) in list(self._jogs.items()):
+            if c == client and act in live:
+                self.jog(client, act, live[act])
+                self._jogs[act] = (client, now)
 
     def jog_stop(self, actuator: str | None) -> Any:
         """End a remote jog (rig thread)."""
@@ -576,18 +647,26 @@ class RigService:
     # ---- status -----------------------------------------------------------------------------
     def _publish(self, now: float) -> None:
         data = self.status()
-        self.seq += 1
-        msg = {"type": "status", "seq": self.seq, "t_wall": now, "data": data}
+        self._seq += 1
+        msg = {"type": "status", "seq": self._seq, "t_wall": now, "data": data}
         try:  # the common case: plain JSON (a NaN or a numpy value makes it fail)
             text = json.dumps(msg, separators=(",", ":"), allow_nan=False)
         except (ValueError, TypeError):
             data = _clean(data)
             msg["data"] = data
             text = json.dumps(msg, separators=(",", ":"), allow_nan=False, default=_json_default)
-        self.snapshot_data = data
-        self.snapshot_wall = now
-        self.snapshot_text = text
+        self.snapshot = (self._seq, now, data, text)  # one assignment: readers see one snapshot
         self._last_publish = now
+
+    @property
+    def seq(self) -> int:
+        """Sequence number of the newest snapshot."""
+        return self.snapshot[0]
+
+    @property
+    def snapshot_data(self) -> dict[str, Any]:
+        """The newest snapshot's data (JSON-safe)."""
+        return self.snapshot[2]
 
     def status(self) -> dict[str, Any]:
         """The program's status with the boom's frame origins, the round, the panel (rig
@@ -639,6 +718,35 @@ class RigService:
             "clients": self.clients, "rig_time_s": self.runtime.t,
             "scheduling": self.scheduling, "state": self.program.state,
         }  # fmt: skip
+
+
+def _plan_view(plan: Any, rn: Any) -> dict[str, Any]:
+    """The plan's holes in the face (tunnel) frame and in the boom base frame, the contour,
+    the drilling order (JSON-able)."""
+    if plan is None or rn is None:
+        return {"plan_id": None, "holes": [], "profile_face_m": [], "order": []}
+    from jumboctl.boom._placement import transform_points
+
+    T = np.asarray(rn.base_from_tunnel, float)  # T_B<-N, from the laser-estimated rig pose
+    holes = []
+    for h in plan.holes:
+        q = rn.targets_q(h.hole_id)
+        holes.append({
+            "hole_id": h.hole_id, "type": str(h.hole_type),
+            "collar_face_m": [float(h.collar[1]), float(h.collar[2])],
+            "collar_base_m": transform_points(T, h.collar).tolist(),
+            "toe_base_m": transform_points(T, h.toe).tolist(),
+            "reachable": q is not None,
+            "reason": "" if q is not None else rn.skipped_ik.get(h.hole_id, ""),
+        })  # fmt: skip
+    prof = plan.profile
+    contour = prof.outline(91) if prof is not None else np.zeros((0, 2))
+    face_x = float(transform_points(T, plan.holes[0].collar)[0]) if holes else 0.0
+    return _clean({
+        "plan_id": plan.plan_id, "holes": holes,
+        "profile_face_m": np.asarray(contour).tolist(), "face_x_base_m": face_x,
+        "order": list(rn.order),
+    })  # fmt: skip
 
 
 def _load_plan(spec: str | None) -> Any:

@@ -356,8 +356,13 @@ def _lkh(C: np.ndarray, start: np.ndarray, ranks: np.ndarray, runs: int) -> list
         a = float(start[0] + C[0, 1]) if ranks[0] <= ranks[1] else math.inf
         b = float(start[1] + C[1, 0]) if ranks[1] <= ranks[0] else math.inf
         return [0, 1] if a <= b else [1, 0]
-    ms = np.rint(1000.0 * C).astype(np.int64)
-    m0 = np.rint(1000.0 * start).astype(np.int64)
+    # integer costs in ms, coarser only where a big plan would overflow LKH: its costs times
+    # its internal precision (100) must fit a 32-bit int, and the rank penalty is
+    # (max cost) x (n + 1); so the largest entry is kept below 1e7
+    top = float(C.max(initial=0.0) + start.max(initial=0.0))
+    scale = min(1000.0, 1.0e7 / max(top * (n + 2), 1e-9))
+    ms = np.rint(scale * C).astype(np.int64)
+    m0 = np.rint(scale * start).astype(np.int64)
     big = int(ms.max(initial=0) + m0.max(initial=0)) * (n + 1) + 1
     M = np.zeros((n + 1, n + 1), dtype=np.int64)
     M[0, 1:] = m0 + big * (ranks > ranks.min())  # start at the lowest rank

@@ -675,6 +675,7 @@ class MemoryReader:
         source: str | None,
         kind: str | None,
         limit: int | None,
+        newest: bool = False,
     ) -> tuple[list[str], list[tuple[Any, ...]]]:
         _check_table(table)
         where: list[str] = []
@@ -703,7 +704,7 @@ class MemoryReader:
         sql = f"SELECT * FROM {table}"
         if where:
             sql += " WHERE " + " AND ".join(where)
-        sql += " ORDER BY id"
+        sql += " ORDER BY id DESC" if newest else " ORDER BY id"
         if limit is not None:
             if limit < 0:
                 raise ParameterError("limit", limit, "an integer >= 0")
@@ -715,7 +716,7 @@ class MemoryReader:
         except sqlite3.Error as exc:
             raise _db_error(self.path, exc) from exc
         names = [d[0] for d in cur.description]
-        return names, rows
+        return names, rows[::-1] if newest else rows
 
     def query(
         self,
@@ -727,14 +728,16 @@ class MemoryReader:
         source: str | None = None,
         kind: str | None = None,
         limit: int | None = None,
+        newest: bool = False,
     ) -> list[dict[str, Any]]:
         """Rows of ``table`` in write order, JSON columns decoded.
 
         run: run id; since / until: rig time bounds in s (inclusive); source and kind: the
         columns named in `FILTERS` (kind is the alarm code in ``alarms`` and the phase in
-        ``moves`` and ``rounds``); limit: at most this many rows (the first ones).
+        ``moves`` and ``rounds``); limit: at most this many rows (the first ones, or with
+        newest=True the last ones, still in write order).
         """
-        names, rows = self._select(table, run, since, until, source, kind, limit)
+        names, rows = self._select(table, run, since, until, source, kind, limit, newest)
         decode = [n in _JSON_COLUMNS for n in names]
         out = []
         for row in rows:
