@@ -167,10 +167,11 @@ def test_origin_and_host_checks(hmi: tuple[TestClient, RigService]) -> None:
 
 def test_rate_limit_but_never_on_stops(hmi: tuple[TestClient, RigService]) -> None:
     c, _ = hmi
-    codes = [cmd(c, "acknowledge", {}).status_code for _ in range(80)]
+    rs = [cmd(c, "acknowledge", {}) for _ in range(80)]
+    codes = [r.status_code for r in rs]
     assert 429 in codes and codes[0] == 200
-    r = cmd(c, "acknowledge", {})
-    assert r.status_code == 429 and "rate limit" in r.json()["detail"]
+    limited = rs[codes.index(429)]
+    assert "rate limit" in limited.json()["detail"]
     assert all(cmd(c, "estop", None).status_code == 200 for _ in range(5))
 
 

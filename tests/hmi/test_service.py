@@ -34,7 +34,8 @@ def test_config_limits_name_the_key() -> None:
     for kw, key in [({"speed": 0.0}, "speed"), ({"speed": 100.0}, "speed"),
                     ({"port": 70000}, "port"), ({"deadman": 0.0}, "deadman"),
                     ({"anonymous": "root"}, "anonymous"), ({"bus": "can0"}, "bus"),
-                    ({"rt_priority": 120}, "rt_priority")]:  # fmt: skip
+                    ({"rt_priority": 120}, "rt_priority"), ({"db": None}, "db"),
+                    ({"deadman": 5.0, "speed": 20.0}, "deadman")]:  # fmt: skip
         with pytest.raises(ParameterError) as ei:
             HMIConfig(**kw)
         assert ei.value.key == key
