@@ -165,14 +165,15 @@ def test_origin_and_host_checks(hmi: tuple[TestClient, RigService]) -> None:
     assert ei.value.code == 4403
 
 
-def test_rate_limit_but_never_on_stops(hmi: tuple[TestClient, RigService]) -> None:
-    c, _ = hmi
-    rs = [cmd(c, "acknowledge", {}) for _ in range(80)]
-    codes = [r.status_code for r in rs]
-    assert 429 in codes and codes[0] == 200
-    limited = rs[codes.index(429)]
-    assert "rate limit" in limited.json()["detail"]
-    assert all(cmd(c, "estop", None).status_code == 200 for _ in range(5))
+def test_rate_limit_but_never_on_stops(service: Callable[..., RigService]) -> None:
+    svc = service(speed=5.0, plan=None, command_rate=1.0, command_burst=3.0)
+    svc.start()
+    with TestClient(create_app(svc, TokenStore.from_tokens(TOKENS))) as c:
+        rs = [cmd(c, "acknowledge", {}) for _ in range(6)]  # 3 in the bucket, 1/s more
+        codes = [r.status_code for r in rs]
+        assert codes[:3] == [200, 200, 200] and 429 in codes[3:], codes
+        assert "rate limit" in rs[codes.index(429)].json()["detail"]
+        assert all(cmd(c, "estop", None).status_code == 200 for _ in range(8))
 
 
 def test_websocket_hello_stream_and_commands(hmi: tuple[TestClient, RigService]) -> None:
