@@ -246,10 +246,7 @@ class RigService:
         if self._thread is not None:
             self._thread.join(timeout)
             self._thread = None
-        with self._qlock:
-            pending, self._queue = self._queue, []
-        for _, fut in pending:
-            fut.set_exception(RuntimeError("the rig service stopped"))
+        self._fail_pending("the rig service stopped")
         if self.memory is not None:
             self.memory.close()
             self.memory = None
