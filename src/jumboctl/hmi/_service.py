@@ -358,16 +358,21 @@ class RigService:
         or when called from the rig thread)."""
         if threading.get_ident() == self._thread_id or not self._started:
             return fn(self)
+        fut = self._enqueue(fn)
+        try:
+            return fut.result(timeout)
+        except concurrent.futures.TimeoutError:
+            raise CommandError(503, f"rig busy: no answer within {timeout:g} s") from None
+
+    def _enqueue(self, fn: Callable[[RigService], T]) -> concurrent.futures.Future[T]:
+        """fn queued for the rig thread; CommandError 503 if that thread has stopped."""
         dead = self._dead()
         if dead is not None:
             raise dead
         fut: concurrent.futures.Future[T] = concurrent.futures.Future()
         with self._qlock:
             self._queue.append((fn, fut))
-        try:
-            return fut.result(timeout)
-        except concurrent.futures.TimeoutError:
-            raise CommandError(503, f"rig busy: no answer within {timeout:g} s") from None
+        return fut
 
     def submit(self, fn: Callable[[RigService], Any]) -> concurrent.futures.Future[Any]:
         """Queue fn(service) for the rig thread without waiting (it runs even if nobody
@@ -391,12 +396,7 @@ class RigService:
         does not answer in time or has stopped)."""
         if not self._started:
             return fn(self)
-        dead = self._dead()
-        if dead is not None:
-            raise dead
-        fut: concurrent.futures.Future[T] = concurrent.futures.Future()
-        with self._qlock:
-            self._queue.append((fn, fut))
+        fut = self._enqueue(fn)
         try:
             return await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(fut)), timeout)
         except TimeoutError:
