@@ -88,9 +88,8 @@ def test_a_viewer_cannot_command_and_is_logged(hmi: tuple[TestClient, RigService
     assert r.status_code == 403
     time.sleep(0.3)
     assert svc.program.state == "safe_stop" and svc.program.pump.state != "running"
-    assert ("hmi:office(viewer)", "pump_start: refused (viewer)") in log_texts(c) or any(
-        s == "hmi:office(viewer)" and "refused (viewer)" in t for s, t in log_texts(c)
-    )
+    # refusals are logged at most once per client per second: one of them is on record
+    assert any(s == "hmi:office(viewer)" and "refused (viewer)" in t for s, t in log_texts(c))
 
 
 def test_the_estop_works_for_everyone(hmi: tuple[TestClient, RigService]) -> None:
@@ -271,9 +270,10 @@ def test_plan_view_and_move_to_a_hole(hmi_plan: tuple[TestClient, RigService]) -
     c, svc = hmi_plan
     pv = c.get(f"{API}/plan", headers=VW).json()
     assert pv["plan_id"] and len(pv["holes"]) == len(svc.plan.holes)
-    assert sorted(pv["order"]) == sorted(h["hole_id"] for h in pv["holes"] if h["reachable"]) or (
-        set(pv["order"]) >= {h["hole_id"] for h in pv["holes"] if h["reachable"]}
-    )
+    # the order: every reachable hole in drilling order, then the ones IK skipped
+    reach = {h["hole_id"] for h in pv["holes"] if h["reachable"]}
+    assert sorted(pv["order"]) == sorted(h["hole_id"] for h in pv["holes"])
+    assert set(pv["order"][: len(reach)]) == reach
     h = pv["holes"][0]
     assert len(h["collar_base_m"]) == 3 and len(h["collar_face_m"]) == 2
     assert h["collar_base_m"][0] == pytest.approx(pv["face_x_base_m"], abs=0.5)

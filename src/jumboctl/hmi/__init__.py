@@ -5,7 +5,7 @@
                          (start, stop, call, execute, status, diagnostics)
     create_app(service, tokens) -> FastAPI app          routes: jumboctl.hmi._app
     TokenStore, Identity, Role, check_bind, token_digest, new_token    jumboctl.hmi._auth
-    COMMANDS, MOTION     the commands and their pydantic models (jumboctl.hmi._commands)
+    COMMANDS             the commands: name -> (pydantic model, role) (jumboctl.hmi._commands)
     serve(cfg, tokens)   run the service and the app under uvicorn until interrupted
 
 The API contract (routes, messages, the status snapshot) is in docs/hmi_api.md.
@@ -14,12 +14,11 @@ The API contract (routes, messages, the status snapshot) is in docs/hmi_api.md.
 from collections.abc import Callable
 
 from jumboctl.hmi._auth import Identity, Role, TokenStore, check_bind, new_token, token_digest
-from jumboctl.hmi._commands import COMMANDS, MOTION
+from jumboctl.hmi._commands import COMMANDS
 from jumboctl.hmi._service import CommandError, HMIConfig, RigService
 
 __all__ = [
     "COMMANDS",
-    "MOTION",
     "CommandError",
     "HMIConfig",
     "Identity",

@@ -106,7 +106,5 @@ COMMANDS: dict[str, tuple[type[_Cmd], str]] = {
     "inject_fault": (InjectFault, "operator"),
 }
 
-#: commands that move the boom (need the operator role AND an enabled, active rig)
-MOTION = frozenset({"jog", "move_to_hole", "move_joints", "round_start", "round_resume"})
 #: commands never rate-limited (stopping is always possible)
 UNLIMITED = frozenset({"estop", "stop", "jog_stop"})

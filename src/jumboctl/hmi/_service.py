@@ -35,7 +35,7 @@ import os
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -82,7 +82,6 @@ class HMIConfig:
     drill_time_scale: float = 1.0
     rt_priority: int = 0
     bus: str | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         checks: list[tuple[str, float, float, float]] = [
@@ -453,7 +452,7 @@ class RigService:
     def _dispatch(self, name: str, a: Any, who: Any, client: str) -> Any:
         pg = self.program
         rn = self.runner
-        round_busy = rn is not None and rn.state in ("running",)
+        round_busy = rn is not None and rn.state == "running"
         if name == "reset":
             return pg.reset()
         if name == "acknowledge":
