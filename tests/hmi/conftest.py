@@ -65,6 +65,7 @@ def start_server(
     # SCHED_FIFO where allowed (root, as in CI), as on a rig PC (README)
     sys.setswitchinterval(0.001)
     cfg.setdefault("rt_priority", 20 if os.geteuid() == 0 else 0)
+    cfg.setdefault("runtime_mode", "process")  # the deployment's structure: a runtime process
     svc = RigService(HMIConfig(speed=speed, plan=plan, db=str(tmp / "hmi.db"), port=port, **cfg))
     store = TokenStore.from_tokens(tokens) if tokens else None
     app = create_app(svc, store)
@@ -107,6 +108,7 @@ def service(tmp_path: Path) -> Iterator[Callable[..., RigService]]:
         kw.setdefault("db", str(tmp_path / "hmi.db"))
         sys.setswitchinterval(0.001)
         kw.setdefault("rt_priority", 20 if os.geteuid() == 0 else 0)
+        kw.setdefault("runtime_mode", "thread")  # white-box: svc.host is the runtime host
         s = RigService(HMIConfig(**kw))
         made.append(s)
         return s

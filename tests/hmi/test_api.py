@@ -39,8 +39,8 @@ def cmd(c: TestClient, name: str, body: dict[str, Any] | None = None, h: Any = O
 def activate(c: TestClient, svc: RigService, manual: bool = False) -> None:
     assert cmd(c, "reset").json()["accepted"]
     assert cmd(c, "pump_start").json()["accepted"]
-    assert wait(lambda: svc.program.state == "active"), (
-        svc.program.state_reason,
+    assert wait(lambda: svc.host.program.state == "active"), (
+        svc.host.program.state_reason,
         svc.diagnostics(),
     )
     if manual:
@@ -60,7 +60,7 @@ def test_reads_need_a_token_and_follow_the_contract(hmi: tuple[TestClient, RigSe
     assert c.get(f"{API}/status", headers={"Authorization": "Basic abc"}).status_code == 401
     info = c.get(f"{API}/info", headers=VW).json()
     assert (info["role"], info["name"], info["api"]) == ("viewer", "office", 1)
-    assert [a["name"] for a in info["actuators"]] == list(svc.program.names)
+    assert [a["name"] for a in info["actuators"]] == list(svc.host.program.names)
     st = c.get(f"{API}/status", headers=VW).json()
     d = st["data"]
     for key in ("state", "operation", "pump", "joints", "alarms", "boom", "jog", "panel", "speed"):
@@ -87,7 +87,7 @@ def test_a_viewer_cannot_command_and_is_logged(hmi: tuple[TestClient, RigService
     r = cmd(c, "pump_start", None, VW)
     assert r.status_code == 403
     time.sleep(0.3)
-    assert svc.program.state == "safe_stop" and svc.program.pump.state != "running"
+    assert svc.host.program.state == "safe_stop" and svc.host.program.pump.state != "running"
     # refusals are logged at most once per client per second: one of them is on record
     assert any(s == "hmi:office(viewer)" and "refused (viewer)" in t for s, t in log_texts(c))
 
@@ -97,16 +97,16 @@ def test_the_estop_works_for_everyone(hmi: tuple[TestClient, RigService]) -> Non
     activate(c, svc)
     r = cmd(c, "estop", None, VW)
     assert r.status_code == 200 and r.json()["accepted"]
-    assert wait(lambda: svc.program.state == "safe_stop")
-    assert svc.program.pump.state != "running"
-    assert np.all(svc.program.cs[:, mo.CS_MODE] != mo.MODE_AUTO)
-    assert any("HMI e-stop (office)" in t for _, t in log_texts(c))
+    assert wait(lambda: svc.host.program.state == "safe_stop")
+    assert svc.host.program.pump.state != "running"
+    assert np.all(svc.host.program.cs[:, mo.CS_MODE] != mo.MODE_AUTO)
+    assert any("e-stop (hmi:office(viewer))" in t for _, t in log_texts(c))
 
 
 def test_bad_commands_get_a_422_and_nothing_moves(hmi: tuple[TestClient, RigService]) -> None:
     c, svc = hmi
     activate(c, svc)
-    q = svc.program.q_meas.tolist()
+    q = svc.host.program.q_meas.tolist()
     bad = [
         ("move_joints", {"q": q[:6]}, "at least 7"),
         ("move_joints", {"q": q, "speed": 3}, "Extra inputs"),
@@ -126,9 +126,9 @@ def test_bad_commands_get_a_422_and_nothing_moves(hmi: tuple[TestClient, RigServ
     r = c.post(f"{API}/commands/move_joints", content="q=1", headers=OP)
     assert r.status_code == 422
     time.sleep(0.2)
-    assert svc.program.move is None and not svc.program.moves
+    assert svc.host.program.move is None and not svc.host.program.moves
     # a command the program refuses is not an HTTP error: accepted false, with the reason
-    hi = (np.asarray(svc.program.layout.boom.hi) + 1.0).tolist()
+    hi = (np.asarray(svc.host.program.layout.boom.hi) + 1.0).tolist()
     r = cmd(c, "move_joints", {"q": hi})
     assert r.status_code == 200 and not r.json()["accepted"]
     assert "outside the joint limits" in r.json()["reason"]
@@ -139,13 +139,13 @@ def test_motion_needs_an_active_rig(hmi: tuple[TestClient, RigService]) -> None:
     r = cmd(c, "jog", {"actuator": "tilt", "lever": 0.5})
     assert r.status_code == 200 and not r.json()["accepted"]
     assert "not active" in r.json()["reason"]
-    r = cmd(c, "move_joints", {"q": svc.program.q_meas.tolist()})
+    r = cmd(c, "move_joints", {"q": svc.host.program.q_meas.tolist()})
     assert not r.json()["accepted"] and "not active" in r.json()["reason"]
     # the enabling device released: ACTIVE is left, motion refused
     activate(c, svc)
     assert cmd(c, "enable", {"on": False}).json()["accepted"]
-    assert wait(lambda: svc.program.state == "ready")
-    r = cmd(c, "move_joints", {"q": svc.program.q_meas.tolist()})
+    assert wait(lambda: svc.host.program.state == "ready")
+    r = cmd(c, "move_joints", {"q": svc.host.program.q_meas.tolist()})
     assert not r.json()["accepted"]
 
 
@@ -212,7 +212,7 @@ def test_websocket_hello_stream_and_commands(hmi: tuple[TestClient, RigService])
 
 
 def _jog_ref(svc: RigService, name: str) -> float:
-    return float(svc.program.cs[svc.program.names.index(name), mo.CS_R])
+    return float(svc.host.program.cs[svc.host.program.names.index(name), mo.CS_R])
 
 
 def test_http_jog_stops_by_the_deadman(hmi: tuple[TestClient, RigService]) -> None:
@@ -221,9 +221,9 @@ def test_http_jog_stops_by_the_deadman(hmi: tuple[TestClient, RigService]) -> No
     r0 = _jog_ref(svc, "swing")
     assert cmd(c, "jog", {"actuator": "swing", "lever": 1.0}).json()["accepted"]
     assert wait(lambda: abs(_jog_ref(svc, "swing") - r0) > 1e-3)
-    assert wait(lambda: "swing" not in svc.program.jogging(), 5.0)  # no refresh: stopped
-    i = svc.program.names.index("swing")
-    assert wait(lambda: svc.program.cs[i, mo.CS_V] == 0.0, 5.0)  # ramped down at a_max
+    assert wait(lambda: "swing" not in svc.host.program.jogging(), 5.0)  # no refresh: stopped
+    i = svc.host.program.names.index("swing")
+    assert wait(lambda: svc.host.program.cs[i, mo.CS_V] == 0.0, 5.0)  # ramped down at a_max
     r1 = _jog_ref(svc, "swing")
     time.sleep(0.3)
     assert _jog_ref(svc, "swing") == pytest.approx(r1, abs=1e-9)  # holds where it stopped
@@ -242,9 +242,9 @@ def test_a_closed_websocket_stops_its_jog(hmi: tuple[TestClient, RigService]) ->
         while m["type"] == "status":
             m = ws.receive_json()
         assert m["accepted"], m
-        assert "tilt" in svc.program.jogging()
-    assert wait(lambda: "tilt" not in svc.program.jogging(), 5.0)
-    assert any("connection lost" in t for _, t in log_texts(c)), log_texts(c)[-6:]
+        assert "tilt" in svc.host.program.jogging()
+    assert wait(lambda: "tilt" not in svc.host.program.jogging(), 5.0)
+    assert any("session ended" in t for _, t in log_texts(c)), log_texts(c)[-6:]
 
 
 def test_every_command_is_logged_with_who_sent_it(hmi: tuple[TestClient, RigService]) -> None:
@@ -269,7 +269,7 @@ def hmi_plan(service: Callable[..., RigService]) -> Iterator[tuple[TestClient, R
 def test_plan_view_and_move_to_a_hole(hmi_plan: tuple[TestClient, RigService]) -> None:
     c, svc = hmi_plan
     pv = c.get(f"{API}/plan", headers=VW).json()
-    assert pv["plan_id"] and len(pv["holes"]) == len(svc.plan.holes)
+    assert pv["plan_id"] and len(pv["holes"]) == len(svc.host.plan.holes)
     # the order: every reachable hole in drilling order, then the ones IK skipped
     reach = {h["hole_id"] for h in pv["holes"] if h["reachable"]}
     assert sorted(pv["order"]) == sorted(h["hole_id"] for h in pv["holes"])
@@ -284,8 +284,8 @@ def test_plan_view_and_move_to_a_hole(hmi_plan: tuple[TestClient, RigService]) -
     assert cmd(c, "select_hole", {"hole_id": hid}).json()["accepted"]
     ack = cmd(c, "move_to_hole", {"hole_id": hid}).json()
     assert ack["accepted"], ack
-    assert wait(lambda: svc.program.move is None, 30.0)
-    mv = svc.program.moves[-1]
+    assert wait(lambda: svc.host.program.move is None, 30.0)
+    mv = svc.host.program.moves[-1]
     assert mv.state == "done" and mv.collar_error is not None and mv.collar_error <= 0.02
     assert c.get(f"{API}/status", headers=VW).json()["data"]["selected_hole"] == hid
 
@@ -300,15 +300,16 @@ def test_round_start_pause_resume_abort(hmi_plan: tuple[TestClient, RigService])
     def rnd() -> dict[str, Any]:
         return c.get(f"{API}/status", headers=VW).json()["data"]["round"]
 
-    assert wait(lambda: rnd()["counts"]["drilled"] >= 1, 60.0)
+    assert wait(lambda: rnd()["counts"]["drilled"] >= 1, 60.0), (
+        rnd()["reason"], [t for t in log_texts(c) if "overrun" in t[1]])
     assert cmd(c, "move_to_hole", {"hole_id": rnd()["order"][-1]}).json()["accepted"] is False
     assert cmd(c, "round_pause").json()["accepted"]
     assert wait(lambda: rnd()["state"] == "paused")
     n = rnd()["counts"]["drilled"]
     time.sleep(1.0)
-    assert rnd()["counts"]["drilled"] == n and svc.program.move is None  # nothing goes on
+    assert rnd()["counts"]["drilled"] == n and svc.host.program.move is None  # nothing goes on
     r = cmd(c, "round_resume").json()
-    assert r["accepted"], (r, svc.program.state_reason, svc.diagnostics())
+    assert r["accepted"], (r, svc.host.program.state_reason, svc.diagnostics())
     assert wait(lambda: rnd()["counts"]["drilled"] > n, 60.0)
     assert cmd(c, "round_abort").json()["accepted"]
     assert wait(lambda: rnd()["state"] == "aborted")
@@ -349,7 +350,7 @@ def test_a_plan_is_loaded_through_the_api_safely(hmi_plan: tuple[TestClient, Rig
     r = c.put(url, content=xml, headers=OP)
     assert r.status_code == 409 and "abort" in r.json()["detail"]
     assert cmd(c, "round_abort").json()["accepted"]
-    assert wait(lambda: svc.runner.state == "aborted")
+    assert wait(lambda: svc.host.runner.state == "aborted")
     assert c.put(url, content=xml, headers=OP).status_code == 200
     assert any("plan: accepted (SMALL-1" in t for _, t in log_texts(c))
 
@@ -370,6 +371,6 @@ def test_commands_are_strict_and_the_heartbeat_keeps_a_jog(
         while time.monotonic() < t_end:
             ws.send_json({"type": "heartbeat"})
             time.sleep(0.1)
-        assert svc.program.jogging() == {"tilt": 0.3}
+        assert svc.host.program.jogging() == {"tilt": 0.3}
         ws.send_json({"type": "command", "id": 2, "name": "jog_stop", "args": {}})
-        assert wait(lambda: not svc.program.jogging(), 5.0)
+        assert wait(lambda: not svc.host.program.jogging(), 5.0)

@@ -1,8 +1,14 @@
 """`jumboctl serve`: the operator HMI on the simulated rig (HTTP API, WebSocket, page).
 
-Thin layer over jumboctl.hmi. Binds 127.0.0.1 by default; any other address needs a token
-file (--tokens), or the command refuses to start. `--new-token NAME:ROLE --tokens FILE` adds a
-holder to a token file (its SHA-256 only) and prints the token once.
+Thin layer over jumboctl.hmi. The control runtime runs in a process of its own, started here
+(or attached to with --runtime DIR: a `jumboctl runtime run` already running); the server is
+its client. Binds 127.0.0.1 by default; any other address needs a token file (--tokens), or
+the command refuses to start. A token is needed on loopback too: without --tokens the server
+uses <db folder>/tokens.toml, and on first start creates it with one operator token, printing
+once the address that opens the page with it (as Jupyter does). --cab makes anonymous
+clients on loopback the cab's operator (a kiosk on the rig's own screen). `--new-token
+NAME:ROLE[:STATION] --tokens FILE` adds a holder to a token file (its SHA-256 only) and prints
+the token once.
 """
 
 from __future__ import annotations
@@ -27,15 +33,19 @@ def _add_token(spec: str, path: Path | None, as_json: bool) -> None:
     from jumboctl._io import atomic_write
     from jumboctl.hmi import TokenStore, new_token, token_digest
 
-    name, _, role = spec.partition(":")
+    name, _, rest = spec.partition(":")
+    role, _, station = rest.partition(":")
     if role not in ("viewer", "operator"):
-        raise ParameterError("--new-token", spec, "NAME:viewer or NAME:operator")
+        raise ParameterError("--new-token", spec, "NAME:viewer or NAME:operator[:STATION]")
+    if station and station not in ("cab", "remote", "office"):
+        raise ParameterError("--new-token", spec, "STATION one of cab, remote, office")
     if path is None:
         raise ParameterError("--tokens", None, "the token file to add the holder to")
     old = path.read_text(encoding="utf-8") if path.exists() else ""
     tok = new_token()
+    st = f'station = "{station}"\n' if station else ""
     text = (old.rstrip("\n") + "\n\n" if old.strip() else "") + (
-        f'[[token]]\nname = "{name}"\nrole = "{role}"\nsha256 = "{token_digest(tok)}"\n'
+        f'[[token]]\nname = "{name}"\nrole = "{role}"\n{st}sha256 = "{token_digest(tok)}"\n'
     )
     atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
     try:
@@ -67,8 +77,8 @@ def serve_cmd(
     ] = None,
     anonymous: Annotated[
         str,
-        typer.Option("--anonymous", help="Role without a token: auto | viewer | operator | none."),
-    ] = "auto",
+        typer.Option("--anonymous", help="Role without a token: none | viewer (--cab: operator)."),
+    ] = "none",
     allow_origin: Annotated[
         list[str] | None, typer.Option("--allow-origin", help="Extra browser origin (repeatable).")
     ] = None,
@@ -86,8 +96,25 @@ def serve_cmd(
         str | None,
         typer.Option("--bus", help="virtual: the rig's I/O over CANopen nodes (jumboctl bus)."),
     ] = None,
+    cab: Annotated[
+        bool, typer.Option("--cab", help="A cab kiosk: anonymous loopback clients operate.")
+    ] = False,
+    runtime_dir: Annotated[
+        Path | None, typer.Option("--runtime", help="Attach to the runtime running in DIR.")
+    ] = None,
+    cpu: Annotated[
+        list[int] | None, typer.Option("--cpu", help="Pin the runtime to this CPU (repeatable).")
+    ] = None,
+    mlock: Annotated[bool, typer.Option("--mlock", help="Lock the runtime's memory.")] = False,
+    tls_cert: Annotated[
+        Path | None, typer.Option("--tls-cert", help="TLS certificate (PEM): serve https.")
+    ] = None,
+    tls_key: Annotated[
+        Path | None, typer.Option("--tls-key", help="Its private key (PEM).")
+    ] = None,
     new_token: Annotated[
-        str | None, typer.Option("--new-token", help="NAME:ROLE: add a token to --tokens, exit.")
+        str | None,
+        typer.Option("--new-token", help="NAME:ROLE[:STATION]: add a token to --tokens, exit."),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")] = False,
 ) -> None:
@@ -96,24 +123,69 @@ def serve_cmd(
         if new_token is not None:
             _add_token(new_token, tokens, as_json)
             return
-        from jumboctl.hmi import HMIConfig, TokenStore, check_bind, serve
+        from jumboctl.hmi import HMIConfig, TokenStore, check_bind, is_loopback, serve
 
-        store = TokenStore.from_file(tokens) if tokens is not None else None
-        anon = None if anonymous == "none" else anonymous
+        if (tls_cert is None) != (tls_key is None):
+            raise ParameterError("--tls-key" if tls_key is None else "--tls-cert", None,
+                                 "both --tls-cert and --tls-key, or neither")  # fmt: skip
+        if cab and not is_loopback(host):
+            raise ParameterError("--cab", host, "a loopback --host: the cab kiosk is the rig's "
+                                 "own screen, never a network client")  # fmt: skip
+        first_token: str | None = None
+        if tokens is None:
+            tokens = db.parent / "tokens.toml"
+            if not tokens.exists() and not cab:
+                first_token = _first_token(tokens)
+        store = TokenStore.from_file(tokens) if tokens.exists() else None
+        if anonymous not in ("none", "auto", "viewer", "operator"):
+            raise ParameterError("--anonymous", anonymous, "none | viewer")
+        if anonymous == "operator" and not cab:
+            raise ParameterError("--anonymous", anonymous, "none or viewer: a command needs a "
+                                 "token, except from the cab kiosk (--cab)")  # fmt: skip
+        anon = None if anonymous in ("none", "auto") else anonymous
         check_bind(host, store, anon, tuple(allow_host or ()))
         cfg = HMIConfig(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),
             allow_hosts=tuple(allow_host or ()), drill_time_scale=drill_time_scale,
-            rt_priority=rt_priority, bus=bus,
+            rt_priority=rt_priority, bus=bus, cab=cab, cpus=tuple(cpu or ()), mlock=mlock,
+            runtime_dir=None if runtime_dir is None else str(runtime_dir),
         )  # fmt: skip
 
         def ready(url: str) -> None:
+            open_url = None if first_token is None else f"{url}#token={first_token}"
             if as_json:
                 print(json.dumps({"url": url, "speed": speed, "rig": rig, "db": str(db),
-                                  "tokens": len(store) if store else 0}), flush=True)  # fmt: skip
-            else:
-                print(f"jumboctl HMI on {url} (rig {rig}, speed {speed:g}x, memory {db}); "
-                      "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
+                                  "tokens": len(store) if store else 0,
+                                  "token_file": str(tokens), "open_url": open_url,
+                                  "cab": cab}), flush=True)  # fmt: skip
+                return
+            print(f"jumboctl HMI on {url} (rig {rig}, speed {speed:g}x, memory {db}); "
+                  "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
+            if open_url is not None:
+                print(f"first start: an operator token was made (only its SHA-256 is kept, in "
+                      f"{tokens}). Open the page once with\n    {open_url}\n(the page keeps "
+                      "the token for its tab; it is shown only now)", file=sys.stderr,
+                      flush=True)  # fmt: skip
 
-        serve(cfg, store, on_ready=ready)
+        serve(cfg, store, on_ready=ready,
+              tls=None if tls_cert is None else (str(tls_cert), str(tls_key)))  # fmt: skip
+
+
+def _first_token(path: Path) -> str:
+    """A token file with one operator token ('operator', station remote), mode 0600; the
+    token, shown once."""
+    import os
+
+    from jumboctl.hmi import new_token, token_digest
+
+    tok = new_token()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = ("# jumboctl serve: made on first start; add holders with "
+            "jumboctl serve --new-token NAME:ROLE[:STATION] --tokens FILE\n"
+            '[[token]]\nname = "operator"\nrole = "operator"\n'
+            f'sha256 = "{token_digest(tok)}"\n')  # fmt: skip
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    return tok

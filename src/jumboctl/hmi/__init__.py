@@ -1,8 +1,8 @@
 """The operator HMI (seed Figure 6's touch screen): HTTP API, WebSocket status stream, page.
 
     HMIConfig(host, port, speed, rig, controller, plan, db, ...)   what `jumboctl serve` runs
-    RigService(cfg)      the simulated rig, its program and its drilling round on a thread
-                         (start, stop, call, execute, status, diagnostics)
+    RigService(cfg)      the HMI's rig: a client of the control runtime, which it starts in a
+                         process of its own or attaches to (jumboctl.runtime)
     create_app(service, tokens) -> FastAPI app          routes: jumboctl.hmi._app
     TokenStore, Identity, Role, check_bind, token_digest, new_token    jumboctl.hmi._auth
     COMMANDS             the commands: name -> (pydantic model, role) (jumboctl.hmi._commands)
@@ -13,7 +13,15 @@ The API contract (routes, messages, the status snapshot) is in docs/hmi_api.md.
 
 from collections.abc import Callable
 
-from jumboctl.hmi._auth import Identity, Role, TokenStore, check_bind, new_token, token_digest
+from jumboctl.hmi._auth import (
+    Identity,
+    Role,
+    TokenStore,
+    check_bind,
+    is_loopback,
+    new_token,
+    token_digest,
+)
 from jumboctl.hmi._commands import COMMANDS
 from jumboctl.hmi._service import CommandError, HMIConfig, RigService
 
@@ -27,6 +35,7 @@ __all__ = [
     "TokenStore",
     "check_bind",
     "create_app",
+    "is_loopback",
     "new_token",
     "serve",
     "token_digest",
@@ -46,11 +55,12 @@ def serve(
     *,
     log_level: str = "warning",
     on_ready: Callable[[str], None] | None = None,
+    tls: tuple[str, str] | None = None,
 ) -> None:
-    """Run the rig service and its app under uvicorn until interrupted, then stop the rig.
-    on_ready(url) is called once the socket is bound (port 0 picks a free port)."""
+    """Start (or attach to) the runtime, serve its app under uvicorn until interrupted, then
+    stop the runtime it started. on_ready(url) is called once the socket is bound (port 0
+    picks a free port); tls: (certificate, key) PEM files for https."""
     import socket
-    import sys
 
     import uvicorn
 
@@ -65,15 +75,14 @@ def serve(
     app = create_app(svc, tokens)
     server = uvicorn.Server(uvicorn.Config(
         app, log_level=log_level, access_log=False, ws_ping_interval=5.0, ws_ping_timeout=5.0,
-        ws_per_message_deflate=False,  # loopback / LAN: compression would cost the rig's CPU
+        ws_per_message_deflate=False,  # loopback / LAN: compression would cost the CPU
         limit_concurrency=128,  # connections and requests at once; beyond: 503 (a flood)
+        ssl_certfile=None if tls is None else tls[0], ssl_keyfile=None if tls is None else tls[1],
     ))  # fmt: skip
-    # the rig thread waits at most 1 ms (not CPython's 5 ms) for the GIL the server's thread holds
-    sys.setswitchinterval(0.001)
     svc.start()
     host = f"[{cfg.host}]" if ":" in cfg.host else cfg.host
     if on_ready is not None:
-        on_ready(f"http://{host}:{port}/")
+        on_ready(f"{'https' if tls else 'http'}://{host}:{port}/")
     try:
         server.run(sockets=[sock])
     finally:

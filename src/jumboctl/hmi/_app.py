@@ -75,6 +75,8 @@ class _Gate:
         if anon == "auto":
             anon = None if len(self.tokens) else "operator"
         self.anonymous = None if anon is None else Identity("anonymous", Role(anon))
+        if svc.cfg.cab:  # a cab kiosk on loopback: the anonymous client is the cab's operator
+            self.anonymous = Identity("cab", Role.OPERATOR, "cab")
         self.origins = {o.rstrip("/") for o in svc.cfg.allow_origins}
         self.limiter = RateLimiter(svc.cfg.command_rate, svc.cfg.command_burst)
         # a held jog refreshes 10 times a second: its own bucket, not the commands'
@@ -179,21 +181,14 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     # ---- reads ----------------------------------------------------------------------------
     @app.get(f"{PREFIX}/info", tags=["status"])
     async def info(who: Who) -> dict[str, Any]:
-        """The rig, its actuators and joints, the speed, and your role."""
-        pg = svc.program
-        acts = [
-            {"name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
-             "x_min_m": float(lo), "x_max_m": float(hi)}
-            for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
-                                    strict=True)
-        ]  # fmt: skip
-        from jumboctl.boom import JOINT_NAMES
-
+        """The rig, its actuators and joints, the speed, and who you are (role, station)."""
+        i = svc.info()
         return {
-            "api": API, "version": jumboctl.__version__, "rig": pg.cfg.name, "actuators": acts,
-            "joints": list(JOINT_NAMES), "speed": svc.cfg.speed,
-            "supervision_period_s": pg.ts, "role": who.role.value, "name": who.name,
-            "deadman_s": svc.cfg.deadman, "stream_hz": svc.cfg.stream_hz,
+            "api": API, "version": jumboctl.__version__, "rig": i["rig"],
+            "actuators": i["actuators"], "joints": i["joints"], "speed": i["speed"],
+            "supervision_period_s": i["supervision_period_s"], "role": who.role.value,
+            "name": who.name, "station": who.station, "deadman_s": i["deadman_s"],
+            "stream_hz": svc.cfg.stream_hz, "control_timeout_s": i["control_timeout_s"],
         }  # fmt: skip
 
     @app.get(f"{PREFIX}/status", tags=["status"])
@@ -234,16 +229,11 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
             if len(data) > _PLAN_MAX:
                 gate.log_refusal(who.source, "plan: refused (too large)")
                 raise HTTPException(413, f"plan: larger than {_PLAN_MAX} bytes")
-        try:  # parsed and prepared off the rig thread (IK and LKH take 0.1-2 s)
-            plan, runner, view, findings = await asyncio.to_thread(
-                svc.parse_plan, bytes(data), format
-            )
-            await svc.acall(lambda s: s.install_plan(plan, runner, view, who))
+        try:  # parsed and prepared in the plan worker (IK and LKH take 0.1-2 s)
+            return await svc.aload_plan(bytes(data), format, who)
         except CommandError as exc:
             gate.log_refusal(who.source, f"plan: refused ({exc.detail})")
             raise HTTPException(exc.status, exc.detail) from None
-        return {"plan_id": plan.plan_id, "holes": len(plan.holes),
-                "reachable": len(runner.order), "findings": findings}  # fmt: skip
 
     @app.get(f"{PREFIX}/log", tags=["status"])
     async def log(who: Who, limit: int = 100) -> dict[str, Any]:
@@ -330,6 +320,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         await sock.send_text(json.dumps({
             "type": "welcome", "role": who.role.value, "name": who.name, "api": API,
             "rate_hz": rate, "client": client, "deadman_s": svc.cfg.deadman,
+            "station": who.station,
         }))  # fmt: skip
         svc.clients += 1
         sender = asyncio.create_task(_stream(sock, svc, float(rate)))
@@ -344,7 +335,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         finally:
             sender.cancel()
             svc.clients -= 1
-            svc.submit(lambda s: s.drop_client(client))  # runs even if this task is cancelled
+            svc.drop_client(client)  # a frame to the runtime: it stops this client's jogs
 
     # ---- the page ---------------------------------------------------------------------------
     static = resources.files("jumboctl.hmi") / "static"
@@ -393,7 +384,7 @@ async def _ws_message(
     kind = m.get("type")
     mid = m.get("id")
     if kind == "heartbeat":  # keeps this client's jogs alive (the dead-man)
-        svc.submit(lambda s: s.heartbeat(client))
+        svc.heartbeat(client, who)
         return None
     if kind != "command":
         return {"type": "error", "id": mid, "detail": f"unknown message type {kind!r}"}

@@ -7,6 +7,7 @@ clear (``token = "..."``):
     [[token]]
     name = "cab"
     role = "operator"
+    station = "cab"          # optional: cab | remote | office (default remote)
     sha256 = "9f86d081884c7d65..."
 
 Checking a token hashes it and compares the digest with EVERY stored digest in constant time
@@ -40,17 +41,27 @@ class Role(StrEnum):
     OPERATOR = "operator"
 
 
+#: the stations a client may command from (one holds control at a time: jumboctl.runtime)
+STATIONS = ("cab", "remote", "office")
+
+
 @dataclass(frozen=True)
 class Identity:
-    """An authenticated client: holder name and role."""
+    """An authenticated client: holder name, role and the station it commands from."""
 
     name: str
     role: Role
+    station: str = "remote"
 
     @property
     def source(self) -> str:
         """How commands from this client are signed in the status memory."""
         return f"hmi:{self.name}({self.role.value})"
+
+    def wire(self) -> dict[str, str]:
+        """As the runtime's command frames carry the sender (jumboctl.runtime._host.Who)."""
+        return {"name": self.name, "role": self.role.value, "station": self.station,
+                "source": self.source}  # fmt: skip
 
 
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
@@ -68,23 +79,28 @@ def new_token() -> str:
 
 
 class TokenStore:
-    """The holders of HMI tokens: name -> (role, SHA-256 digest)."""
+    """The holders of HMI tokens: name -> (role, SHA-256 digest[, station])."""
 
-    def __init__(self, holders: dict[str, tuple[Role, str]] | None = None) -> None:
-        self._holders: list[tuple[str, Role, bytes]] = []
-        for name, (role, digest) in (holders or {}).items():
-            self._holders.append((name, Role(role), bytes.fromhex(digest)))
+    def __init__(self, holders: dict[str, tuple[Role, str] | tuple[Role, str, str]] | None = None
+                 ) -> None:  # fmt: skip
+        self._holders: list[tuple[str, Role, bytes, str]] = []
+        for name, h in (holders or {}).items():
+            station = h[2] if len(h) > 2 else "remote"  # type: ignore[misc]
+            self._holders.append((name, Role(h[0]), bytes.fromhex(h[1]), station))
 
     @classmethod
     def from_tokens(cls, tokens: dict[str, tuple[str, str]]) -> TokenStore:
         """From clear tokens: name -> (role, token) (tests, a throw-away rig)."""
-        out: dict[str, tuple[Role, str]] = {}
-        for name, (role, tok) in tokens.items():
+        out: dict[str, tuple[Role, str, str]] = {}
+        for name, (role, tok, *rest) in tokens.items():
             if role not in Role.__members__.values():
                 raise ParameterError(f"tokens.{name}.role", role, "viewer | operator")
             if len(tok) < 16:
                 raise ParameterError(f"tokens.{name}.token", "<hidden>", "at least 16 characters")
-            out[name] = (Role(role), token_digest(tok))
+            station = rest[0] if rest else "remote"
+            if station not in STATIONS:
+                raise ParameterError(f"tokens.{name}.station", station, " | ".join(STATIONS))
+            out[name] = (Role(role), token_digest(tok), station)
         return cls(out)
 
     @classmethod
@@ -99,12 +115,12 @@ class TokenStore:
             raise ConfigFormatError(p, _line_of(text, extra[0]), f"unknown key {extra[0]!r}")
         if not isinstance(entries, list) or not entries:
             raise ConfigFormatError(p, None, "no [[token]] entries")
-        holders: dict[str, tuple[Role, str]] = {}
+        holders: dict[str, tuple[Role, str, str]] = {}
         for k, e in enumerate(entries):
             line = _nth_table_line(text, k)
             if not isinstance(e, dict):
                 raise ConfigFormatError(p, line, "a [[token]] entry must be a table")
-            unknown = sorted(set(e) - {"name", "role", "sha256", "token"})
+            unknown = sorted(set(e) - {"name", "role", "sha256", "token", "station"})
             if unknown:
                 raise ConfigFormatError(p, line, f"token entry: unknown key {unknown[0]!r}")
             name = e.get("name")
@@ -132,7 +148,11 @@ class TokenStore:
                     raise ConfigFormatError(p, line, f"token {name!r}: token must be a string of "
                                             "at least 16 characters")  # fmt: skip
                 digest = token_digest(tok)
-            holders[name] = (Role(role), digest)
+            station = e.get("station", "remote")
+            if station not in STATIONS:
+                raise ConfigFormatError(p, line, f"token {name!r}: station {station!r}; "
+                                        f"allowed: {', '.join(STATIONS)}")  # fmt: skip
+            holders[name] = (Role(role), digest, station)
         return cls(holders)
 
     def __len__(self) -> int:
@@ -144,9 +164,9 @@ class TokenStore:
             return None
         d = hashlib.sha256(token.encode("utf-8")).digest()
         found: Identity | None = None
-        for name, role, digest in self._holders:  # every digest compared: no early exit
+        for name, role, digest, station in self._holders:  # every digest compared
             if hmac.compare_digest(d, digest):
-                found = Identity(name, role)
+                found = Identity(name, role, station)
         return found
 
 

@@ -2,7 +2,7 @@
 
 Every command maps onto the rig program's command interface (jumboctl.rig.RigProgram), the
 simulated cab panel (e-stop button, enabling device) or the round (jumboctl.plan.RoundRunner);
-`jumboctl.hmi._service.RigService.execute` runs it on the rig thread. Units SI.
+`jumboctl.runtime.RuntimeHost.execute` runs it in the runtime process. Units SI.
 """
 
 from __future__ import annotations
@@ -104,6 +104,11 @@ COMMANDS: dict[str, tuple[type[_Cmd], str]] = {
     "round_resume": (Empty, "operator"),
     "round_abort": (Empty, "operator"),
     "inject_fault": (InjectFault, "operator"),
+    # the control location (jumboctl.runtime._host): one station holds control at a time
+    "control_take": (Empty, "operator"),
+    "control_accept": (Empty, "operator"),
+    "control_refuse": (Empty, "operator"),
+    "control_release": (Empty, "operator"),
 }
 
 #: commands never rate-limited (stopping is always possible)

@@ -23,6 +23,8 @@ Round (on jumboctl.rig; imports the rig layer on first use)
     RoundRunner(plan, settings, program=, runtime=, sim=, memory=, operator=, drill_in_rig_time=)
         the round as a tick-driven state machine on a rig someone else owns (_runner):
         prepare(), start(), on_tick(), pause/resume/abort/skip/select, status(), result()
+    prepare_round(plan, settings, program, rng) -> PreparedRound   what prepare() computes,
+        JSON-able (to_dict / from_dict): a worker process prepares, the runtime installs
     HoleLog, RoundResult                     the as-drilled record of a hole, of a round
     DrillParams, drill_hole, penetration_rate   coarse-step drilling model (jumboctl.plan._drilling)
     write_outputs(result, outdir)            report.md, PNGs, CSV, Parquet, quality log (_report)
@@ -111,6 +113,8 @@ _LAZY = {
     "RoundResult": "jumboctl.plan._round",
     "HoleLog": "jumboctl.plan._round",
     "RoundRunner": "jumboctl.plan._runner",
+    "PreparedRound": "jumboctl.plan._runner",
+    "prepare_round": "jumboctl.plan._runner",
     "DrillParams": "jumboctl.plan._drilling",
     "drill_hole": "jumboctl.plan._drilling",
     "penetration_rate": "jumboctl.plan._drilling",

@@ -34,7 +34,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -129,6 +129,7 @@ class RoundRunner:
         self.base_from_tunnel: np.ndarray | None = None
         self.targets: Targets | None = None
         self._q: dict[str, np.ndarray] = {}
+        self.prepared: PreparedRound | None = None
         self._hole_state: dict[str, str] = {h.hole_id: "planned" for h in plan.holes}
         for hid, rec in self.done_records.items():
             self._hole_state[hid] = "drilled" if rec.get("status") == "drilled" else "skipped"
@@ -149,36 +150,24 @@ class RoundRunner:
         self._partial: dict[str, HoleLog] = {}  # paused holes: positioning time, attempts so far
 
     # ---- planning ---------------------------------------------------------------------------
-    def prepare(self) -> Reply:
-        """Laser positioning, IK targets from the rig's measured joints, sequence (LKH-3)."""
+    def prepare(self, prepared: PreparedRound | None = None) -> Reply:
+        """Laser positioning, IK targets from the rig's measured joints, sequence (LKH-3);
+        or install ``prepared`` (the same, computed elsewhere by `prepare_round`)."""
         if self.state != "idle":
             return False, f"round is {self.state}; prepare only once"
-        s = self.settings
-        nx, ny, nh = s.pose_noise
-        g = np.random.default_rng(s.seed + 1000)
-        true = RigPose(
-            x=-s.standoff + float(g.normal(0, nx)), y=float(g.normal(0, ny)),
-            heading=float(g.normal(0, nh)),
-        )  # fmt: skip
-        mount = BoomMount.for_boom(self.boom)
-        rd = measure(true, self.plan.reference_point, self.plan.reference_direction,
-                     LaserSetup(), self.rng)  # fmt: skip
-        est = estimate_pose(rd, self.plan.reference_point, self.plan.reference_direction)
-        self.true_pose, self.estimated_pose, self.mount = true, est, mount
-        self.base_from_tunnel = tunnel_to_base(est, mount)
-        tg = plan_targets(
-            self.plan, self.boom, est, mount, q_start=self.pg.q_meas,
-            envelope=rig_envelope(self.cfg),
-        )  # fmt: skip
-        self.targets = tg
-        if self._order_in is None:
-            seq = sequence(tg, MotionLimits.from_rig(self.cfg), "lkh", q_start=self.pg.q_meas)
-            self.order = [self.plan.holes[i].hole_id for i in seq.order] + list(tg.skipped)
+        if prepared is None:
+            prepared = prepare_round(
+                self.plan, self.settings, self.pg, self.rng, order=self._order_in
+            )
         else:
-            self.order = list(self._order_in)
-        self._q = {
-            self.plan.holes[i].hole_id: self._soft_clip(tg.q[k]) for k, i in enumerate(tg.index)
-        }
+            self.rng.bit_generator.state = prepared.rng_state
+        self.prepared = prepared
+        self.true_pose, self.estimated_pose = prepared.true_pose, prepared.estimated_pose
+        self.mount = BoomMount.for_boom(self.boom)
+        self.base_from_tunnel = tunnel_to_base(prepared.estimated_pose, self.mount)
+        self.targets = prepared.targets
+        self.order = list(prepared.order)
+        self._q = {k: v.copy() for k, v in prepared.q.items()}
         self.state = "prepared"
         return True, ""
 
@@ -193,25 +182,6 @@ class RoundRunner:
     def skipped_ik(self) -> dict[str, str]:
         """Holes IK could not reach: hole id -> reason."""
         return {} if self.targets is None else dict(self.targets.skipped)
-
-    def _soft_clip(self, q: np.ndarray) -> np.ndarray:
-        """q with the feed extension q7 moved inside the rig's software limits (1 mm inside).
-
-        q7 slides the feed along its own axis, so the hole line is unchanged; only the
-        feed front's stand-off from the rock changes (the drill travel covers it)."""
-        from jumboctl.boom import joints_to_actuators
-
-        pg = self.pg
-        lay = pg.layout
-        i = lay.names.index("feed_extension")
-        s = joints_to_actuators(self.boom, q)[i]
-        s_lo = lay.s0[i] + lay.ratio[i] * pg.x_min[i] + 1e-3
-        s_hi = lay.s0[i] + lay.ratio[i] * pg.x_max[i] - 1e-3
-        out = np.array(q, dtype=float, copy=True)
-        out[6] = float(
-            np.clip(q[6] + (np.clip(s, s_lo, s_hi) - s), self.boom.lo[6], self.boom.hi[6])
-        )
-        return out
 
     # ---- commands -----------------------------------------------------------------------------
     def _rig_ready(self) -> Reply:
@@ -711,3 +681,107 @@ class RoundRunner:
         self.current = None
         self._log = None
         self._phase = ""
+
+@dataclass
+class PreparedRound:
+    """What `RoundRunner.prepare` computes before a round: the laser-measured rig pose, the IK
+    targets, the drilling order and the random state after the measurement. JSON-able
+    (`to_dict`), so that a worker process prepares a plan and only this crosses over."""
+
+    true_pose: RigPose
+    estimated_pose: RigPose
+    targets: Targets
+    order: list[str]
+    q: dict[str, np.ndarray]
+    rng_state: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able (numbers as lists; the plan itself travels separately)."""
+        tg = self.targets
+        return {
+            "true_pose": dict(self.true_pose.__dict__),
+            "estimated_pose": dict(self.estimated_pose.__dict__),
+            "collars": tg.collars.tolist(), "directions": tg.directions.tolist(),
+            "q_ik": tg.q.tolist(), "index": tg.index.tolist(), "skipped": dict(tg.skipped),
+            "order": list(self.order), "q": {k: v.tolist() for k, v in self.q.items()},
+            "rng_state": self.rng_state,
+        }  # fmt: skip
+
+    @classmethod
+    def from_dict(cls, d: Any, plan: DrillPlan, boom: Any = None) -> PreparedRound:
+        """Inverse of `to_dict` for ``plan`` (ValueError naming what does not fit)."""
+        from jumboctl.boom import load_boom
+
+        if not isinstance(d, dict):
+            raise ValueError("prepared: an object")
+        n = len(plan.holes)
+        ids = {h.hole_id for h in plan.holes}
+        index = np.asarray(d["index"], dtype=np.int64).reshape(-1)
+        q_ik = np.asarray(d["q_ik"], dtype=float).reshape(len(index), 7)
+        if index.size and (index.min() < 0 or index.max() >= n):
+            raise ValueError(f"prepared.index: outside the plan's {n} holes")
+        q = {str(k): np.asarray(v, dtype=float).reshape(7) for k, v in d["q"].items()}
+        order = [str(h) for h in d["order"]]
+        for name, vals in (("q", q.keys()), ("order", order), ("skipped", d["skipped"].keys())):
+            bad = [h for h in vals if h not in ids]
+            if bad:
+                raise ValueError(f"prepared.{name}: hole {bad[0]!r} is not in the plan")
+        arrays = [q_ik, *q.values()]
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise ValueError("prepared: joint targets must be finite")
+        tg = Targets(
+            plan=plan, boom=boom if boom is not None else load_boom(),
+            collars=np.asarray(d["collars"], dtype=float).reshape(-1, 3),
+            directions=np.asarray(d["directions"], dtype=float).reshape(-1, 3),
+            q=q_ik, index=index, skipped={str(k): str(v) for k, v in d["skipped"].items()},
+        )  # fmt: skip
+        return cls(
+            true_pose=RigPose(**d["true_pose"]), estimated_pose=RigPose(**d["estimated_pose"]),
+            targets=tg, order=order, q=q, rng_state=dict(d["rng_state"]),
+        )
+
+
+def prepare_round(
+    plan: DrillPlan, settings: RoundSettings, program: Any, rng: np.random.Generator,
+    *, order: list[str] | None = None, q_start: np.ndarray | None = None,
+) -> PreparedRound:  # fmt: skip
+    """Laser positioning (noise from ``rng``), IK targets from the measured joints (``q_start``,
+    default the program's), the LKH-3 sequence unless ``order`` is given. ``program`` gives
+    the rig data set, layout and software limits only (a RigProgram, nothing of its state
+    but q_meas)."""
+    s = settings
+    q0 = np.asarray(program.q_meas if q_start is None else q_start, dtype=float)
+    boom = program.layout.boom
+    nx, ny, nh = s.pose_noise
+    g = np.random.default_rng(s.seed + 1000)
+    true = RigPose(
+        x=-s.standoff + float(g.normal(0, nx)), y=float(g.normal(0, ny)),
+        heading=float(g.normal(0, nh)),
+    )  # fmt: skip
+    mount = BoomMount.for_boom(boom)
+    rd = measure(true, plan.reference_point, plan.reference_direction, LaserSetup(), rng)
+    est = estimate_pose(rd, plan.reference_point, plan.reference_direction)
+    tg = plan_targets(plan, boom, est, mount, q_start=q0, envelope=rig_envelope(program.cfg))
+    if order is None:
+        seq = sequence(tg, MotionLimits.from_rig(program.cfg), "lkh", q_start=q0)
+        order = [plan.holes[i].hole_id for i in seq.order] + list(tg.skipped)
+    q = {plan.holes[i].hole_id: _soft_clip(program, tg.q[k]) for k, i in enumerate(tg.index)}
+    return PreparedRound(true, est, tg, list(order), q, rng.bit_generator.state)
+
+
+def _soft_clip(pg: Any, q: np.ndarray) -> np.ndarray:
+    """q with the feed extension q7 moved inside the rig's software limits (1 mm inside).
+
+    q7 slides the feed along its own axis, so the hole line is unchanged; only the feed
+    front's stand-off from the rock changes (the drill travel covers it)."""
+    from jumboctl.boom import joints_to_actuators
+
+    lay = pg.layout
+    boom = lay.boom
+    i = lay.names.index("feed_extension")
+    s = joints_to_actuators(boom, q)[i]
+    s_lo = lay.s0[i] + lay.ratio[i] * pg.x_min[i] + 1e-3
+    s_hi = lay.s0[i] + lay.ratio[i] * pg.x_max[i] - 1e-3
+    out = np.array(q, dtype=float, copy=True)
+    out[6] = float(np.clip(q[6] + (np.clip(s, s_lo, s_hi) - s), boom.lo[6], boom.hi[6]))
+    return out

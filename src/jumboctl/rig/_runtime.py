@@ -303,6 +303,8 @@ class Runtime:
         self.ticks = 0
         self._wall0: float | None = None
         self.overruns = 0
+        #: lateness (wall s) of the newest overrun
+        self.last_overrun = 0.0
 
     def _fast(self, n_steps: int) -> None:
         pg = self.program
@@ -362,11 +364,17 @@ class Runtime:
         if limit is None:
             limit = self.program.cfg.timing.watchdog_factor * self.program.ts / self.speed
         if late > limit:
-            self.overruns += 1
-            self.program.gs[mo.GS_WATCHDOG] = 1.0
+            self.overrun(late)
             self._wall0 = now - self.t / self.speed
         elif late < 0:
             time.sleep(-late)
+
+    def overrun(self, late: float) -> None:
+        """A tick started ``late`` s of wall time behind schedule: count it and trip the
+        program's watchdog (its next supervision tick goes to SAFE_STOP)."""
+        self.overruns += 1
+        self.last_overrun = late
+        self.program.gs[mo.GS_WATCHDOG] = 1.0
 
     def stall(self, duration: float) -> None:
         """Run the fast task for ``duration`` (s) WITHOUT supervision ticks (a hung

@@ -1,0 +1,926 @@
+"""The runtime host: the rig's control program, its I/O and its round, in a process of its own.
+
+`RuntimeHost` owns a `jumboctl.rig.RigProgram`, its `Runtime`, the I/O provider (the simulated
+rig, or CANopen nodes on a virtual bus), the status memory and the drilling round
+(`jumboctl.plan.RoundRunner`). It does nothing else: every other part of jumboctl (the HMI, the
+OPC UA server, the CLI, scripts) is a client that reads the status board and sends frames to
+the command socket (`jumboctl.runtime.RuntimeClient`).
+
+One thread, one loop, per supervision period Ts (wall period Ts / speed):
+
+    lateness = now - due          a tick later than watchdog_factor * Ts trips the watchdog
+    e-stop word on the board      -> safe stop (no queue in between)
+    Runtime.tick                  supervision, the fused fast task and plant
+    RoundRunner.on_tick, memory commit, status snapshot (every 1 / publish_hz wall s)
+    idle until the next due time: the command socket is served (epoll), frames bounded in
+    size (jumboctl.runtime._wire) and rate (a token bucket per connection), at most one
+    frame at a time and never past the due time; the young GC generation collected when
+    the slack allows (the collector is otherwise off in the loop, the start-up heap frozen)
+
+Real-time measures (`RuntimeConfig`): CPU affinity (os.sched_setaffinity), SCHED_FIFO
+(os.sched_setscheduler, needs CAP_SYS_NICE), mlockall (MCL_CURRENT | MCL_FUTURE, needs
+CAP_IPC_LOCK or a memlock limit); what was granted or refused is in the snapshot's
+``runtime`` block and in the status memory.
+
+Control location: one station (cab, remote, office, opcua) holds control at a time. The first
+operator command while nobody holds it takes control; a second station asks with
+``control_take`` and gets it when the holder accepts (``control_accept``), or at once when the
+holder has been silent for control_timeout; a request the holder does not answer lapses after
+control_timeout. The stops (e-stop, stop, jog stop) work from every station.
+
+The remote jog is a dead-man twice over: the program stops a jog whose refreshes stop (rig
+time), and the host stops it when ``deadman`` s of wall time pass without a refresh from its
+client, or at once when that client's session or connection ends.
+
+The e-stop here is the program's safe-stop command (`RigProgram.request_safe_stop`): valves
+neutral from the next fast cycle, the pump tripped, SAFE_STOP until a reset. On a machine the
+e-stop is the hard-wired circuit (ISO 13850, ISO 13849-1), modelled by the simulated cab panel.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import gc
+import json
+import logging
+import math
+import os
+import selectors
+import socket
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jumboctl.errors import ParameterError
+from jumboctl.runtime import _wire as wire
+from jumboctl.runtime._board import STATE_RUNNING, STATE_STOPPED, StatusBoard
+from jumboctl.runtime._config import RuntimeConfig
+
+_log = logging.getLogger("jumboctl.runtime")
+#: the most holes a plan served by the runtime may have (a round of a large face has 150-250)
+MAX_HOLES = 500
+#: commands any station may send, holding control or not
+FREE = frozenset({"estop", "stop", "jog_stop", "control_take", "control_accept",
+                  "control_refuse", "control_release"})  # fmt: skip
+STATIONS = ("cab", "remote", "office", "opcua", "script")
+_OUT_MAX = 4 * 2**20  # bytes queued for a client that does not read: beyond, it is dropped
+
+
+class CommandError(Exception):
+    """A command refused before the program sees it (HTTP-like status, one-line detail)."""
+
+    def __init__(self, status: int, detail: str) -> None:
+        super().__init__(detail)
+        self.status = status
+        self.detail = detail
+
+
+class Who:
+    """The sender of a command as a client vouches for it: name, role, station, record source."""
+
+    __slots__ = ("name", "role", "source", "station")
+
+    def __init__(self, d: Any) -> None:
+        if not isinstance(d, dict):
+            raise CommandError(400, "who: an object {name, role, station, source}")
+        self.name = str(d.get("name", "?"))[:64]
+        self.role = d.get("role")
+        if self.role not in ("viewer", "operator"):
+            raise CommandError(400, f"who.role: {self.role!r}; allowed: viewer, operator")
+        self.station = d.get("station", "remote")
+        if self.station not in STATIONS:
+            raise CommandError(400, f"who.station: {self.station!r}; allowed: {STATIONS}")
+        self.source = str(d.get("source") or f"{self.station}:{self.name}({self.role})")[:96]
+
+    @property
+    def key(self) -> tuple[str, str]:
+        """(station, name): who holds control."""
+        return (self.station, self.name)
+
+
+class _Conn:
+    """One client connection: its input buffer, output queue and door bucket."""
+
+    def __init__(self, sock: socket.socket, cid: int, cfg: RuntimeConfig) -> None:
+        self.sock = sock
+        self.cid = cid
+        self.inbuf = bytearray()
+        self.out = bytearray()
+        self.bucket = wire.Bucket(cfg.door_rate, cfg.door_burst)
+        self.refused = 0
+
+
+class RuntimeHost:
+    """The rig and its loop (module docstring). `run()` blocks until `stop()` or a shutdown
+    frame; `run_dir` holds the command socket ``cmd.sock``, the board ``board`` and
+    ``info.json`` (the rig's static description)."""
+
+    def __init__(self, cfg: RuntimeConfig, run_dir: str | Path, *, in_thread: bool = False) -> None:
+        from jumboctl.rig import (
+            AlarmManager,
+            RigProgram,
+            Runtime,
+            SimulatedRig,
+            StatusMemory,
+            load_rig,
+            with_controller,
+        )
+
+        self.cfg = cfg
+        self.in_thread = in_thread
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
+        os.chmod(self.run_dir, 0o700)
+        rcfg, _ = load_rig(cfg.rig)
+        if cfg.controller is not None:
+            rcfg = with_controller(rcfg, cfg.controller)
+        self.rig_cfg = rcfg
+        self.memory: Any = None
+        if cfg.db is not None:
+            db = Path(cfg.db)
+            db.parent.mkdir(parents=True, exist_ok=True)
+            self.memory = StatusMemory(
+                db, rig=rcfg.name,
+                config={"command": "runtime", "speed": cfg.speed, "plan": cfg.plan,
+                        "controller": cfg.controller, "seed": cfg.seed},
+                snapshot_period=max(rcfg.timing.snapshot_period, 5.0),
+            )  # fmt: skip
+        self.sim = SimulatedRig(rcfg, seed=cfg.seed)
+        self.program = RigProgram(rcfg, memory=self.memory, alarms=AlarmManager())
+        self.master: Any = None
+        if cfg.bus is None:
+            self.runtime = Runtime(self.program, self.sim, record=False)
+        else:  # the same program and plant, the process image over CANopen nodes
+            from jumboctl.bus import open_bus_rig
+
+            _, self.runtime, self.master = open_bus_rig(
+                rcfg, sim=self.sim, program=self.program, record=False
+            )
+        self.runtime.speed = cfg.speed
+        self.runtime.realtime = False  # the host paces (it serves commands while it waits)
+        self.limit = rcfg.timing.watchdog_factor * rcfg.timing.supervision_period
+        # warm-up, unpaced: the first input image and every compiled kernel of a tick loaded
+        for _ in range(5):
+            self.runtime.tick()
+        self.plan: Any = None
+        self.runner: Any = None
+        self.plan_seq = 0
+        self.selected_hole: str | None = None
+        plan = _load_plan(cfg.plan)
+        if plan is not None:
+            self._install(plan, self._build_runner(plan), None)
+        # control location and sessions
+        self.holder: tuple[str, str] | None = None
+        self.request: tuple[tuple[str, str], float] | None = None  # (who, wall deadline)
+        self._seen: dict[tuple[str, str], float] = {}  # (station, name) -> monotonic
+        self._jogs: dict[str, tuple[str, float]] = {}  # actuator -> (session, monotonic)
+        self._estops: dict[str, list[float]] = {}  # e-stop records: source -> [t0, count]
+        self.scheduling = "normal"
+        self.granted: dict[str, str] = {}
+        self.error: BaseException | None = None
+        self._stop = threading.Event()
+        self._seq = 0
+        self._last_publish = -math.inf
+        self._conns: dict[int, _Conn] = {}
+        self._prev_scan = 0.0
+        self._io_work = 0.0
+        self._next_cid = 1
+        # the board, the socket, the rig's description
+        self.board = StatusBoard.create(self.run_dir / "board")
+        self.sock_path = self.run_dir / "cmd.sock"
+        with contextlib.suppress(FileNotFoundError):
+            self.sock_path.unlink()
+        self.lsock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        self.lsock.bind(str(self.sock_path))
+        os.chmod(self.sock_path, 0o600)
+        self.lsock.listen(64)
+        self.lsock.setblocking(False)
+        self.sel = selectors.DefaultSelector()
+        self.sel.register(self.lsock, selectors.EVENT_READ, None)
+        _atomic_json(self.run_dir / "info.json", self.info())
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load, before the loop starts, what the first command and snapshot would load: the
+        command models (pydantic builds its validators on first use), a refused command's
+        path, the status and its JSON (a first call costs 10-60 ms, more than a tick)."""
+        from pydantic import ValidationError
+
+        from jumboctl.hmi._commands import COMMANDS
+
+        for model, _ in COMMANDS.values():
+            with contextlib.suppress(ValidationError):
+                model.model_validate({})
+        with contextlib.suppress(CommandError):
+            self.execute("no_such_command", {}, Who({"role": "viewer"}), "warm-up")
+        for _ in range(3):
+            self._publish(time.time())
+
+    # ---- description -------------------------------------------------------------------------
+    def info(self) -> dict[str, Any]:
+        """The rig's static description (what GET /api/v1/info returns but the caller)."""
+        from jumboctl.boom import JOINT_NAMES
+
+        pg = self.program
+        acts = [
+            {"name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
+             "x_min_m": float(lo), "x_max_m": float(hi)}
+            for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
+                                    strict=True)
+        ]  # fmt: skip
+        return {
+            "rig": pg.cfg.name, "actuators": acts, "joints": list(JOINT_NAMES),
+            "speed": self.cfg.speed, "supervision_period_s": pg.ts,
+            "deadman_s": self.cfg.deadman, "control_timeout_s": self.cfg.control_timeout,
+            "pid": os.getpid(), "config": self.cfg.to_dict(),
+            "encoders": [f"enc.{e.joint}" for e in self.rig_cfg.encoders],
+            "db": None if self.memory is None else str(Path(self.cfg.db).resolve()),
+            "run_id": None if self.memory is None else self.memory.run_id,
+        }  # fmt: skip
+
+    # ---- the round ---------------------------------------------------------------------------
+    def _build_runner(self, plan: Any, prepared: Any = None) -> Any:
+        """A prepared RoundRunner for ``plan``: prepared here (before the loop starts) or from
+        the plan worker's `PreparedRound` (nothing heavy on the loop)."""
+        from jumboctl.plan import RoundRunner, RoundSettings
+
+        if len(plan.holes) > MAX_HOLES:
+            raise ParameterError("plan.holes", len(plan.holes), f"at most {MAX_HOLES} holes")
+        settings = RoundSettings(seed=self.cfg.seed, controller=self.cfg.controller or "fuzzy")
+        runner = RoundRunner(
+            plan, settings, program=self.program, runtime=self.runtime, sim=self.sim,
+            memory=self.memory, operator="hmi", drill_in_rig_time=True,
+            drill_time_scale=self.cfg.drill_time_scale,
+        )  # fmt: skip
+        ok, why = runner.prepare(prepared)
+        if not ok:
+            raise ParameterError("plan", plan.plan_id, f"a plan the rig can prepare ({why})")
+        return runner
+
+    def _install(self, plan: Any, runner: Any, view: dict[str, Any] | None) -> None:
+        from jumboctl.runtime._plans import plan_view
+
+        self.plan, self.runner = plan, runner
+        self.selected_hole = None
+        self.plan_seq += 1
+        v = view if view is not None else plan_view(plan, runner)
+        _atomic_json(self.run_dir / "plan_view.json", {"plan_seq": self.plan_seq, "view": v})
+
+    # ---- the loop ----------------------------------------------------------------------------
+    def stop(self) -> None:
+        """Ask the loop to end (any thread)."""
+        self._stop.set()
+
+    def run(self) -> None:
+        """The loop (module docstring) until `stop`; then the rig is left safe and closed."""
+        self._realtime_setup()
+        rt = self.runtime
+        speed = self.cfg.speed
+        gc_ok = not self.in_thread
+        gc.collect()
+        gc.freeze()  # the start-up heap is never scanned again (a full collection stays short)
+        if gc_ok:  # on a thread, the host process keeps its collector
+            gc.disable()
+        self.board.set_state(STATE_RUNNING)
+        wall0 = time.perf_counter() - rt.t / speed  # the wall clock starts with the loop
+        try:
+            while not self._stop.is_set():
+                w0 = time.perf_counter()
+                late = w0 - (wall0 + rt.t / speed)
+                # a missed scan trips the task watchdog; the limit is watchdog_factor * Ts of
+                # WALL time at any speed (a simulated plant waits for the program)
+                if late > self.limit:
+                    rt.overrun(late)
+                    self.log_event("safety", "runtime",
+                                   f"scan overrun: tick {late * 1e3:.1f} ms late (limit "
+                                   f"{self.limit * 1e3:.0f} ms; previous scan "
+                                   f"{self._prev_scan * 1e3:.1f} ms, then {self._io_work * 1e3:.1f}"
+                                   " ms serving clients)")  # fmt: skip
+                    wall0 = w0 - rt.t / speed
+                late = max(0.0, late)
+                self._take_estop()
+                now_m = time.monotonic()
+                self._deadman(now_m)
+                self._control_timeouts(time.time())
+                rt.tick()
+                if self.runner is not None:
+                    self.runner.on_tick()
+                if self.memory is not None:
+                    self.memory.maybe_commit(rt.t)
+                now = time.time()
+                if now - self._last_publish >= 1.0 / self.cfg.publish_hz:
+                    self._publish(now)
+                scan = time.perf_counter() - w0
+                self._prev_scan = scan
+                self.board.record(scan, late)
+                self.board.beat(now, rt.t, rt.ticks, rt.overruns)
+                self._idle(wall0 + rt.t / speed, gc_ok)
+        except Exception as exc:  # the loop must not die silently: safe state, logged
+            self.error = exc
+            _log.exception("runtime loop stopped by an error; the rig is in safe stop")
+            self.program.request_safe_stop(f"runtime error: {type(exc).__name__}: {exc}")
+            self._publish(time.time())
+        finally:
+            if gc_ok:
+                gc.enable()
+            self._close()
+
+    def _idle(self, due: float, gc_ok: bool) -> None:
+        """Serve the command socket until ``due`` (perf_counter s); collect garbage in slack."""
+        self._io_work = 0.0
+        while True:
+            left = due - time.perf_counter()
+            if left <= 0.0:
+                return
+            if gc_ok and left > 0.004 and gc.get_count()[0] > 500:
+                gc.collect(0)
+                continue
+            events = self.sel.select(min(left, 0.05))
+            w = time.perf_counter()
+            for key, mask in events:
+                if time.perf_counter() >= due:
+                    break
+                if key.data is None:
+                    self._accept()
+                else:
+                    self._service(key.data, mask)
+            self._io_work += time.perf_counter() - w
+            self._take_estop()
+
+    def _realtime_setup(self) -> None:
+        """Affinity, SCHED_FIFO and mlockall as configured; what was granted is recorded."""
+        g: dict[str, str] = {}
+        if self.cfg.cpus:
+            try:
+                os.sched_setaffinity(0, set(self.cfg.cpus))
+                g["affinity"] = ",".join(map(str, sorted(os.sched_getaffinity(0))))
+            except OSError as exc:
+                g["affinity"] = f"refused ({exc.strerror})"
+        p = self.cfg.rt_priority
+        self.scheduling = "normal"
+        if p > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(p))
+                self.scheduling = f"SCHED_FIFO {p}"
+            except (AttributeError, OSError) as exc:
+                self.scheduling = f"normal (SCHED_FIFO {p} refused: {exc})"
+        g["scheduling"] = self.scheduling
+        if self.cfg.mlock and not self.in_thread:
+            g["mlock"] = _mlockall()
+        g["gc"] = "frozen; automatic (a thread)" if self.in_thread else "frozen; gen 0 in slack"
+        self.granted = g
+        text = "; ".join(f"{k} {v}" for k, v in g.items())
+        self.log_event("event", "runtime", f"real-time: {text}")
+
+    def _close(self) -> None:
+        for c in list(self._conns.values()):
+            self._drop(c)
+        with contextlib.suppress(Exception):
+            self.sel.unregister(self.lsock)
+        self.lsock.close()
+        with contextlib.suppress(FileNotFoundError):
+            self.sock_path.unlink()
+        if self.memory is not None:
+            self.memory.close()
+            self.memory = None
+        if self.master is not None:
+            self.master.close()
+            if self.master.nodes is not None:
+                self.master.nodes.close()
+            self.master = None
+        self.board.set_state(STATE_STOPPED)
+
+    # ---- the e-stop ------------------------------------------------------------------------
+    def _take_estop(self) -> bool:
+        reason = self.board.take_estop()
+        if reason is None:
+            return False
+        self._estop(reason, "board")
+        return True
+
+    def _estop(self, reason: str, source: str) -> Any:
+        """Safe stop now; a repeated e-stop (the same reason: the board's word and its frame,
+        or a flood) is recorded once per second with a count."""
+        now = time.monotonic()
+        rec = self._estops.get(reason)
+        if rec is None or now - rec[0] >= 1.0:
+            extra = f" (and {int(rec[1])} more within 1 s)" if rec and rec[1] > 0 else ""
+            self.log_event("safety", source, f"e-stop taken: {reason}{extra}")
+            self._estops[reason] = [now, 0]
+            if len(self._estops) > 1000:
+                self._estops.clear()
+        else:
+            rec[1] += 1
+        self.jog_stop(None)
+        rn = self.runner
+        if rn is not None and rn.state == "running":
+            rn.pause(reason)
+        return self.program.request_safe_stop(reason)
+
+    # ---- the socket ----------------------------------------------------------------------------
+    def _accept(self) -> None:
+        try:
+            s, _ = self.lsock.accept()
+        except (BlockingIOError, InterruptedError):
+            return
+        if len(self._conns) >= self.cfg.max_clients:
+            with contextlib.suppress(OSError):
+                why = f"runtime: {self.cfg.max_clients} clients already"
+                s.send(wire.encode({"id": None, "ok": False, "status": 503, "detail": why}))
+            s.close()
+            return
+        s.setblocking(False)
+        c = _Conn(s, self._next_cid, self.cfg)
+        self._next_cid += 1
+        self._conns[c.cid] = c
+        self.sel.register(s, selectors.EVENT_READ, c)
+
+    def _drop(self, c: _Conn) -> None:
+        if self._conns.pop(c.cid, None) is None:
+            return
+        with contextlib.suppress(Exception):
+            self.sel.unregister(c.sock)
+        c.sock.close()
+        prefix = f"{c.cid}/"
+        for act, (sess, _) in list(self._jogs.items()):
+            if sess.startswith(prefix):
+                self._stop_jog(act, f"runtime:connection({sess})", "connection to the runtime lost")
+
+    def _service(self, c: _Conn, mask: int) -> None:
+        if mask & selectors.EVENT_WRITE:
+            self._flush(c)
+            if c.cid not in self._conns:
+                return
+        if not mask & selectors.EVENT_READ:
+            return
+        try:
+            data = c.sock.recv(256 * 1024)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            self._drop(c)
+            return
+        if not data:
+            self._drop(c)
+            return
+        c.inbuf += data
+        while c.cid in self._conns and len(c.inbuf) >= wire.HEAD_SIZE:
+            try:
+                kind, n = wire.head(c.inbuf)
+            except wire.WireError as exc:
+                self._fatal(c, str(exc))
+                return
+            if len(c.inbuf) < wire.HEAD_SIZE + n:
+                return
+            body = bytes(c.inbuf[wire.HEAD_SIZE : wire.HEAD_SIZE + n])
+            del c.inbuf[: wire.HEAD_SIZE + n]
+            try:
+                msg = wire.decode(body)
+            except wire.WireError as exc:
+                self._fatal(c, str(exc))
+                return
+            self._frame(c, kind, msg)
+
+    def _fatal(self, c: _Conn, why: str) -> None:
+        self.log_event("command", f"runtime:conn{c.cid}", f"connection closed: {why}")
+        with contextlib.suppress(OSError):
+            c.sock.send(wire.encode({"id": None, "ok": False, "status": 400, "detail": why}))
+        self._drop(c)
+
+    def _send(self, c: _Conn, obj: dict[str, Any]) -> None:
+        try:
+            c.out += wire.encode(obj)
+        except (wire.WireError, ValueError, TypeError) as exc:
+            c.out += wire.encode({"id": obj.get("id"), "ok": False, "status": 500,
+                                  "detail": f"reply not encodable: {exc}"})  # fmt: skip
+        if len(c.out) > _OUT_MAX:
+            self._drop(c)
+            return
+        self._flush(c)
+
+    def _flush(self, c: _Conn) -> None:
+        try:
+            n = c.sock.send(c.out)
+            del c.out[:n]
+        except (BlockingIOError, InterruptedError):
+            pass
+        except OSError:
+            self._drop(c)
+            return
+        want = selectors.EVENT_READ | (selectors.EVENT_WRITE if c.out else 0)
+        with contextlib.suppress(Exception):
+            self.sel.modify(c.sock, want, c)
+
+    def _frame(self, c: _Conn, kind: bytes, m: dict[str, Any]) -> None:
+        op = m.get("op")
+        mid = m.get("id")
+        if op == "estop":  # never rate-limited
+            self._estop(str(m.get("reason", "e-stop"))[:200], str(m.get("source", "client"))[:96])
+            self._send(c, {"id": mid, "ok": True})
+            return
+        if not c.bucket.take():
+            c.refused += 1
+            if mid is not None:
+                why = f"runtime: more than {self.cfg.door_rate:g} frames/s"
+                self._send(c, {"id": mid, "ok": False, "status": 429, "detail": why})
+            return
+        try:
+            if op == "cmd":
+                out = self.execute(str(m.get("name")), m.get("args"), Who(m.get("who")),
+                                   f"{c.cid}/{m.get('client', '')}"[:80])  # fmt: skip
+                self._send(c, {"id": mid, "ok": True, "ack": out})
+            elif op == "heartbeat":
+                self.heartbeat(f"{c.cid}/{m.get('client', '')}"[:80], m.get("who"))
+            elif op == "drop":
+                self.drop_client(f"{c.cid}/{m.get('client', '')}"[:80])
+            elif op == "log":
+                self.log_event(str(m.get("kind", "command"))[:16], str(m.get("source", "?"))[:96],
+                               str(m.get("text", ""))[:500])  # fmt: skip
+            elif op == "plan" and kind == b"P":
+                out = self._plan_frame(m)
+                self._send(c, {"id": mid, "ok": True, "result": out})
+            elif op == "ping":
+                self._send(c, {"id": mid, "ok": True, "t_rig": self.runtime.t})
+            elif op == "shutdown":
+                self.log_event("event", "runtime", f"shutdown asked by {m.get('source', '?')}")
+                self._send(c, {"id": mid, "ok": True})
+                self.stop()
+            else:
+                raise CommandError(400, f"unknown op {op!r} (frame kind {kind.decode()})")
+        except CommandError as exc:
+            if mid is not None:
+                self._send(c, {"id": mid, "ok": False, "status": exc.status, "detail": exc.detail})
+
+    def _plan_frame(self, m: dict[str, Any]) -> dict[str, Any]:
+        """Install a plan the worker prepared (parsed and checked here, no IK, no LKH)."""
+        from jumboctl.errors import ConfigFormatError
+        from jumboctl.plan import PreparedRound, plan_from_dict
+
+        who = Who(m.get("who"))
+        if who.role != "operator":
+            raise CommandError(403, "plan: needs the operator role")
+        self._check_control("plan", who)
+        rn = self.runner
+        if rn is not None and rn.state in ("running", "paused"):
+            raise CommandError(409, f"a round is {rn.state}; abort it before loading a plan")
+        try:
+            plan = plan_from_dict(m.get("plan"), "upload")
+            prep = PreparedRound.from_dict(m.get("prepared"), plan)
+            runner = self._build_runner(plan, prep)
+        except (ConfigFormatError, ParameterError, ValueError, KeyError, TypeError) as exc:
+            raise CommandError(422, f"plan: {exc}") from None
+        view = m.get("view")
+        self._install(plan, runner, view if isinstance(view, dict) else None)
+        self.log_event("command", who.source,
+                       f"plan: accepted ({plan.plan_id}, {len(plan.holes)} holes)")  # fmt: skip
+        return {"plan_id": plan.plan_id, "holes": len(plan.holes), "reachable": len(runner.order),
+                "plan_seq": self.plan_seq}  # fmt: skip
+
+    # ---- commands ------------------------------------------------------------------------------
+    def execute(self, name: str, args: Any, who: Who, session: str) -> dict[str, Any]:
+        """Validate and run one command (jumboctl.hmi._commands) for ``who``; the Ack as a dict.
+        CommandError: unknown command (404), invalid arguments (422), viewer (403), control
+        held by another station (409)."""
+        from pydantic import ValidationError
+
+        from jumboctl.hmi._commands import COMMANDS
+
+        if name not in COMMANDS:
+            raise CommandError(404, f"unknown command {name!r}")
+        model, need = COMMANDS[name]
+        try:
+            a = model.model_validate(args if args is not None else {})
+        except ValidationError as exc:
+            detail = "; ".join(f"{'.'.join(map(str, e['loc'])) or 'body'}: {e['msg']}"
+                               for e in exc.errors())  # fmt: skip
+            self.log_event("command", who.source, f"{name}: refused (invalid)")
+            raise CommandError(422, f"{name}: {detail}") from None
+        if need == "operator" and who.role != "operator":
+            self.log_event("command", who.source, f"{name}: refused (viewer)")
+            raise CommandError(403, f"{name}: needs the operator role (you are {who.role})")
+        self._seen[who.key] = time.monotonic()
+        if name == "estop":
+            ack = self._estop(f"e-stop ({who.source})", who.source)
+            return {"command": name, "accepted": ack.accepted, "reason": ack.reason,
+                    "move_id": None}  # fmt: skip
+        if name not in FREE:
+            self._check_control(name, who)
+        pg = self.program
+        old = pg.command_source
+        pg.command_source = who.source
+        try:
+            ack = self._dispatch(name, a, who, session)
+        except ParameterError as exc:  # the rig layer names the key, value and allowed range
+            self.log_event("command", who.source, f"{name}: refused (invalid: {exc})")
+            raise CommandError(422, f"{name}: {exc}") from None
+        finally:
+            pg.command_source = old
+        return {"command": name, "accepted": ack.accepted, "reason": ack.reason,
+                "move_id": ack.move_id}  # fmt: skip
+
+    def _check_control(self, name: str, who: Who) -> None:
+        if self.holder is None:
+            self.holder = who.key
+            self.request = None
+            self.log_event("command", who.source, f"control taken by {_st(who.key)} ({name})")
+        elif self.holder != who.key:
+            where = _st(self.holder)
+            self.log_event("command", who.source, f"{name}: refused (control at {where})")
+            raise CommandError(409, f"{name}: control is held by {_st(self.holder)}; "
+                               "ask for it with control_take")  # fmt: skip
+
+    def _ack(self, command: str, ok: bool, reason: str = "") -> Any:
+        from jumboctl.rig import Ack
+
+        self.log_event("command", self.program.command_source,
+                       f"{command}: {'accepted' if ok else 'refused'}"
+                       + (f" ({reason})" if reason else ""))  # fmt: skip
+        return Ack(command, ok, reason)
+
+    def log_event(self, kind: str, source: str, text: str) -> None:
+        """An event record in the status memory at the rig's time."""
+        if self.memory is not None:
+            self.memory.event(self.runtime.t, kind, source, text)
+
+    def _actuator(self, name: str | None, allow_enc: bool = False) -> None:
+        names = list(self.program.names)
+        if allow_enc:
+            names += [f"enc.{e.joint}" for e in self.rig_cfg.encoders]
+        if name is not None and name not in names:
+            raise CommandError(422, f"actuator: {name!r} is not one of {', '.join(names)}")
+
+    def _hole(self, hole_id: str | None) -> None:
+        if hole_id is None:
+            return
+        if self.plan is None:
+            raise CommandError(409, "no drill plan loaded (load one with PUT /api/v1/plan)")
+        if hole_id not in {h.hole_id for h in self.plan.holes}:
+            raise CommandError(404, f"hole_id: {hole_id!r} is not in plan {self.plan.plan_id}")
+
+    def _control(self, name: str, who: Who) -> Any:
+        now = time.time()
+        me = who.key
+        if name == "control_take":
+            if self.holder is None or self.holder == me:
+                self.holder, self.request = me, None
+                return self._ack(name, True, f"control at {_st(me)}")
+            seen = self._seen.get(self.holder, -math.inf)
+            if time.monotonic() - seen > self.cfg.control_timeout:
+                old, self.holder, self.request = self.holder, me, None
+                return self._ack(name, True, f"control at {_st(me)} ({_st(old)} silent for "
+                                 f"more than {self.cfg.control_timeout:g} s)")  # fmt: skip
+            self.request = (me, now + self.cfg.control_timeout)
+            return self._ack(name, True, f"hand-over requested from {_st(self.holder)}; "
+                             f"it lapses in {self.cfg.control_timeout:g} s")  # fmt: skip
+        if self.holder != me:
+            return self._ack(name, False, f"control is held by {_st(self.holder)}")
+        if name == "control_release":
+            self.holder, self.request = None, None
+            return self._ack(name, True, "control released")
+        if self.request is None:
+            return self._ack(name, False, "no hand-over request")
+        asker = self.request[0]
+        self.request = None
+        if name == "control_accept":
+            self.holder = asker
+            return self._ack(name, True, f"control handed to {_st(asker)}")
+        return self._ack(name, True, f"hand-over to {_st(asker)} refused")
+
+    def _control_timeouts(self, now: float) -> None:
+        if self.request is not None and now > self.request[1]:
+            asker = self.request[0]
+            self.request = None
+            self.log_event("command", "runtime",
+                           f"hand-over to {_st(asker)} lapsed: {_st(self.holder)} did not "
+                           "answer")  # fmt: skip
+
+    def _dispatch(self, name: str, a: Any, who: Who, session: str) -> Any:
+        from jumboctl.rig import Ack
+
+        pg = self.program
+        rn = self.runner
+        round_busy = rn is not None and rn.state == "running"
+        if name.startswith("control_"):
+            return self._control(name, who)
+        if name == "reset":
+            return pg.reset()
+        if name == "acknowledge":
+            return pg.acknowledge(a.code, a.source)
+        if name == "pump_start":
+            return pg.pump_start()
+        if name == "pump_stop":
+            return pg.pump_stop()
+        if name == "operation":
+            if round_busy and a.mode == "manual":
+                return self._ack("operation", False, "a round is running; pause it first")
+            return pg.set_operation(a.mode)
+        if name == "stop":
+            if round_busy:
+                rn.pause(f"stop command ({who.name})")
+            self.jog_stop(None)
+            return pg.stop()
+        if name == "estop_release":
+            self.sim.set_panel(estop_ok=True)
+            return self._ack("estop_release", True, "cab e-stop released; reset to restart")
+        if name == "enable":
+            self.sim.set_panel(enable=a.on)
+            return self._ack("enable", True, "enabling device " + ("held" if a.on else "released"))
+        if name == "jog":
+            self._actuator(a.actuator)
+            return self.jog(session, a.actuator, a.lever)
+        if name == "jog_stop":
+            self._actuator(a.actuator)
+            return self.jog_stop(a.actuator)
+        if name in ("move_to_hole", "move_joints") and round_busy:
+            return self._ack(name, False, "a round is running; pause or abort it first")
+        if name == "move_to_hole":
+            self._hole(a.hole_id)
+            if rn is None:
+                raise CommandError(409, "no drill plan loaded")
+            q = rn.targets_q(a.hole_id)
+            if q is None:
+                why = rn.skipped_ik.get(a.hole_id, "no joint target")
+                return self._ack("move_to_hole", False, f"hole {a.hole_id}: {why}")
+            self.selected_hole = a.hole_id
+            ack = pg.move_joints(q, mode=a.mode)
+            return Ack("move_to_hole", ack.accepted, ack.reason, ack.move_id)
+        if name == "move_joints":
+            return pg.move_joints(a.q, mode=a.mode, travel=a.travel_m)
+        if name == "select_hole":
+            self._hole(a.hole_id)
+            self.selected_hole = a.hole_id
+            return self._ack("select_hole", True, a.hole_id or "none")
+        if name.startswith("round_"):
+            if rn is None:
+                raise CommandError(409, "no drill plan loaded (load one with PUT /api/v1/plan)")
+            if name == "round_start":
+                if rn.ended:  # a new round on the same prepared plan (no IK on the loop)
+                    rn = self._build_runner(self.plan, rn.prepared)
+                    self.runner = rn
+                ok, why = rn.start()
+            elif name == "round_pause":
+                ok, why = rn.pause(f"operator ({who.name})")
+            elif name == "round_resume":
+                ok, why = rn.resume()
+            else:
+                ok, why = rn.abort(f"operator ({who.name})")
+            return self._ack(name, ok, why)
+        if name == "inject_fault":
+            self._actuator(a.actuator, allow_enc=True)
+            self.sim.inject_fault(a.actuator, a.kind, self.runtime.t + a.delay_s)
+            return self._ack("inject_fault", True, f"{a.kind} on {a.actuator} "
+                             f"at t = {self.runtime.t + a.delay_s:.2f} s")  # fmt: skip
+        raise CommandError(404, f"unknown command {name!r}")
+
+    # ---- dead-man --------------------------------------------------------------------------
+    def jog(self, session: str, actuator: str, lever: float) -> Any:
+        """A remote jog from ``session``: the program's jog + the wall dead-man."""
+        hold = min(60.0, max(2.0 * self.cfg.deadman * self.cfg.speed, 2 * self.program.ts))
+        ack = self.program.jog(actuator, lever, hold=hold)
+        if ack.accepted and lever != 0.0:
+            self._jogs[actuator] = (session, time.monotonic())
+        else:
+            self._jogs.pop(actuator, None)
+        return ack
+
+    def heartbeat(self, session: str, who: Any = None) -> None:
+        """A client's heartbeat: refreshes the dead-man of every jog ``session`` holds, and
+        marks its holder present."""
+        now = time.monotonic()
+        if isinstance(who, dict):
+            with contextlib.suppress(CommandError):
+                self._seen[Who(who).key] = now
+        live = self.program.jogging()
+        for act, (s, _) in list(self._jogs.items()):
+            if s == session and act in live:
+                self.jog(session, act, live[act])
+                self._jogs[act] = (session, now)
+
+    def jog_stop(self, actuator: str | None) -> Any:
+        """End a remote jog (None: all)."""
+        if actuator is None:
+            self._jogs.clear()
+        else:
+            self._jogs.pop(actuator, None)
+        return self.program.jog_stop(actuator)
+
+    def _deadman(self, now: float) -> None:
+        if not self._jogs:
+            return
+        live = self.program.jogging()
+        for act, (sess, t_last) in list(self._jogs.items()):
+            if act not in live:
+                del self._jogs[act]
+            elif now - t_last > self.cfg.deadman:
+                self._stop_jog(act, f"runtime:dead-man({sess})",
+                               f"no refresh for {self.cfg.deadman:.2f} s (dead-man)")  # fmt: skip
+
+    def _stop_jog(self, act: str, source: str, why: str) -> None:
+        self._jogs.pop(act, None)
+        pg = self.program
+        old, pg.command_source = pg.command_source, source
+        try:
+            pg.jog_stop(act)
+        finally:
+            pg.command_source = old
+        self.log_event("safety", source, f"jog of {act} stopped: {why}")
+
+    def drop_client(self, session: str) -> None:
+        """A client's session ended: stop every jog it holds."""
+        for act, (s, _) in list(self._jogs.items()):
+            if s == session:
+                self._stop_jog(act, f"runtime:session({session})", "session ended")
+
+    # ---- status ------------------------------------------------------------------------------
+    def _publish(self, now: float) -> None:
+        from jumboctl.runtime._plans import clean, json_default
+
+        data = self.status()
+        self._seq += 1
+        msg = {"type": "status", "seq": self._seq, "t_wall": now, "data": data}
+        try:  # the common case: plain JSON (a NaN or a numpy value makes it fail)
+            text = json.dumps(msg, separators=(",", ":"), allow_nan=False)
+        except (ValueError, TypeError):
+            msg["data"] = clean(data)
+            text = json.dumps(msg, separators=(",", ":"), allow_nan=False, default=json_default)
+        self.board.publish(text.encode(), now)
+        self._last_publish = now
+
+    def status(self) -> dict[str, Any]:
+        """The program's status with the boom's frame origins, the round, the panel, control
+        and the runtime's real-time block."""
+        from jumboctl.boom import frames_nb
+
+        pg = self.program
+        out = pg.status()
+        geo = pg.layout.boom.params.geo
+        # compiled frames, unchecked: a measured pose may sit a hair outside the joint limits
+        R, o = frames_nb(np.asarray(pg.q_meas, float), geo)
+        cradle = o[6] - geo[1] * R[6][:, 2]  # the feed cradle, a_f below the wrist
+        collar, u = o[7], R[7][:, 0]
+        pts = np.stack([o[0], o[1], o[3], cradle, collar])
+        out["boom"] = {
+            "points_base_m": _finite(pts).tolist(),
+            "collar_base_m": _finite(collar).tolist(),
+            "direction": _finite(u).tolist(),
+            "bit_base_m": _finite(collar + max(0.0, pg.travel_meas) * u).tolist(),
+        }
+        out["round"] = None if self.runner is None else self.runner.status()
+        out["plan_seq"] = self.plan_seq
+        out["selected_hole"] = self.selected_hole
+        out["jog"] = pg.jogging()
+        di = self.sim.inputs
+        out["panel"] = {"estop_ok": di.get("estop_ok") >= 0.5, "enable": di.get("enable") >= 0.5}
+        out["speed"] = self.cfg.speed
+        req = self.request
+        out["control"] = {
+            "holder": None if self.holder is None else self.holder[0],
+            "holder_name": None if self.holder is None else self.holder[1],
+            "request": None if req is None else {
+                "station": req[0][0], "name": req[0][1],
+                "t_left_s": max(0.0, req[1] - time.time())},
+            "timeout_s": self.cfg.control_timeout,
+        }  # fmt: skip
+        out["runtime"] = {"pid": os.getpid(), **self.granted}
+        out["error"] = None if self.error is None else str(self.error)
+        return out
+
+
+def _st(key: tuple[str, str] | None) -> str:
+    return "nobody" if key is None else f"{key[0]} ({key[1]})"
+
+
+def _finite(a: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(a), a, 0.0)
+
+
+def _load_plan(spec: str | None) -> Any:
+    if spec is None or spec == "none":
+        return None
+    from jumboctl.plan import example_plan, load_plan
+
+    return example_plan() if spec == "example" else load_plan(spec)
+
+
+def _atomic_json(path: Path, obj: Any) -> None:
+    from jumboctl.runtime._plans import json_default
+
+    tmp = path.with_name(path.name + ".new")
+    tmp.write_text(json.dumps(obj, default=json_default), encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _mlockall() -> str:
+    """mlockall(MCL_CURRENT | MCL_FUTURE) through libc; 'locked' or why not."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        if libc.mlockall(3) == 0:
+            return "locked"
+        return f"refused ({os.strerror(ctypes.get_errno())})"
+    except OSError as exc:
+        return f"refused ({exc})"
