@@ -169,7 +169,7 @@ def test_a_loop_error_leaves_a_safe_state(runtime: Factory) -> None:
 
 
 def test_max_clients_refuses_the_next_connection(runtime: Factory) -> None:
-    h, c = runtime(max_clients=2)
+    h, _c = runtime(max_clients=2)
     c2 = h.client()
     s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     s.connect(str(h.run_dir / "cmd.sock"))
@@ -182,7 +182,7 @@ def test_max_clients_refuses_the_next_connection(runtime: Factory) -> None:
 
 
 def test_frames_of_the_wire_helpers_match_the_host(runtime: Factory) -> None:
-    h, c = runtime()
+    h, _c = runtime()
     s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     s.connect(str(h.run_dir / "cmd.sock"))
     s.sendall(wire.encode({"op": "ping", "id": 7}))
