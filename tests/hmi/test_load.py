@@ -37,7 +37,7 @@ def _get(url: str, path: str) -> dict[str, Any]:
 def start_serve(tmp: Path, *extra: str) -> tuple[subprocess.Popen[str], str]:
     """`jumboctl serve --port 0 --json` in a subprocess; returns it and its URL."""
     cmd = [sys.executable, "-m", "jumboctl.cli.main", "serve", "--port", "0", "--json",
-           "--plan", "none", "--db", str(tmp / "hmi.db"), *extra]  # fmt: skip
+           "--plan", "none", "--db", str(tmp / "hmi.db"), "--cab", *extra]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None
     line = proc.stdout.readline()

@@ -133,6 +133,7 @@ class RigService:
         else:
             self.handle = start_runtime(self.cfg.runtime_config(), mode=self.cfg.runtime_mode)
             self.client = self.handle.client()
+        self.client.warm_worker()  # the plan worker loads in the background
         self._started = True
 
     def stop(self, timeout: float = 15.0) -> None:

@@ -190,15 +190,26 @@ class RuntimeClient:
         q = self.snapshot_data.get("q_measured")
         if q is None:
             raise CommandError(503, "runtime: no measured joints yet")
+        fut = self._pool().submit(prepare_upload, data, fmt, cfg["rig"], cfg["controller"],
+                                  cfg["seed"], list(q), MAX_HOLES)  # fmt: skip
+        return fut.result(timeout)
+
+    def _pool(self) -> concurrent.futures.ProcessPoolExecutor:
         if self._worker is None:
             import multiprocessing as mp
 
             self._worker = concurrent.futures.ProcessPoolExecutor(
                 1, mp_context=mp.get_context("spawn")
             )
-        fut = self._worker.submit(prepare_upload, data, fmt, cfg["rig"], cfg["controller"],
-                                  cfg["seed"], list(q), MAX_HOLES)  # fmt: skip
-        return fut.result(timeout)
+        return self._worker
+
+    def warm_worker(self) -> concurrent.futures.Future[None]:
+        """Start the plan worker and load what it needs (the rig data set, the plan readers,
+        IK and LKH), without waiting: the first upload then costs only its own work."""
+        from jumboctl.runtime._plans import warm
+
+        cfg = self._info["config"]
+        return self._pool().submit(warm, cfg["rig"], cfg["controller"])
 
     def install_plan(self, prepared: dict[str, Any], who: dict[str, Any],
                      timeout: float = 10.0) -> dict[str, Any]:  # fmt: skip

@@ -38,6 +38,13 @@ def _program(rig: str, controller: str | None) -> Any:
     return RigProgram(rcfg)
 
 
+def warm(rig: str, controller: str | None) -> None:
+    """Load the worker's modules and the rig program of the data set (a warm-up)."""
+    import jumboctl.plan  # noqa: F401
+
+    _program(rig, controller)
+
+
 def prepare_upload(
     data: bytes, fmt: str, rig: str, controller: str | None, seed: int, q_meas: list[float],
     max_holes: int,
