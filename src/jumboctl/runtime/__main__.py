@@ -16,6 +16,9 @@ def main(argv: list[str] | None = None) -> int:
     run = sub.add_parser("run", help="run a runtime host")
     run.add_argument("--dir", required=True)
     run.add_argument("--config", default="{}", help="RuntimeConfig as JSON")
+    run.add_argument("--parent", type=int, default=None,
+                     help="the starter's pid: end (rig safe) when it is gone and no client is")
+    run.add_argument("--orphan-grace", type=float, default=30.0)
     a = ap.parse_args(argv)
     from jumboctl.errors import ParameterError
     from jumboctl.runtime._config import RuntimeConfig
@@ -23,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         cfg = RuntimeConfig.from_dict(json.loads(a.config))
-        host = RuntimeHost(cfg, a.dir)
+        host = RuntimeHost(cfg, a.dir, parent=a.parent, orphan_grace=a.orphan_grace)
     except (ParameterError, ValueError, OSError) as exc:
         print(f"jumboctl runtime: {exc}", file=sys.stderr)
         return 2

@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from jumboctl.errors import JumboctlError
+
 MAGIC = b"JBRT"
 VERSION = 1
 RING = 4096
@@ -48,7 +50,7 @@ W_TRIG, W_STATE = 11, 12
 STATE_OFF, STATE_RUNNING, STATE_STOPPED = 0, 1, 2
 
 
-class BoardError(RuntimeError):
+class BoardError(JumboctlError, RuntimeError):
     """The board file is missing, of another layout, or not a runtime's board."""
 
 

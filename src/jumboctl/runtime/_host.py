@@ -120,7 +120,8 @@ class RuntimeHost:
     frame; `run_dir` holds the command socket ``cmd.sock``, the board ``board`` and
     ``info.json`` (the rig's static description)."""
 
-    def __init__(self, cfg: RuntimeConfig, run_dir: str | Path, *, in_thread: bool = False) -> None:
+    def __init__(self, cfg: RuntimeConfig, run_dir: str | Path, *, in_thread: bool = False,
+                 parent: int | None = None, orphan_grace: float = 30.0) -> None:  # fmt: skip
         from jumboctl.rig import (
             AlarmManager,
             RigProgram,
@@ -133,6 +134,12 @@ class RuntimeHost:
 
         self.cfg = cfg
         self.in_thread = in_thread
+        #: the starter's pid: when it is gone and no client has attached for orphan_grace s,
+        #: the rig is stopped safe and the runtime ends (no runtime is left running unowned)
+        self.parent = parent
+        self.orphan_grace = orphan_grace
+        self._orphan_since: float | None = None
+        self._next_parent_check = 0.0
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
         os.chmod(self.run_dir, 0o700)
@@ -306,6 +313,8 @@ class RuntimeHost:
                 self._take_estop()
                 now_m = time.monotonic()
                 self._deadman(now_m)
+                if self.parent is not None and now_m >= self._next_parent_check:
+                    self._check_parent(now_m)
                 self._control_timeouts(time.time())
                 rt.tick()
                 if self.runner is not None:
@@ -329,6 +338,22 @@ class RuntimeHost:
             if gc_ok:
                 gc.enable()
             self._close()
+
+    def _check_parent(self, now: float) -> None:
+        """Once a second: the starter gone (this process re-parented) and no client for
+        orphan_grace s -> safe stop, record, end the loop."""
+        self._next_parent_check = now + 1.0
+        if os.getppid() == self.parent or self._conns:
+            self._orphan_since = None
+            return
+        if self._orphan_since is None:
+            self._orphan_since = now
+            self.log_event("safety", "runtime", f"starter (pid {self.parent}) gone; ending in "
+                           f"{self.orphan_grace:g} s unless a client attaches")  # fmt: skip
+        elif now - self._orphan_since > self.orphan_grace:
+            self.program.request_safe_stop("runtime: starter gone, no client")
+            self.log_event("safety", "runtime", "no client since the starter left: rig stopped")
+            self.stop()
 
     def _idle(self, due: float, gc_ok: bool) -> None:
         """Serve the command socket until ``due`` (perf_counter s); collect garbage in slack."""

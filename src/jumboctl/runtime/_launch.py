@@ -2,8 +2,10 @@
 
 `start_runtime(cfg)` makes a run directory (0700), starts ``python -m jumboctl.runtime run``
 in a new session (a Ctrl-C or a crash of the starter does not reach the rig: it stops when
-asked, by `RuntimeHandle.stop`, `jumboctl runtime stop` or SIGTERM), waits until its loop runs,
-and returns a handle. ``mode='thread'`` runs the same host on a thread of this process: the
+asked, by `RuntimeHandle.stop`, `jumboctl runtime stop` or SIGTERM; a starter that dies
+leaves it running for ``orphan_grace`` s, for a new client to attach, after which it stops
+the rig safe and ends), waits until its loop runs, and returns a handle.
+``mode='thread'`` runs the same host on a thread of this process: the
 same socket, board and commands, but sharing this process's interpreter (tests only).
 """
 
@@ -85,10 +87,11 @@ class RuntimeHandle:
 
 def start_runtime(
     cfg: RuntimeConfig, run_dir: str | Path | None = None, *, mode: str = "process",
-    ready_timeout: float = 120.0,
+    ready_timeout: float = 120.0, orphan_grace: float = 30.0,
 ) -> RuntimeHandle:  # fmt: skip
     """Start a runtime for ``cfg`` in ``run_dir`` (default: a new directory under
-    `default_run_dir`'s root) and wait until its loop runs (module docstring)."""
+    `default_run_dir`'s root) and wait until its loop runs (module docstring). A process
+    runtime outlives this process by ``orphan_grace`` s at most unless a client attaches."""
     if mode not in ("process", "thread"):
         raise ValueError(f"mode: {mode!r}; allowed: process, thread")
     if run_dir is None:
@@ -109,7 +112,8 @@ def start_runtime(
     else:
         log = open(d / "runtime.log", "ab")  # noqa: SIM115 - the child's stdout and stderr
         cmd = [sys.executable, "-m", "jumboctl.runtime", "run", "--dir", str(d),
-               "--config", json.dumps(cfg.to_dict())]  # fmt: skip
+               "--config", json.dumps(cfg.to_dict()), "--parent", str(os.getpid()),
+               "--orphan-grace", f"{orphan_grace:g}"]  # fmt: skip
         proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=log,
                                 start_new_session=True)  # fmt: skip
         log.close()
