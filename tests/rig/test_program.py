@@ -292,6 +292,14 @@ def test_watchdog_stops_everything_when_supervision_stalls(make_rig, q_short) ->
     rig.rt.tick()
     assert rig.pg.state == "safe_stop" and "watchdog" in rig.pg.state_reason
     assert ("WATCHDOG", "rig") in rig.alarm_codes()
+    # the alarm carries the measured lateness: the last stalled cycle ran 0.3 s - dt after
+    # the tick that never came was due
+    wd = next(a for a in rig.pg.alarms.alarms() if a.code == "WATCHDOG")
+    due = t_last + rig.pg.ts
+    assert wd.value == pytest.approx(tr[-1, 0] - due, abs=1e-9)
+    assert wd.value == pytest.approx(0.3 - rig.pg.dt, abs=1e-9)
+    assert f"{wd.value:.4g} s late" in wd.text
+    assert rig.pg.reset().accepted and rig.pg.gs[mo.GS_LATE] == 0.0
 
 
 @pytest.mark.parametrize(
@@ -452,3 +460,56 @@ def test_status_is_json_and_names_every_joint(make_rig) -> None:
     assert [j["name"] for j in st["joints"]] == list(rig.pg.names)
     assert st["state"] == "active" and st["pump"]["state"] == "running"
     dump_json(st)  # strict JSON
+
+
+def test_an_injected_fault_is_cleared_and_the_joint_returns_after_a_reset(make_rig, q_short):
+    rig = make_rig()
+    i = rig.pg.names.index("extension")
+    rig.pg.move_joints(q_short)
+    rig.rt.run(0.3)
+    rig.sim.inject_fault("extension", "open_wire", rig.rt.t)
+    rig.rt.run(0.1)
+    assert rig.mode("extension") == "fault" and rig.pg.moves[-1].state == "aborted"
+    # a reset while the wire is still open leaves the joint in fault and says so
+    ack = rig.pg.reset()
+    assert ack.accepted and "extension" in ack.reason and "implausible" in ack.reason
+    rig.rt.run(0.1)
+    assert rig.mode("extension") == "fault"
+    assert ("SENSOR_FAULT", "extension") in rig.alarm_codes()
+    assert not rig.pg.move_joints(q_short).accepted
+    # repaired: the simulator's sensor is the configured one again
+    assert rig.sim.clear_faults("extension") == ["pos.extension"]
+    assert rig.sim.clear_faults("extension") == []  # nothing left to repair
+    rig.rt.tick()  # the healthy signal in the input image
+    assert rig.mode("extension") == "fault"  # no restart without a reset
+    ack = rig.pg.reset()
+    assert ack.accepted and ack.reason == ""
+    rig.rt.tick()
+    assert rig.mode("extension") == "hold" and rig.pg.cs[i, mo.CS_FAULT] == 0.0
+    rig.pg.acknowledge()
+    rig.rt.tick()
+    assert ("SENSOR_FAULT", "extension") not in rig.alarm_codes()
+    assert rig.pg.move_joints(q_short).accepted
+    assert rig.rt.run_move()
+    assert rig.pg.moves[-1].state == "done"
+
+
+def test_clear_faults_of_every_channel(make_rig, q_short) -> None:
+    from jumboctl.errors import ParameterError
+
+    rig = make_rig()
+    sim = rig.sim
+    jp0 = sim.jp.copy()
+    sp0 = sim.sp.copy()
+    sim.inject_fault("tilt", "stuck", 0.0)
+    sim.inject_fault("enc.boom_lift", "drift", 0.0)
+    sim.inject_valve_fault("swing", 0.2)
+    sim.inject_leak(1e-9)
+    sim.inject_pump_fault(True)
+    with pytest.raises(ParameterError, match=r"fault\.joint"):
+        sim.clear_faults("nose")
+    assert sorted(sim.clear_faults()) == sorted(
+        ["pos.tilt", "enc.boom_lift", "valve.swing", "leak", "pump.fault"]
+    )
+    assert np.array_equal(sim.jp, jp0) and np.array_equal(sim.sp, sp0)
+    assert sim.clear_faults() == []

@@ -55,4 +55,8 @@ def test_a_scan_overrun_trips_the_watchdog(make_rig, clock: FakeClock, q_short) 
     assert rt.overruns == 1 and rig.pg.gs[mo.GS_WATCHDOG] == 1.0
     rt.tick()
     assert rig.pg.state == "safe_stop" and "watchdog" in rig.pg.state_reason
+    wd = next(a for a in rig.pg.alarms.alarms() if a.code == "WATCHDOG")
+    # the measured wall-time lateness: the tick after the hold-up was due one period later
+    assert wd.value == pytest.approx(0.5 - rig.pg.ts, abs=1e-9)
+    assert "0.48 s late" in wd.text
     assert rig.pg.moves[-1].state == "aborted"

@@ -650,13 +650,14 @@ ALARM_CATALOGUE: tuple[AlarmDef, ...] = (
     ),
     AlarmDef(
         "WATCHDOG",
-        "Task {source} missed its deadline (scan time {value}).",
+        "Task {source} missed its deadline ({value} late).",
         "Stop and check the controller load; reset once the task keeps its period.",
         Priority.CRITICAL,
         latched=True,
         safety=True,
         unit="s",
-        reason="A late control task means stale outputs: safe stop at once, latched.",
+        reason="A late control task means stale outputs: safe stop at once, latched. The "
+        "value is the measured lateness behind the task's due time.",
     ),
     AlarmDef(
         "BUS_NODE_MISSING",

@@ -54,7 +54,8 @@ Each controller has the two modules of seed Figure 6(b):
     e-stop (di estop_ok = 0): latched; every valve command 0 V and valve_enable 0 this cycle.
     not enabled, mode OFF or FAULT: valve command 0 V (neutral), the controller tracks y.
     watchdog: if t passes the supervision deadline (the supervision task missed its tick),
-    all valves to neutral, latched until reset.
+    all valves to neutral, latched until reset; the lateness behind the tick's due time is
+    measured (GS_LATE, the largest while the deadline is passed).
     Latches are cleared only by the supervision task's reset.
 
 Modes (MODE_*) and who changes them: the supervision task sets OFF / MANUAL / AUTO / HOLD
@@ -150,7 +151,10 @@ _UF_TAU = 0.05
 
 # ---- global state gs ----------------------------------------------------------------------------
 GS_T, GS_ESTOP, GS_WATCHDOG, GS_DEADLINE, GS_ENABLED, GS_CYCLES, GS_SUPPLY_OK = range(7)
-N_GS = 7
+#: GS_DUE: when the next supervision tick is due (s, written by it); GS_LATE: the largest
+#: lateness behind that (s) measured while the watchdog is tripped (the WATCHDOG alarm's value)
+GS_DUE, GS_LATE = 7, 8
+N_GS = 9
 
 # fixed positions in the digital images (jumboctl.rig._image.build_iomap)
 DI_ESTOP_OK = 0
@@ -239,6 +243,8 @@ def motion_cycle_ref(
         gs[GS_ESTOP] = 1.0
     if t > gs[GS_DEADLINE]:
         gs[GS_WATCHDOG] = 1.0
+        if t - gs[GS_DUE] > gs[GS_LATE]:
+            gs[GS_LATE] = t - gs[GS_DUE]
     enabled = di[DI_ENABLE] >= 0.5 and gs[GS_ESTOP] == 0.0 and gs[GS_WATCHDOG] == 0.0
     gs[GS_ENABLED] = 1.0 if enabled else 0.0
     decay = math.exp(-dt / _REJ_TAU)

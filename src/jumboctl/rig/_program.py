@@ -232,6 +232,7 @@ class RigProgram:
             p[mo.MP_HARD_MIN] = x_lo - d.soft_margin - 2.0 * d.tolerance
             p[mo.MP_HARD_MAX] = x_hi + d.soft_margin + 2.0 * d.tolerance
         self.sp = np.stack(sens)
+        self._pos_scale = [_Scaling(p) for p in sens]
         m = self.iomap
         self.pos_idx = m.indices("ai", [f"pos.{a}" for a in self.names])
         self.valve_idx = m.indices("ao", [f"valve.{a}" for a in self.names])
@@ -300,6 +301,7 @@ class RigProgram:
         #: who the next commands come from, in their memory records (an HMI sets its user)
         self.command_source = "operator"
         self.gs[mo.GS_DEADLINE] = math.inf
+        self.gs[mo.GS_DUE] = math.inf
         self._log("event", "program", "program started", {"rig": cfg.name, "actuators": n})
 
     # ---- the fast task's arguments ---------------------------------------------------------
@@ -349,15 +351,35 @@ class RigProgram:
 
     # ---- commands (the program's command interface) -----------------------------------------
     def reset(self) -> Ack:
-        """Reset after a safety stop or a fault: needs the e-stop released."""
+        """Reset after a safety stop or a fault: needs the e-stop released.
+
+        A joint in FAULT leaves it (OFF, then HOLD or MANUAL if the rig is active) when its
+        signals are plausible again: its position signal and the signals of the encoders
+        that guard it outside the NAMUR NE 43 failure band (not NaN). A joint whose signal is
+        still implausible stays in FAULT; the acknowledgement names it."""
         if self._estop_in:
             return self._ack("reset", False, "e-stop still pressed")
         self.gs[mo.GS_ESTOP] = 0.0
         self.gs[mo.GS_WATCHDOG] = 0.0
+        self.gs[mo.GS_LATE] = 0.0
         self.gs[mo.GS_DEADLINE] = self.t + self.cfg.timing.watchdog_factor * self.ts
+        self.gs[mo.GS_DUE] = self.t + self.ts
+        still: list[str] = []
         for i in range(self.layout.n):
             if int(self.cs[i, mo.CS_MODE]) == mo.MODE_FAULT:
-                self._set_joint_mode(i, mo.MODE_OFF)
+                if self._signals_plausible(i):
+                    self._set_joint_mode(i, mo.MODE_OFF)
+                    # the joint's fault conditions are clear now: the latched alarms can be
+                    # reset by this same reset (not only by a second one after the next tick)
+                    name = self.names[i]
+                    self.alarms.update(self.t, "SENSOR_FAULT", name, False)
+                    self.alarms.update(self.t, "FOLLOWING_ERROR", name, False)
+                    self._jcond[i] = (False, False) + self._jcond[i][2:]
+                else:
+                    still.append(self.names[i])
+        for _j, _sc, _ch, guards, e in self.encoders:
+            if all(int(self.cs[i, mo.CS_MODE]) != mo.MODE_FAULT for i in guards):
+                self.alarms.update(self.t, "SENSOR_DISAGREE", e.joint, False)
         self._disagree_t[:] = 0.0
         self.pump.reset()
         self.alarms.reset(self.t)
@@ -366,7 +388,18 @@ class RigProgram:
             self._set_state("ready", "reset")
         elif self.state == "active":
             self._apply_operation()  # the joints reset out of FAULT take up HOLD (or MANUAL)
-        return self._ack("reset", True)
+        why = f"still in fault (signal implausible): {', '.join(still)}" if still else ""
+        return self._ack("reset", True, why)
+
+    def _signals_plausible(self, i: int) -> bool:
+        """Joint i's position signal and its guarding encoders' signals are outside the
+        failure band now (the input image as last read)."""
+        ai = self._ai
+        if self._pos_scale[i].is_fault(float(ai[self.pos_idx[i]])):
+            return False
+        return not any(
+            i in guards and sc.is_fault(float(ai[ch])) for _j, sc, ch, guards, _e in self.encoders
+        )
 
     def acknowledge(self, code: str | None = None, source: str | None = None) -> Ack:
         """Acknowledge one alarm (code, source) or all (None)."""
@@ -780,7 +813,9 @@ class RigProgram:
                         mo.reset_controller(self.cs[i])
         # ---- safety ----
         self.alarms.update(t, "ESTOP", "rig", estop_in or self.gs[mo.GS_ESTOP] != 0.0)
-        self.alarms.update(t, "WATCHDOG", "rig", self.gs[mo.GS_WATCHDOG] != 0.0)
+        self.alarms.update(
+            t, "WATCHDOG", "rig", self.gs[mo.GS_WATCHDOG] != 0.0, float(self.gs[mo.GS_LATE])
+        )
         if self.gs[mo.GS_ESTOP] != 0.0 and self.state != "safe_stop":
             self._safe_stop("e-stop")
         if self.gs[mo.GS_WATCHDOG] != 0.0 and self.state != "safe_stop":
@@ -878,6 +913,7 @@ class RigProgram:
         else:
             self.alarms.drain()
         self.gs[mo.GS_DEADLINE] = t + self.cfg.timing.watchdog_factor * self.ts
+        self.gs[mo.GS_DUE] = t + self.ts
 
     def _snapshot_due(self, t: float) -> bool:
         if t - self._t_snap >= self.cfg.timing.snapshot_period - 1e-9:

@@ -363,7 +363,9 @@ class Runtime:
             limit = self.program.cfg.timing.watchdog_factor * self.program.ts / self.speed
         if late > limit:
             self.overruns += 1
-            self.program.gs[mo.GS_WATCHDOG] = 1.0
+            gs = self.program.gs
+            gs[mo.GS_WATCHDOG] = 1.0
+            gs[mo.GS_LATE] = max(gs[mo.GS_LATE], late)  # the WATCHDOG alarm's value (wall s)
             self._wall0 = now - self.t / self.speed
         elif late < 0:
             time.sleep(-late)

@@ -253,7 +253,8 @@ class SimulatedRig:
     cfg: the rig data set; q0: start pose (rad|m, default the park pose); seed: sensor noise
     stream. Operator panel: `set_panel(estop_ok=..., enable=..., lever={actuator: -1..1})`.
     Faults: `inject_fault(name, kind, t_fault, **spec)` on a position sensor (actuator name) or
-    an encoder ("enc.<joint>"); `inject_pump_fault(on)`.
+    an encoder ("enc.<joint>"); `inject_valve_fault`, `inject_leak`, `inject_pump_fault(on)`;
+    `clear_faults(name | None)` repairs them (the sensor or valve as configured again).
     """
 
     def __init__(self, cfg: RigConfig, q0: NDArray[np.float64] | None = None, seed: int = 0):
@@ -304,6 +305,7 @@ class SimulatedRig:
         src.append((SRC_OIL, 0))
         ch.append(self.iomap.index("ai", "pump.temperature"))
         self.sensors = sens
+        self._sensors0 = tuple(sens)  # as configured: what clear_faults restores
         self.sen_src = np.array(src, dtype=np.int64)
         self.sen_ch = np.array(ch, dtype=np.int64)
         self.sp = np.stack([x.pack() for x in sens])
@@ -482,6 +484,48 @@ class SimulatedRig:
         new = sensor.model_copy(update={"fault": fault})
         self.sensors[j] = new
         self.sp[j] = new.pack()
+
+    def clear_faults(self, name: str | None = None) -> list[str]:
+        """Repair injected faults; returns the channels repaired (an empty list: none were in).
+
+        name: an actuator (its position sensor and its valve), an encoder 'enc.<joint>', or
+        None: every sensor and valve, the supply leak and the inverter fault. A repaired sensor
+        is the configured one again from its next sample; the program's joint stays in FAULT
+        until its reset (jumboctl.rig.RigProgram.reset)."""
+        if name is None:
+            idx = list(range(len(self.sensors)))
+            valves = list(range(len(self.names)))
+        else:
+            chan = name if name.startswith("enc.") else f"pos.{name}"
+            try:
+                ch = self.iomap.index("ai", chan)
+            except KeyError:
+                allowed = ", ".join(self.names + [f"enc.{e.joint}" for e in self.cfg.encoders])
+                raise ParameterError("fault.joint", name, allowed) from None
+            idx = [int(np.nonzero(self.sen_ch == ch)[0][0])]
+            valves = [] if name.startswith("enc.") else [self.layout.index(name)]
+        done: list[str] = []
+        ai_names = list(self.iomap.ai)
+        for j in idx:
+            if self.sensors[j] is not self._sensors0[j]:
+                self.sensors[j] = self._sensors0[j]
+                self.sp[j] = self._sensors0[j].pack()
+                done.append(ai_names[int(self.sen_ch[j])])
+        for i in valves:
+            base = self.params[i].pack()
+            ks = (P_K_PA, P_K_PB, P_K_AT, P_K_BT)
+            if any(self.jp[i, k] != base[k] for k in ks):
+                for k in ks:
+                    self.jp[i, k] = base[k]
+                done.append(f"valve.{self.names[i]}")
+        if name is None:
+            if self.env[E_LEAK] != 0.0:
+                self.env[E_LEAK] = 0.0
+                done.append("leak")
+            if self.env[E_PUMP_FAULT] != 0.0:
+                self.env[E_PUMP_FAULT] = 0.0
+                done.append("pump.fault")
+        return done
 
     def inject_valve_fault(self, name: str, factor: float) -> None:
         """A partly blocked valve of actuator ``name``: its four metering edges pass ``factor``
