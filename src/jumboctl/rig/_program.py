@@ -374,7 +374,7 @@ class RigProgram:
                     name = self.names[i]
                     self.alarms.update(self.t, "SENSOR_FAULT", name, False)
                     self.alarms.update(self.t, "FOLLOWING_ERROR", name, False)
-                    self._jcond[i] = (False, False) + self._jcond[i][2:]
+                    self._jcond[i] = (False, False, *self._jcond[i][2:])
                 else:
                     still.append(self.names[i])
         for _j, _sc, _ch, guards, e in self.encoders:
