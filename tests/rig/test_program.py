@@ -513,3 +513,49 @@ def test_clear_faults_of_every_channel(make_rig, q_short) -> None:
     )
     assert np.array_equal(sim.jp, jp0) and np.array_equal(sim.sp, sp0)
     assert sim.clear_faults() == []
+
+
+def _scan_args(pg, ai, di):
+    return [
+        ai, di, pg.cs.copy(), pg.layout.n_boom, pg.layout.s0, pg.layout.ratio, pg.layout.cyl,
+        pg._q_guess.copy(), pg.q_meas.copy(), pg._have_all, pg._i_travel, pg._enc_i, pg._enc_f,
+        pg._disagree_t.copy(), pg.ts, pg._sig_i, pg._sig_f, pg.pump._q_nom, pg.pump._u_full,
+        np.zeros_like(pg._scan),
+    ]  # fmt: skip
+
+
+def test_compiled_supervision_scan_equals_the_reference(make_rig, q_short) -> None:
+    """supervision_scan and joint_status (compiled) against their Python references on the
+    states of a move with an encoder drifting, a wire breaking and an e-stop: equal bit for bit;
+    the scan's demand is the pump controller's."""
+    from jumboctl.rig import _program as prog
+
+    rig = make_rig()
+    pg, sim = rig.pg, rig.sim
+    pg.move_joints(q_short)
+    sim.inject_fault("rear_left", "drift", rig.rt.t + 0.3, drift_rate=0.2)
+    sim.inject_fault("tilt", "open_wire", rig.rt.t + 0.8)
+    seen = {"disagree": False, "fault": False, "estop": False, "q_ok": False}
+    for k in range(150):
+        if k == 120:
+            sim.set_panel(estop_ok=False)
+        rig.rt.tick()
+        ai, di = rig.rt.inputs.ai.copy(), rig.rt.inputs.di.copy()
+        a, b = _scan_args(pg, ai, di), _scan_args(pg, ai, di)
+        ra = prog.supervision_scan(*a)
+        rb = prog.supervision_scan_ref(*b)
+        assert ra == rb
+        for x, y in zip(a, b, strict=True):
+            if isinstance(x, np.ndarray):
+                assert np.array_equal(x, y, equal_nan=True)
+        out = a[-1]
+        assert out[prog.SC_DEMAND] == pg.pump.demand(pg.cs[:, mo.CS_U])
+        ja, jb = np.zeros((pg.layout.n, 6)), np.zeros((pg.layout.n, 6))
+        prog.joint_status(pg.cs, ja)
+        prog.joint_status_ref(pg.cs, jb)
+        assert np.array_equal(ja, jb)
+        seen["disagree"] |= bool(out[prog.SC_ENC + 1])
+        seen["fault"] |= bool(np.any(ja[:, 2].astype(int) & prog.JC_SENSOR))
+        seen["estop"] |= bool(out[prog.SC_ESTOP])
+        seen["q_ok"] |= bool(out[prog.SC_Q_OK])
+    assert all(seen.values()), seen

@@ -146,3 +146,32 @@ def test_plant_substeps_converge(cfg, q_short) -> None:
     m = min(len(a["t"]), len(b["t"]))
     assert np.abs(a["q_true"][:m] - b["q_true"][:m]).max() < 5e-4
     assert np.abs(a["p_supply"][:m] - b["p_supply"][:m]).max() < 5e4
+
+
+def test_plant_with_the_oil_viscosity_folded_in_equals_the_joint_kernel(cfg) -> None:
+    """plant_cycle steps each actuator with jpe (viscous leakage at the oil temperature folded
+    in, made again when the temperature or jp changes): bit for bit what the joint kernel gives
+    from jp and the oil temperature."""
+    from jumboctl.hydraulics import joint_step
+    from jumboctl.rig._simrig import E_P_BLOCK, E_T_OIL
+
+    sim = SimulatedRig(cfg)
+    m = sim.iomap
+    out = m.new_outputs()
+    out.do[m.index("do", "valve_enable")] = 1.0
+    out.ao[sim.valve_ch] = np.linspace(-3.0, 3.0, len(sim.names))
+    for k in range(30):
+        if k == 10:
+            sim.set_oil(t_oil=350.0)
+        if k == 20:
+            sim.inject_valve_fault("tilt", 0.5)
+        js = sim.js.copy()
+        sim.step(out)
+        p_block = sim.env[E_P_BLOCK]
+        for i in range(len(sim.names)):
+            st = js[i].copy()
+            joint_step(
+                st, out.ao[sim.valve_ch[i]], sim.f_ext[i], sim.m_eff[i], sim.jp[i], sim.dt,
+                sim.n_sub, p_block, sim.env[E_T_OIL],
+            )  # fmt: skip
+            assert np.array_equal(st, sim.js[i]), (k, i)

@@ -277,6 +277,21 @@ class RigProgram:
         self._di = {k: m.index("di", k) for k in m.di}
         self._do = {k: m.index("do", k) for k in m.do}
         self._ao_freq = m.index("ao", "pump.frequency_set")
+        # the supervision scan's tables (supervision_scan): encoders, then the pump's signals
+        self._enc_i = np.array([[j, ch] for j, _sc, ch, _g, _e in self.encoders], dtype=np.int64)
+        self._enc_f = np.array(
+            [[*sc.packed, e.disagreement, e.disagree_time] for _j, sc, _ch, _g, e in self.encoders]
+        ).reshape(len(self.encoders), N_SCALE + 2)
+        self._sig_i = np.array(
+            [
+                self._ai_p, self._ai_t, self._ai_level, self._ai_freq, self._di["pump.running"],
+                self._di["pump.fault"], self._di["estop_ok"], self._di["enable"],
+            ],
+            dtype=np.int64,
+        )  # fmt: skip
+        self._sig_f = np.stack([self.p_scale.packed, self.t_scale.packed])
+        self._scan = np.zeros(SC_ENC + 2 * len(self.encoders))
+        self._jstat = np.zeros((n, 6))
         # ---- supervisor state ----
         self.t = 0.0
         self.state: RigState = "safe_stop"
@@ -290,7 +305,7 @@ class RigProgram:
         self.travel_meas = 0.0
         self.readings = PumpReadings(0.0, 0.0, 0.0, 0.0, False, False, True, True)
         self._modes_prev = [-1] * n
-        self._jcond = [(False, False, False, False)] * n
+        self._jcond = [0] * n  # joint alarm conditions of the last tick (joint_status codes)
         self._have_all = False
         self._estop_in = True  # the e-stop as last read; pressed until the first input image
         self._t_snap = -math.inf
@@ -374,7 +389,7 @@ class RigProgram:
                     name = self.names[i]
                     self.alarms.update(self.t, "SENSOR_FAULT", name, False)
                     self.alarms.update(self.t, "FOLLOWING_ERROR", name, False)
-                    self._jcond[i] = (False, False, *self._jcond[i][2:])
+                    self._jcond[i] &= ~(JC_SENSOR | JC_FOLLOWING)
                 else:
                     still.append(self.names[i])
         for _j, _sc, _ch, guards, e in self.encoders:
@@ -778,33 +793,30 @@ class RigProgram:
         ai, di = inputs.ai, inputs.di
         self._ai = ai
         n = self.layout.n
-        estop_in = di[self._di["estop_ok"]] < 0.5
+        sc = self._scan
+        self._have_all = supervision_scan(
+            ai, di, self.cs, self.layout.n_boom, self.layout.s0, self.layout.ratio,
+            self.layout.cyl, self._q_guess, self.q_meas, self._have_all, self._i_travel,
+            self._enc_i, self._enc_f, self._disagree_t, self.ts, self._sig_i, self._sig_f,
+            self.pump._q_nom, self.pump._u_full, sc,
+        )  # fmt: skip
+        v = sc.tolist()
+        estop_in = v[SC_ESTOP] != 0.0
         self._estop_in = estop_in
-        enable = di[self._di["enable"]] >= 0.5
-        jog = self.cs[:, mo.CS_JOG]
-        if jog.any():  # the remote jog's dead-man: no refresh before the deadline -> stop
+        enable = v[SC_ENABLE] != 0.0
+        if v[SC_JOG] != 0.0:  # the remote jog's dead-man: no refresh before the deadline -> stop
+            jog = self.cs[:, mo.CS_JOG]
             for i in np.nonzero((jog != 0.0) & (self._jog_deadline <= t))[0]:
                 jog[i] = 0.0
                 self._log("safety", self.names[i], "remote jog stopped: no refresh (dead-man)")
         # ---- motion information at the supervision rate: joints from the draw-wires ----
-        y = self.cs[:, mo.CS_Y]
-        if not self._have_all:
-            self._have_all = bool(np.all(self.cs[: self.layout.n_boom, mo.CS_HAVE_Y] != 0.0))
-        if self._have_all and _measured_joints_nb(
-            self.cs, self.layout.s0, self.layout.ratio, self.layout.cyl, self._q_guess
-        ):
+        if v[SC_Q_OK] != 0.0:
             self.q_meas = self._q_guess.copy()
         if self._i_travel >= 0:
-            i_tr = self._i_travel
-            self.travel_meas = float(self.layout.s0[i_tr] + self.layout.ratio[i_tr] * y[i_tr])
-        q_meas = self.q_meas.tolist()
-        for k, (j, sc, ch, guards, e) in enumerate(self.encoders):
-            sig = float(ai[ch])
-            reading = sc.eng(sig)
-            bad = sc.is_fault(sig) or abs(reading - q_meas[j]) > e.disagreement
-            self._disagree_t[k] = self._disagree_t[k] + self.ts if bad else 0.0
-            disagree = self._disagree_t[k] >= e.disagree_time - 1e-9
-            self.alarms.update(t, "SENSOR_DISAGREE", e.joint, disagree, reading - q_meas[j])
+            self.travel_meas = v[SC_TRAVEL]
+        for k, (_j, _sc, _ch, guards, e) in enumerate(self.encoders):
+            disagree = v[SC_ENC + 2 * k + 1] != 0.0
+            self.alarms.update(t, "SENSOR_DISAGREE", e.joint, disagree, v[SC_ENC + 2 * k])
             if disagree:
                 for i in guards:
                     if int(self.cs[i, mo.CS_MODE]) != mo.MODE_FAULT:
@@ -821,54 +833,50 @@ class RigProgram:
         if self.gs[mo.GS_WATCHDOG] != 0.0 and self.state != "safe_stop":
             self._safe_stop("watchdog: supervision task missed its deadline")
         # ---- joint faults and flags -> alarms; a fault aborts the move ----
-        modes, faults, flags_l, errs, us, ys = self.cs.take(_STATUS_COLS, axis=1).T.tolist()
+        js = self._jstat
+        joint_status(self.cs, js)
         upd = self.alarms.update
         last = self._jcond
-        for i in range(n):
-            name = self.names[i]
-            mode = int(modes[i])
-            fault = int(faults[i]) if mode == mo.MODE_FAULT else 0
-            flags = int(flags_l[i])
-            cond = (
-                fault in _SENSOR_FAULTS,
-                fault == mo.FAULT_FOLLOWING,
-                bool(flags & mo.FLAG_END_OF_STROKE),
-                bool(flags & mo.FLAG_SATURATED),
-            )
+        prev = self._modes_prev
+        for i, (mode_f, fault_f, code_f, err, u, y) in enumerate(js.tolist()):
+            code = int(code_f)
             # a condition that is clear and was clear needs no call (nothing is pending)
-            if cond != last[i] or any(cond):
-                upd(t, "SENSOR_FAULT", name, cond[0], float(fault))
-                upd(t, "FOLLOWING_ERROR", name, cond[1], errs[i])
-                upd(t, "END_OF_STROKE", name, cond[2], ys[i])
-                upd(t, "SATURATION", name, cond[3], us[i])
-                last[i] = cond
-            if mode != self._modes_prev[i]:
-                if self.memory is not None and self._modes_prev[i] >= 0:
+            if code or code != last[i]:
+                name = self.names[i]
+                fault = int(fault_f)
+                upd(t, "SENSOR_FAULT", name, bool(code & JC_SENSOR), float(fault))
+                upd(t, "FOLLOWING_ERROR", name, bool(code & JC_FOLLOWING), err)
+                upd(t, "END_OF_STROKE", name, bool(code & JC_END_OF_STROKE), y)
+                upd(t, "SATURATION", name, bool(code & JC_SATURATED), u)
+                last[i] = code
+            mode = int(mode_f)
+            if mode != prev[i]:
+                name = self.names[i]
+                fault = int(fault_f)
+                if self.memory is not None and prev[i] >= 0:
                     self.memory.mode(
-                        t, name, mo.MODE_NAMES[int(self._modes_prev[i])], mo.MODE_NAMES[mode],
+                        t, name, mo.MODE_NAMES[int(prev[i])], mo.MODE_NAMES[mode],
                         mo.FAULT_NAMES[fault] if mode == mo.MODE_FAULT else "",
                     )  # fmt: skip
                 if mode == mo.MODE_FAULT and self.move is not None:
                     self._abort_move(f"{name}: {mo.FAULT_NAMES[fault]} fault")
-                self._modes_prev[i] = mode
+                prev[i] = mode
         # ---- pump station ----
-        sig_p = float(ai[self._ai_p])
-        sig_t = float(ai[self._ai_t])
-        p_sup = self.p_scale.eng(sig_p)
-        t_oil = self.t_scale.eng(sig_t)
-        p_ok = not self.p_scale.is_fault(sig_p)
-        t_ok = not self.t_scale.is_fault(sig_t)
+        p_sup = v[SC_P]
+        t_oil = v[SC_T]
+        p_ok = v[SC_P_OK] != 0.0
+        t_ok = v[SC_T_OK] != 0.0
         rd = PumpReadings(
-            p_supply=p_sup, t_oil=t_oil, oil_level=float(ai[self._ai_level]),
-            frequency=float(ai[self._ai_freq]), running=di[self._di["pump.running"]] >= 0.5,
-            inverter_fault=di[self._di["pump.fault"]] >= 0.5, pressure_ok=p_ok, temperature_ok=t_ok,
+            p_supply=p_sup, t_oil=t_oil, oil_level=v[SC_LEVEL], frequency=v[SC_FREQ],
+            running=v[SC_RUNNING] != 0.0, inverter_fault=v[SC_INV] != 0.0, pressure_ok=p_ok,
+            temperature_ok=t_ok,
         )  # fmt: skip
         self.readings = rd
         ctl = self.cfg.pump.control
         if t_ok and t_oil >= ctl.t_oil_trip and self.pump.state in ("starting", "running"):
             self.pump.trip(t, "oil temperature trip")
             self._safe_stop("oil temperature trip")
-        failures = self.pump.tick(t, self.ts, rd, self.cs[:, mo.CS_U])
+        failures = self.pump.tick(t, self.ts, rd, self.cs[:, mo.CS_U], demand=v[SC_DEMAND])
         if failures:
             self._start_failed = True
         elif self.pump.state != "fault":
@@ -1032,6 +1040,135 @@ def _measured_joints_nb(
     return True
 
 
+# ---- the supervision scan: the numbers of a supervision tick, compiled --------------------------
+#: positions in the scan vector that `supervision_scan` writes (then per encoder k: at
+#: SC_ENC + 2k the reading minus the measured joint, at SC_ENC + 2k + 1 the disagreement flag)
+(
+    SC_ESTOP, SC_ENABLE, SC_JOG, SC_Q_OK, SC_TRAVEL, SC_P, SC_T, SC_P_OK, SC_T_OK, SC_LEVEL,
+    SC_FREQ, SC_RUNNING, SC_INV, SC_DEMAND, SC_ENC,
+) = range(15)  # fmt: skip
+#: the joint-condition bits of `joint_status` (the alarms SENSOR_FAULT, FOLLOWING_ERROR,
+#: END_OF_STROKE, SATURATION)
+JC_SENSOR, JC_FOLLOWING, JC_END_OF_STROKE, JC_SATURATED = 1, 2, 4, 8
+#: a transmitter's scaling as `_Scaling.packed`: digital, resolution, range_min, sig_lo, k_eng,
+#: the failure band's lower and upper edges
+SCL_DIGITAL, SCL_RES, SCL_R0, SCL_S0, SCL_K, SCL_LO, SCL_HI = range(7)
+N_SCALE = 7
+
+
+def scale_eng(sig: float, sc: NDArray[np.float64]) -> float:
+    """Raw signal -> engineering value (`_Scaling.eng` on the packed scaling)."""
+    if sc[SCL_DIGITAL] != 0.0:
+        return sig * sc[SCL_RES]
+    return sc[SCL_R0] + (sig - sc[SCL_S0]) * sc[SCL_K]
+
+
+def scale_is_fault(sig: float, sc: NDArray[np.float64]) -> bool:
+    """NaN or inside the failure band (`_Scaling.is_fault` on the packed scaling)."""
+    if sig != sig:
+        return True
+    return False if sc[SCL_DIGITAL] != 0.0 else (sig <= sc[SCL_LO] or sig >= sc[SCL_HI])
+
+
+_scale_eng_nb = njit(cache=True, inline="always")(scale_eng)
+_scale_is_fault_nb = njit(cache=True, inline="always")(scale_is_fault)
+
+
+def supervision_scan_ref(
+    ai: NDArray[np.float64], di: NDArray[np.float64], cs: NDArray[np.float64], n_boom: int,
+    s0: NDArray[np.float64], ratio: NDArray[np.float64], cyl: NDArray[np.float64],
+    q_guess: NDArray[np.float64], q_meas: NDArray[np.float64], have_all: bool, i_travel: int,
+    enc_i: NDArray[np.int64], enc_f: NDArray[np.float64], disagree_t: NDArray[np.float64],
+    ts: float, sig_i: NDArray[np.int64], sig_f: NDArray[np.float64],
+    q_nom: NDArray[np.float64], u_full: NDArray[np.float64], out: NDArray[np.float64],
+) -> bool:  # fmt: skip
+    """The numbers of one supervision tick from the input image and the controller states
+    (readable reference; `supervision_scan` is the same source compiled, a test holds both
+    equal). Writes ``out`` (SC_* positions), updates q_guess (the measured joints, when all
+    draw-wires have a reading and the result is finite: out[SC_Q_OK] = 1) and the encoders'
+    disagreement timers; returns have_all (all boom draw-wires have read once).
+
+    Encoder k (enc_i[k] = joint, ai channel; enc_f[k] = packed scaling, disagreement (rad|m),
+    disagree_time (s)): bad if its signal is a fault or it differs from the measured joint by
+    more than the disagreement; the timer counts ts per bad tick (0 when good); the flag is
+    set when the timer reaches disagree_time. Pump (sig_i = ai of pressure, temperature, oil
+    level, frequency; di of running, fault, estop_ok, enable; sig_f = packed scalings of the
+    pressure and temperature transmitters): engineering values and their plausibility; the
+    flow demand Q_dem = sum_i q_nom_i min(|u_i| / u_full_i, 1) of the valve commands
+    (jumboctl.rig._pump.PumpController.demand)."""
+    out[SC_ESTOP] = 1.0 if di[sig_i[6]] < 0.5 else 0.0
+    out[SC_ENABLE] = 1.0 if di[sig_i[7]] >= 0.5 else 0.0
+    jog = 0.0
+    for i in range(cs.shape[0]):
+        if cs[i, mo.CS_JOG] != 0.0:
+            jog = 1.0
+    out[SC_JOG] = jog
+    if not have_all:
+        have_all = True
+        for a in range(n_boom):
+            if cs[a, mo.CS_HAVE_Y] == 0.0:
+                have_all = False
+    ok = have_all and _measured_joints_nb(cs, s0, ratio, cyl, q_guess)
+    out[SC_Q_OK] = 1.0 if ok else 0.0
+    q = q_guess if ok else q_meas
+    out[SC_TRAVEL] = 0.0
+    if i_travel >= 0:
+        out[SC_TRAVEL] = s0[i_travel] + ratio[i_travel] * cs[i_travel, mo.CS_Y]
+    for k in range(enc_i.shape[0]):
+        j = enc_i[k, 0]
+        sig = ai[enc_i[k, 1]]
+        reading = _scale_eng_nb(sig, enc_f[k])
+        bad = _scale_is_fault_nb(sig, enc_f[k]) or abs(reading - q[j]) > enc_f[k, N_SCALE]
+        disagree_t[k] = disagree_t[k] + ts if bad else 0.0
+        out[SC_ENC + 2 * k] = reading - q[j]
+        out[SC_ENC + 2 * k + 1] = 1.0 if disagree_t[k] >= enc_f[k, N_SCALE + 1] - 1e-9 else 0.0
+    sig_p = ai[sig_i[0]]
+    sig_t = ai[sig_i[1]]
+    out[SC_P] = _scale_eng_nb(sig_p, sig_f[0])
+    out[SC_T] = _scale_eng_nb(sig_t, sig_f[1])
+    out[SC_P_OK] = 0.0 if _scale_is_fault_nb(sig_p, sig_f[0]) else 1.0
+    out[SC_T_OK] = 0.0 if _scale_is_fault_nb(sig_t, sig_f[1]) else 1.0
+    out[SC_LEVEL] = ai[sig_i[2]]
+    out[SC_FREQ] = ai[sig_i[3]]
+    out[SC_RUNNING] = 1.0 if di[sig_i[4]] >= 0.5 else 0.0
+    out[SC_INV] = 1.0 if di[sig_i[5]] >= 0.5 else 0.0
+    qd = 0.0
+    for i in range(q_nom.shape[0]):
+        qd += q_nom[i] * min(abs(cs[i, mo.CS_U]) / u_full[i], 1.0)
+    out[SC_DEMAND] = qd
+    return have_all
+
+
+def joint_status_ref(cs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """Per joint i, out[i] = (mode, fault (0 unless in FAULT), condition bits JC_*, following
+    error, valve command, position) from the controller states (readable reference;
+    `joint_status` is the same source compiled)."""
+    for i in range(cs.shape[0]):
+        mode = int(cs[i, mo.CS_MODE])
+        fault = int(cs[i, mo.CS_FAULT]) if mode == mo.MODE_FAULT else 0
+        flags = int(cs[i, mo.CS_FLAGS])
+        code = 0
+        if (
+            fault == mo.FAULT_SENSOR
+            or fault == mo.FAULT_RATE
+            or fault == mo.FAULT_STUCK
+            or fault == mo.FAULT_DISAGREE
+        ):
+            code |= JC_SENSOR
+        if fault == mo.FAULT_FOLLOWING:
+            code |= JC_FOLLOWING
+        if flags & mo.FLAG_END_OF_STROKE:
+            code |= JC_END_OF_STROKE
+        if flags & mo.FLAG_SATURATED:
+            code |= JC_SATURATED
+        out[i, 0] = float(mode)
+        out[i, 1] = float(fault)
+        out[i, 2] = float(code)
+        out[i, 3] = cs[i, mo.CS_E]
+        out[i, 4] = cs[i, mo.CS_U]
+        out[i, 5] = cs[i, mo.CS_Y]
+
+
 class _Scaling:
     """A transmitter's scaling and failure bands as Python floats, for the supervision task:
     eng(sig) = range_min + (sig - sig_lo)·k_eng (counts·resolution for an encoder), and
@@ -1049,6 +1186,10 @@ class _Scaling:
             tol += 0.5 * (p[_s.P_ADC_HI] - p[_s.P_ADC_LO]) / p[_s.P_ADC_STEPS]
         self.lo = float(p[_s.P_FAULT_LO] + tol)
         self.hi = float(p[_s.P_FAULT_HI] - tol)
+        #: the same as an array for the compiled scan (SCL_* positions)
+        self.packed = np.array(
+            [1.0 if self.digital else 0.0, self.res, self.r0, self.s0, self.k, self.lo, self.hi]
+        )
 
     def eng(self, sig: float) -> float:
         return sig * self.res if self.digital else self.r0 + (sig - self.s0) * self.k
@@ -1060,6 +1201,10 @@ class _Scaling:
 
 
 _SENSOR_FAULTS = (mo.FAULT_SENSOR, mo.FAULT_RATE, mo.FAULT_STUCK, mo.FAULT_DISAGREE)
+
+#: Compiled forms of the scan functions (same source).
+supervision_scan = njit(cache=True, error_model="numpy")(supervision_scan_ref)
+joint_status = njit(cache=True, error_model="numpy")(joint_status_ref)
 
 #: The actuators whose draw-wires a joint's encoder cross-checks (jumbo_domain.md §4.6).
 _JOINT_ACTUATORS: dict[str, tuple[str, ...]] = {

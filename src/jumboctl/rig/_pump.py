@@ -147,9 +147,17 @@ class PumpController:
         return q
 
     def tick(
-        self, t: float, ts: float, r: PumpReadings, valve_cmd: NDArray[np.float64]
+        self,
+        t: float,
+        ts: float,
+        r: PumpReadings,
+        valve_cmd: NDArray[np.float64],
+        demand: float | None = None,
     ) -> list[str]:
-        """One supervision tick; returns the start-failure reasons raised this tick (if any)."""
+        """One supervision tick; returns the start-failure reasons raised this tick (if any).
+
+        demand: `demand(valve_cmd)` if the caller has computed it already (the program's
+        compiled supervision scan does), else None."""
         ctl = self.ctl
         failures: list[str] = []
         if self._stop_req:
@@ -198,7 +206,11 @@ class PumpController:
         if self.state == "running":
             self.run = True
             self.unload = False
-            self.q_demand = max(self.demand(valve_cmd), self.q_plan) if ctl.feedforward else 0.0
+            if ctl.feedforward:
+                q_dem = self.demand(valve_cmd) if demand is None else demand
+                self.q_demand = max(q_dem, self.q_plan)
+            else:
+                self.q_demand = 0.0
             f_ff = self.q_demand * self._f_per_q
             err = ctl.p_set - r.p_supply
             inv = self.pump.inverter

@@ -70,21 +70,40 @@ from jumboctl.hydraulics import (
     pump_step,
     thermal_step,
 )
-from jumboctl.hydraulics._params import P_K_AT, P_K_BT, P_K_PA, P_K_PB, P_PT
+from jumboctl.hydraulics._params import P_CEA, P_CEB, P_CI, P_K_AT, P_K_BT, P_K_PA, P_K_PB, P_PT
 from jumboctl.hydraulics._pump import Q_PFULL, Q_PSET
+from jumboctl.hydraulics._reference import viscosity_ratio_ref
 from jumboctl.rig._config import DRILL_TRAVEL, RigConfig
 from jumboctl.rig._image import IOMap, build_iomap
 from jumboctl.rig._layout import rig_layout
 
 # the joint kernel inlined into the plant cycle (same source; saves a call per actuator)
 _joint_step_inl = njit(inline="always", error_model="numpy")(joint_step.py_func)
+_visc_ratio = njit(inline="always", error_model="numpy")(viscosity_ratio_ref)
+
+
+@njit(cache=True, error_model="numpy")
+def effective_params(jp: NDArray[np.float64], t_oil: float, jpe: NDArray[np.float64]) -> None:
+    """jpe = jp with the viscous leakage coefficients at oil temperature t_oil (K) folded in:
+    C_i, C_eA, C_eB times nu_ref/nu(T) (jumboctl.hydraulics viscosity_ratio_ref, Walther). The
+    joint kernel given jpe and t_oil = 0 (ratio 1) computes exactly what it computes from jp
+    and t_oil, without the two powers and the logarithm per actuator and cycle; the oil
+    temperature changes once per supervision period (`SimulatedRig.advance_slow`)."""
+    for i in range(jp.shape[0]):
+        visc = _visc_ratio(t_oil, jp[i])
+        for k in range(jp.shape[1]):
+            jpe[i, k] = jp[i, k]
+        jpe[i, P_CI] = visc * jp[i, P_CI]
+        jpe[i, P_CEA] = visc * jp[i, P_CEA]
+        jpe[i, P_CEB] = visc * jp[i, P_CEB]
 
 # sensor sources
 SRC_ACTUATOR, SRC_JOINT, SRC_PA, SRC_PB, SRC_SUPPLY, SRC_OIL = range(6)
 # env vector
 E_T_OIL, E_P_BLOCK, E_Q_VALVES, E_G_LINE, E_G_DUMP = range(5)
 E_T_AMB, E_LOSS, E_LEVEL, E_PUMP_FAULT, E_LEAK = range(5, 10)
-N_ENV = 10
+E_T_VISC = 10  #: the oil temperature jpe was made for (K; NaN: make it again)
+N_ENV = 11
 _G_DUMP = 2.0e-9  # m^3/(s Pa): unloading valve, ~250 L/min at 2 MPa [E]
 
 
@@ -109,6 +128,7 @@ def plant_cycle(
     di: NDArray[np.float64],
     js: NDArray[np.float64],
     jp: NDArray[np.float64],
+    jpe: NDArray[np.float64],
     f_ext: NDArray[np.float64],
     m_eff: NDArray[np.float64],
     ps: NDArray[np.float64],
@@ -129,9 +149,14 @@ def plant_cycle(
     """Advance the plant from t to t + dt (module docstring, steps 1-5); writes ai and di.
 
     io_fixed: positions of [ao pump.frequency_set, do valve_enable, do pump.run, do pump.unload,
-    ai pump.oil_level, ai pump.frequency, di pump.running, di pump.fault].
+    ai pump.oil_level, ai pump.frequency, di pump.running, di pump.fault]. jpe: jp at the oil
+    temperature env[E_T_VISC] (`effective_params`), made again here when that is not the
+    oil temperature now.
     """
     n = js.shape[0]
+    if env[E_T_VISC] != env[E_T_OIL]:  # NaN: jp changed
+        effective_params(jp, env[E_T_OIL], jpe)
+        env[E_T_VISC] = env[E_T_OIL]
     enable = do[io_fixed[1]] >= 0.5
     p_t = jp[0, P_PT]
     p_pump = ps[PS_P]
@@ -144,7 +169,7 @@ def plant_cycle(
     loss = 0.0
     for i in range(n):
         u = ao[valve_ch[i]] if enable else 0.0
-        _joint_step_inl(js[i], u, f_ext[i], m_eff[i], jp[i], dt, n_sub, p_block, env[E_T_OIL])
+        _joint_step_inl(js[i], u, f_ext[i], m_eff[i], jpe[i], dt, n_sub, p_block, 0.0)
         q_sum += js[i, S_QS]
         g_sum += js[i, S_GS]
         loss += js[i, S_PLOSS]
@@ -270,6 +295,7 @@ class SimulatedRig:
         self.n_boom = lay.n_boom
         self.params: list[JointParams] = list(lay.params)
         self.jp = np.stack([p.pack() for p in self.params])
+        self.jpe = self.jp.copy()  # jp at the oil temperature (plant_cycle keeps it so)
         self.s0 = lay.s0.copy()
         self.ratio = lay.ratio.copy()
         self.stroke = lay.stroke.copy()
@@ -326,6 +352,7 @@ class SimulatedRig:
             dtype=np.int64,
         )
         self.env = np.zeros(N_ENV)
+        self.env[E_T_VISC] = math.nan
         self.env[E_T_OIL] = cfg.pump.t_oil0
         self.env[E_G_LINE] = cfg.pump.supply_line_conductance
         self.env[E_G_DUMP] = _G_DUMP
@@ -431,8 +458,8 @@ class SimulatedRig:
         """Apply the output image and advance the plant by one fast period (one cycle)."""
         plant_cycle(
             self.t, self.dt, self.n_sub, outputs.ao, outputs.do,  # type: ignore[attr-defined]
-            self.inputs.ai, self.inputs.di, self.js, self.jp, self.f_ext, self.m_eff, self.ps,
-            self.pq, self.env, self.s0, self.ratio, self.q_guess, self.cyl, self.n_boom,
+            self.inputs.ai, self.inputs.di, self.js, self.jp, self.jpe, self.f_ext, self.m_eff,
+            self.ps, self.pq, self.env, self.s0, self.ratio, self.q_guess, self.cyl, self.n_boom,
             self.sen_src, self.sen_ch, self.sp, self.ss, self.valve_ch, self.io_fixed,
         )  # fmt: skip
         self.t += self.dt
@@ -440,8 +467,8 @@ class SimulatedRig:
     def plant_args(self) -> tuple[object, ...]:
         """The arrays `plant_cycle` takes after (t, dt, n_sub, ao, do) (for fused chunks)."""
         return (
-            self.inputs.ai, self.inputs.di, self.js, self.jp, self.f_ext, self.m_eff, self.ps,
-            self.pq, self.env, self.s0, self.ratio, self.q_guess, self.cyl, self.n_boom,
+            self.inputs.ai, self.inputs.di, self.js, self.jp, self.jpe, self.f_ext, self.m_eff,
+            self.ps, self.pq, self.env, self.s0, self.ratio, self.q_guess, self.cyl, self.n_boom,
             self.sen_src, self.sen_ch, self.sp, self.ss, self.valve_ch, self.io_fixed,
         )  # fmt: skip
 
@@ -517,6 +544,7 @@ class SimulatedRig:
             if any(self.jp[i, k] != base[k] for k in ks):
                 for k in ks:
                     self.jp[i, k] = base[k]
+                self.env[E_T_VISC] = math.nan
                 done.append(f"valve.{self.names[i]}")
         if name is None:
             if self.env[E_LEAK] != 0.0:
@@ -536,6 +564,7 @@ class SimulatedRig:
         base = self.params[i].pack()
         for k in (P_K_PA, P_K_PB, P_K_AT, P_K_BT):
             self.jp[i, k] = base[k] * factor
+        self.env[E_T_VISC] = math.nan  # jpe is made again from jp at the next cycle
 
     def inject_leak(self, conductance: float) -> None:
         """A leak from the supply node to tank (m^3/(s Pa); a burst hose or a relief valve
