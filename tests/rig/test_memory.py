@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
@@ -342,3 +343,16 @@ def test_kill_9_loses_nothing_committed(tmp_path: Path) -> None:
         assert e["text"] == f"record {i}" and e["data"] == {"i": i, "sq": i * i}
         assert e["t"] == i * 1e-3
     assert len(modes) == (n + 24) // 25  # one mode record per 25 events, same transactions
+
+
+def test_json_columns_are_dump_json_text_with_and_without_non_finite_values() -> None:
+    from jumboctl._json import dump_json
+    from jumboctl.rig._memory import _dumps
+
+    for obj in (
+        {"a": 1.5, "b": [1, 2.25, (3.0, "x")], "c": {"d": None, "e": True}},
+        {"a": float("nan"), "b": [float("inf"), (1.0, -float("inf"))], "c": {"d": 2.0}},
+        {"n": np.float64(0.1), "m": [np.float64("nan")]},
+    ):
+        assert _dumps(obj) == dump_json(obj)
+    assert _dumps({"a": float("nan")}) == '{"a": null}'

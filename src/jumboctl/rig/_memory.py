@@ -223,8 +223,18 @@ _INSERT = {
 }
 
 
+def _dumps(obj: Any) -> str:
+    """`dump_json(obj)`, without its NaN-free copy of obj when every float is finite (the
+    usual case: json.dumps refuses a non-finite float with ValueError, and only then is the
+    copy made); the same text either way."""
+    try:
+        return json.dumps(obj, allow_nan=False)
+    except ValueError:
+        return dump_json(obj)
+
+
 def _json_text(obj: Any) -> str | None:
-    return None if obj is None else dump_json(obj)
+    return None if obj is None else _dumps(obj)
 
 
 def _software() -> str:
@@ -481,7 +491,7 @@ class StatusMemory:
         if t - self._t_snapshot < self.snapshot_period:
             return False
         self._t_snapshot = t
-        self._buf["snapshots"].append((t, time.time(), dump_json(data)))
+        self._buf["snapshots"].append((t, time.time(), _dumps(data)))
         return True
 
     # -- hand-over and writing --------------------------------------------------------------

@@ -139,74 +139,120 @@ def fused_chunk(
     return k_trace
 
 
+_REC_COLS = np.array([mo.CS_Y, mo.CS_R, mo.CS_U, mo.CS_MODE], dtype=np.int64)
+_REC_CAP = 1024  # rows of the first block; the buffer doubles when full
+
+
+@njit(cache=True)
+def _record_row(
+    buf: NDArray[np.float64], k: int, t: float, cs: NDArray[np.float64],
+    cols: NDArray[np.int64], q_meas: NDArray[np.float64], js: NDArray[np.float64], sim: bool,
+    p_supply: float, p_block: float, p_supply_meas: float, f_set: float, f: float,
+) -> None:  # fmt: skip
+    """Row k of the recorder's buffer: t, cs[:, cols] (by actuator), q_meas, the plant's
+    piston positions js[:, S_X] (NaN without a simulated plant), then the five scalars."""
+    row = buf[k]
+    row[0] = t
+    n = cs.shape[0]
+    m = cols.shape[0]
+    c = 1
+    for i in range(n):
+        for j in range(m):
+            row[c] = cs[i, cols[j]]
+            c += 1
+    for j in range(q_meas.shape[0]):
+        row[c] = q_meas[j]
+        c += 1
+    for i in range(n):
+        row[c] = js[i, S_X] if sim else np.nan
+        c += 1
+    row[c] = p_supply
+    row[c + 1] = p_block
+    row[c + 2] = p_supply_meas
+    row[c + 3] = f_set
+    row[c + 4] = f
+
+
 @dataclass
 class Recorder:
     """Signals recorded once per supervision tick (SI). Arrays via `arrays()`.
 
-    Each tick stores raw copies only (controller columns, measured joints, the simulated
-    plant's piston positions and pressures); the true joint angles are computed from the piston
-    positions once, in `arrays()` (s = s0 + ratio·x, jumboctl.boom.actuators_to_joints_nb).
+    Each tick writes one row of a preallocated float buffer (controller columns, measured
+    joints, the simulated plant's piston positions and pressures; doubled when full, so that
+    a tick allocates nothing) and appends the state name; the true joint angles are computed
+    from the piston positions once, in `arrays()` (s = s0 + ratio·x,
+    jumboctl.boom.actuators_to_joints_nb).
     """
 
     names: tuple[str, ...]
-    rows: list[tuple[Any, ...]] = field(default_factory=list)
-    _cols: Any = None
+    states: list[str] = field(default_factory=list)
+    _buf: Any = None
     _sim: SimulatedRig | None = None
 
     def add(self, rt: Runtime) -> None:
         """Append one row from the runtime's program and (if simulated) the true plant."""
         pg = rt.program
-        if self._cols is None:
-            self._cols = np.array([mo.CS_Y, mo.CS_R, mo.CS_U, mo.CS_MODE], dtype=np.intp)
+        k = len(self.states)
+        if self._buf is None:
             self._sim = rt.provider if isinstance(rt.provider, SimulatedRig) else None
+            n = pg.cs.shape[0]
+            self._buf = np.empty((_REC_CAP, 1 + 4 * n + pg.q_meas.shape[0] + n + 5))
+        elif k == self._buf.shape[0]:
+            big = np.empty((2 * k, self._buf.shape[1]))
+            big[:k] = self._buf
+            self._buf = big
         sim = self._sim
-        self.rows.append(
-            (
-                rt.t,
-                pg.cs.take(self._cols, axis=1),  # a copy
-                pg.q_meas.copy(),
-                None if sim is None else sim.js[:, S_X].copy(),
-                None if sim is None else float(sim.ps[PS_P]),
-                None if sim is None else float(sim.env[E_P_BLOCK]),
-                pg.readings.p_supply,
-                pg.pump.f_cmd,
-                pg.readings.frequency,
-                pg.state,
-            )
-        )
+        rd = pg.readings
+        if sim is None:
+            _record_row(
+                self._buf, k, rt.t, pg.cs, _REC_COLS, pg.q_meas, pg.cs, False, math.nan,
+                math.nan, rd.p_supply, pg.pump.f_cmd, rd.frequency,
+            )  # fmt: skip
+        else:
+            _record_row(
+                self._buf, k, rt.t, pg.cs, _REC_COLS, pg.q_meas, sim.js, True, sim.ps[PS_P],
+                sim.env[E_P_BLOCK], rd.p_supply, pg.pump.f_cmd, rd.frequency,
+            )  # fmt: skip
+        self.states.append(pg.state)
 
     def arrays(self) -> dict[str, NDArray[Any]]:
         """{'t', 'x', 'ref', 'u', 'mode', 'q_meas', 'q_true', 'p_supply', 'p_block',
         'p_supply_meas', 'f_set', 'f', 'state'} as numpy arrays (rows = ticks)."""
-        if not self.rows:
+        k = len(self.states)
+        if k == 0:
             return {}
-        cols = list(zip(*self.rows, strict=True))
-        ctl = np.stack(cols[1])
+        b = self._buf[:k]
+        n = len(self.names)
+        nq = b.shape[1] - 1 - 5 * n - 5
+        ctl = b[:, 1 : 1 + 4 * n].reshape(k, n, 4)
+        c = 1 + 4 * n
+        q_meas = b[:, c : c + nq].copy()
+        x = b[:, c + nq : c + nq + n]
+        sc = b[:, c + nq + n :]
         out: dict[str, NDArray[Any]] = {
-            "t": np.array(cols[0]),
-            "x": ctl[:, :, 0],
-            "ref": ctl[:, :, 1],
-            "u": ctl[:, :, 2],
-            "mode": ctl[:, :, 3],
-            "q_meas": np.stack(cols[2]),
-            "p_supply_meas": np.array(cols[6]),
-            "f_set": np.array(cols[7]),
-            "f": np.array(cols[8]),
-            "state": np.array(cols[9]),
+            "t": b[:, 0].copy(),
+            "x": ctl[:, :, 0].copy(),
+            "ref": ctl[:, :, 1].copy(),
+            "u": ctl[:, :, 2].copy(),
+            "mode": ctl[:, :, 3].copy(),
+            "q_meas": q_meas,
+            "p_supply_meas": sc[:, 2].copy(),
+            "f_set": sc[:, 3].copy(),
+            "f": sc[:, 4].copy(),
+            "state": np.array(self.states),
         }
         sim = self._sim
         if sim is not None:
-            x = np.stack(cols[3])
             nb = sim.n_boom
-            q = np.empty((x.shape[0], nb))
+            q = np.empty((k, nb))
             guess = np.asarray(sim.cfg.motion.q_park, dtype=float).copy()
-            for k in range(x.shape[0]):
-                s_k = sim.s0[:nb] + sim.ratio[:nb] * x[k, :nb]
+            for r in range(k):
+                s_k = sim.s0[:nb] + sim.ratio[:nb] * x[r, :nb]
                 guess = actuators_to_joints_nb(s_k, sim.cyl, guess)
-                q[k] = guess
+                q[r] = guess
             out["q_true"] = q
-            out["p_supply"] = np.array(cols[4], dtype=float)
-            out["p_block"] = np.array(cols[5], dtype=float)
+            out["p_supply"] = sc[:, 0].copy()
+            out["p_block"] = sc[:, 1].copy()
         return out
 
 
