@@ -18,14 +18,23 @@ compiles or loads every numba kernel):
    (Runtime.wall_fast: the fused fast chunk of N cycles incl. the plant; Runtime.wall_super:
    supervision + loads + recorder), in microseconds, and per fast cycle;
 4. the fast task through its readable reference (Runtime(compiled=False)) for comparison, on
-   1 s of rig time.
+   1 s of rig time;
+5. the cost floor (`floor`): the same deterministic run of the default rig (same seed, same
+   moves) `--repeats` times from a fresh rig, each tick timed on its own; per tick the least
+   time over the runs, then the mean over the ticks. A tick that another process pre-empted in
+   one run is timed unhindered in another, so this is what the rig costs when it has the CPU:
+   the figure to compare code changes by on a shared machine (wall figures of 1. are not, above
+   a load of about one per core).
 The machine is shared: expect +-20-50 % between runs on the wall figures; CPU figures vary less.
+The 1-minute load average before and after the run is printed with the figures (`load_1min`):
+a figure taken at a load above the number of cores is a lower bound.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import tempfile
 import time
@@ -106,17 +115,63 @@ def _reference(seconds: float) -> dict[str, float]:
         return {"simulated_s": seconds, "real_time_factor_wall": seconds / w}
 
 
+def _floor(seconds: float, runs: int) -> dict[str, float]:
+    walls, fasts, sups = [], [], []
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory() as d:
+            rt, mem = _rig(None, Path(d) / "floor.db")
+            pg = rt.program
+            w, f, s = [], [], []
+            t_end = rt.t + seconds
+            k = 0
+            while rt.t < t_end:
+                if pg.move is None:
+                    pg.move_joints(Q_A if k % 2 == 0 else Q_B, mode="sync")
+                    k += 1
+                a, b = rt.wall_fast, rt.wall_super
+                w0 = time.perf_counter()
+                rt.tick()
+                w.append(time.perf_counter() - w0)
+                f.append(rt.wall_fast - a)
+                s.append(rt.wall_super - b)
+            mem.close()
+        walls.append(w)
+        fasts.append(f)
+        sups.append(s)
+    n = min(len(x) for x in walls)
+    skip = 50  # the first second: compilation caches warm, start-up
+    tick = np.array([x[skip:n] for x in walls]).min(axis=0).mean()
+    fast = np.array([x[skip:n] for x in fasts]).min(axis=0).mean()
+    sup = np.array([x[skip:n] for x in sups]).min(axis=0).mean()
+    ts = rt.program.ts
+    return {
+        "simulated_s": seconds,
+        "runs": float(runs),
+        "tick_us": tick * 1e6,
+        "fast_task_us_per_tick": fast * 1e6,
+        "supervision_us_per_tick": sup * 1e6,
+        "real_time_factor": ts / tick,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-    out = {
+    load0 = os.getloadavg()[0]
+    out: dict[str, dict[str, float]] = {
         "default": _measure(None, args.seconds, args.repeats),
         "default_no_recorder": _measure(None, args.seconds, args.repeats, record=False),
         "supervision_10ms": _measure(0.01, args.seconds, args.repeats),
         "reference_fast_task": _reference(1.0),
+        "floor": _floor(min(args.seconds, 20.0), max(args.repeats, 5)),
+    }
+    out["machine"] = {
+        "cores": float(os.cpu_count() or 0),
+        "load_1min_before": load0,
+        "load_1min_after": os.getloadavg()[0],
     }
     if args.json:
         print(json.dumps(out, indent=2))
