@@ -26,11 +26,12 @@ Simulated rig (the default I/O provider)
 ----------------------------------------
 SimulatedRig(cfg, q0=None, seed=0)          8 hydraulic actuators on one pump, loads from the
                                             pose, sensors in the loop; set_panel, inject_fault,
-                                            inject_pump_fault, truth()
+                                            inject_pump_fault, clear_faults, truth()
 
 Parts
 -----
 motion task        jumboctl.rig._motion: motion_cycle / motion_cycle_ref, MODE_*, FAULT_*
+supervision scan   jumboctl.rig._program: supervision_scan / _ref, joint_status / _ref
 pump controller    PumpController (flow-demand feedforward + PI on supply pressure)
 alarm device       AlarmManager, ALARM_CATALOGUE, AlarmDef, AlarmHandle, AlarmState,
                    AlarmView, AlarmTransition, Priority (ANSI/ISA-18.2 life cycle, shelving)

@@ -6,6 +6,10 @@ supervision period): the supervisor state machine, the pump controller (jumboctl
 the redundant-sensor checks, coordinated moves, the alarm device (jumboctl.rig._alarms) and the
 operating-status memory (jumboctl.rig._memory). It sees only the process image
 (jumboctl.rig._image); it never imports the simulator. `jumboctl.rig.Runtime` schedules it.
+The numbers of a supervision tick (measured joints, the encoders' cross-checks, the pump's
+signals and flow demand, the joints' alarm conditions) are computed by two compiled calls,
+`supervision_scan` and `joint_status` (readable references `*_ref`, held equal by a test); the
+decisions, commands, alarms and records stay in Python.
 
 Supervisor states (the rig as a whole):
 
@@ -1014,11 +1018,6 @@ class RigProgram:
         return out
 
 
-_STATUS_COLS = np.array(
-    [mo.CS_MODE, mo.CS_FAULT, mo.CS_FLAGS, mo.CS_E, mo.CS_U, mo.CS_Y], dtype=np.intp
-)
-
-
 @njit(cache=True)
 def _measured_joints_nb(
     cs: NDArray[np.float64], s0: NDArray[np.float64], ratio: NDArray[np.float64],
@@ -1199,8 +1198,6 @@ class _Scaling:
             return True
         return False if self.digital else (sig <= self.lo or sig >= self.hi)
 
-
-_SENSOR_FAULTS = (mo.FAULT_SENSOR, mo.FAULT_RATE, mo.FAULT_STUCK, mo.FAULT_DISAGREE)
 
 #: Compiled forms of the scan functions (same source).
 supervision_scan = njit(cache=True, error_model="numpy")(supervision_scan_ref)
