@@ -192,3 +192,29 @@ def test_frames_of_the_wire_helpers_match_the_host(runtime: Factory) -> None:
     msg = wire.decode(buf[wire.HEAD_SIZE : wire.HEAD_SIZE + n])
     assert msg["id"] == 7 and msg["ok"] and msg["t_rig"] >= 0.0
     s.close()
+
+
+def test_an_injected_fault_is_repaired_and_cleared_by_a_reset(runtime: Factory) -> None:
+    """Issue 19: after inject_fault and reset the joint stayed in fault until a restart."""
+    _, c = runtime()
+    activate(c)
+
+    def mode(name: str) -> str:
+        return next(j["mode"] for j in c.snapshot_data["joints"] if j["name"] == name)
+
+    assert c.execute("inject_fault", {"actuator": "tilt", "kind": "open_wire"}, OP)["accepted"]
+    assert wait(lambda: mode("tilt") == "fault", 10.0)
+    c.execute("reset", {}, OP)
+    time.sleep(0.3)
+    assert mode("tilt") == "fault"  # the wire is still open: the reset cannot clear it
+    ack = c.execute("clear_fault", {"actuator": "tilt"}, OP)
+    assert ack["accepted"] and "pos.tilt" in ack["reason"]
+    time.sleep(0.3)  # the repaired sensor's next samples (the reset checks them)
+    assert c.execute("reset", {}, OP)["accepted"]
+    assert wait(lambda: mode("tilt") != "fault", 10.0), c.snapshot_data["joints"]
+    activate(c)
+    q = list(c.snapshot_data["q_measured"])
+    q[0] += 0.05
+    ack = c.execute("move_joints", {"q": q, "mode": "sync"}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: (c.snapshot_data["last_move"] or {}).get("state") == "done", 60.0)

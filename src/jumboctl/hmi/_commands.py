@@ -83,6 +83,13 @@ class InjectFault(_Cmd):
     delay_s: float = Field(default=0.0, ge=0.0, le=3600.0)
 
 
+class ClearFault(_Cmd):
+    """Simulated rig only: repair the injected faults of an actuator (its sensor and valve),
+    an encoder 'enc.<joint>', or, with null, every one; a reset then clears the joint."""
+
+    actuator: str | None = Field(default=None, max_length=64)
+
+
 #: command name -> (argument model, role needed: 'viewer' for any client, else 'operator')
 COMMANDS: dict[str, tuple[type[_Cmd], str]] = {
     "reset": (Empty, "operator"),
@@ -104,6 +111,7 @@ COMMANDS: dict[str, tuple[type[_Cmd], str]] = {
     "round_resume": (Empty, "operator"),
     "round_abort": (Empty, "operator"),
     "inject_fault": (InjectFault, "operator"),
+    "clear_fault": (ClearFault, "operator"),
     # the control location (jumboctl.runtime._host): one station holds control at a time
     "control_take": (Empty, "operator"),
     "control_accept": (Empty, "operator"),

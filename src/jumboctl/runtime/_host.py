@@ -800,6 +800,11 @@ class RuntimeHost:
             self.sim.inject_fault(a.actuator, a.kind, self.runtime.t + a.delay_s)
             return self._ack("inject_fault", True, f"{a.kind} on {a.actuator} "
                              f"at t = {self.runtime.t + a.delay_s:.2f} s")  # fmt: skip
+        if name == "clear_fault":
+            self._actuator(a.actuator, allow_enc=True)
+            done = self.sim.clear_faults(a.actuator)
+            what = ", ".join(done) if done else "no injected fault"
+            return self._ack("clear_fault", True, f"repaired: {what}; reset to clear the joint")
         raise CommandError(404, f"unknown command {name!r}")
 
     # ---- dead-man --------------------------------------------------------------------------
