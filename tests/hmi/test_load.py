@@ -1,7 +1,9 @@
 """Load: 20 WebSocket viewers at 20 Hz for 30 s on loopback (issue 10), on `jumboctl serve`
-in its own process, the rig active and moving. Asserts that no client is starved and that
-the control loop kept its schedule (its watchdog, which trips on a scan overrun, never did);
-the latency and jitter figures are reported by benchmarks/bench_hmi.py, not asserted here."""
+(the server and its runtime, each a process of its own), the rig active and moving, and a CPU
+hog on every core beside them (issue 19: a busy machine must not stop the rig). Asserts that
+no client is starved and that the control loop kept its schedule (its watchdog, which trips
+on a scan overrun, never did); the latency and jitter figures are reported by
+benchmarks/bench_hmi.py and benchmarks/bench_runtime.py, not asserted here."""
 
 from __future__ import annotations
 
@@ -65,13 +67,24 @@ def test_twenty_viewers_at_20_hz_for_30_s(tmp_path: Path) -> None:
         q[1] += 0.10
         ack = _post(url, "move_joints", {"q": q, "mode": "sync"})
         assert ack["accepted"], ack
-        res = load_test(url, clients=20, rate_hz=20.0, duration=30.0)
+        # a busy loop per core, bounded (35 s) and killed at the end whatever happens
+        hog = "import time\nt = time.monotonic() + 35\nwhile time.monotonic() < t: pass\n"
+        hogs = [subprocess.Popen([sys.executable, "-c", hog]) for _ in range(os.cpu_count() or 2)]
+        try:
+            res = load_test(url, clients=20, rate_hz=20.0, duration=30.0)
+        finally:
+            for h in hogs:
+                h.kill()
+                h.wait(10)
         st = _get(url, "status")["data"]
     finally:
         proc.terminate()
         proc.wait(20)
     expected = res["messages"]["expected_per_client"]
-    assert res["messages"]["min"] >= 0.8 * expected, res["messages"]  # nobody starved
+    # nobody starved: the server and the 20 clients share the cores with the hogs at normal
+    # priority, so each client gets at least half its stream (benchmarks/bench_hmi.py measures
+    # the stream without the hogs); the rig's loop, under SCHED_FIFO, must not notice at all
+    assert res["messages"]["min"] >= 0.5 * expected, res["messages"]
     assert res["messages"]["max"] <= 1.05 * expected + 2  # and nobody flooded
     assert res["overruns_during"] == 0, res["loop_after"]
     assert st["state"] == "active", st["state_reason"]  # the watchdog never tripped
