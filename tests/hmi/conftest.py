@@ -52,10 +52,11 @@ def start_server(
     speed: float = 5.0,
     tokens: dict[str, tuple[str, str]] | None = None,
     plan: str | None = "example",
+    limits: Any = None,
     **cfg: Any,
 ) -> Server:
     """Start a rig service and uvicorn on a free loopback port (in this process)."""
-    import uvicorn
+    from jumboctl.hmi._server import Limits, make_server
 
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -67,10 +68,8 @@ def start_server(
     cfg.setdefault("rt_priority", 20 if os.geteuid() == 0 else 0)
     svc = RigService(HMIConfig(speed=speed, plan=plan, db=str(tmp / "hmi.db"), port=port, **cfg))
     store = TokenStore.from_tokens(tokens) if tokens else None
-    app = create_app(svc, store)
-    server = uvicorn.Server(
-        uvicorn.Config(app, log_level="warning", access_log=False, ws_per_message_deflate=False)
-    )
+    app = create_app(svc, store, limits)
+    server = make_server(app, limits or Limits())  # the limits `jumboctl serve` runs with
     th = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
     svc.start()
     th.start()

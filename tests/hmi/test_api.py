@@ -21,11 +21,13 @@ from .conftest import OP_TOKEN, TOKENS, VIEW_TOKEN, wait
 OP = {"Authorization": f"Bearer {OP_TOKEN}"}
 VW = {"Authorization": f"Bearer {VIEW_TOKEN}"}
 API = "/api/v1"
+#: the Host name of FastAPI's TestClient: allowed only where a test asks for it
+TEST_HOSTS = ("testserver",)
 
 
 @pytest.fixture
 def hmi(service: Callable[..., RigService]) -> Iterator[tuple[TestClient, RigService]]:
-    svc = service(speed=5.0, plan=None)
+    svc = service(speed=5.0, plan=None, allow_hosts=TEST_HOSTS)
     app = create_app(svc, TokenStore.from_tokens(TOKENS))
     svc.start()
     with TestClient(app) as client:
@@ -165,7 +167,8 @@ def test_origin_and_host_checks(hmi: tuple[TestClient, RigService]) -> None:
 
 
 def test_rate_limit_but_never_on_stops(service: Callable[..., RigService]) -> None:
-    svc = service(speed=5.0, plan=None, command_rate=1.0, command_burst=3.0)
+    svc = service(speed=5.0, plan=None, command_rate=1.0, command_burst=3.0,
+                  allow_hosts=TEST_HOSTS)
     svc.start()
     with TestClient(create_app(svc, TokenStore.from_tokens(TOKENS))) as c:
         rs = [cmd(c, "acknowledge", {}) for _ in range(6)]  # 3 in the bucket, 1/s more
@@ -259,7 +262,7 @@ def test_every_command_is_logged_with_who_sent_it(hmi: tuple[TestClient, RigServ
 
 @pytest.fixture
 def hmi_plan(service: Callable[..., RigService]) -> Iterator[tuple[TestClient, RigService]]:
-    svc = service(speed=10.0, plan="example", drill_time_scale=0.01)
+    svc = service(speed=10.0, plan="example", drill_time_scale=0.01, allow_hosts=TEST_HOSTS)
     app = create_app(svc, TokenStore.from_tokens(TOKENS))
     svc.start()
     with TestClient(app) as client:

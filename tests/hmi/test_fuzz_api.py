@@ -17,7 +17,7 @@ from .conftest import OP_TOKEN, TOKENS, VIEW_TOKEN
 
 
 def test_no_input_makes_a_server_error(service: Callable[..., RigService]) -> None:
-    svc = service(speed=5.0, plan="example")
+    svc = service(speed=5.0, plan="example", allow_hosts=("testserver",))
     app = create_app(svc, TokenStore.from_tokens(TOKENS))
     svc.start()
     schema = schemathesis.openapi.from_asgi("/api/v1/openapi.json", app)

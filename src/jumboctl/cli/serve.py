@@ -51,7 +51,9 @@ def _add_token(spec: str, path: Path | None, as_json: bool) -> None:
 
 
 def serve_cmd(
-    host: Annotated[str, typer.Option("--host", help="Address to bind.")] = "127.0.0.1",
+    host: Annotated[
+        str, typer.Option("--host", help="Address to bind (non-loopback: needs --tokens).")
+    ] = "127.0.0.1",
     port: Annotated[int, typer.Option("--port", help="TCP port (0: any free port).")] = 8750,
     speed: Annotated[float, typer.Option("--speed", help="Rig time per wall time (0.1-20).")] = 1.0,
     plan: Annotated[str | None, typer.Option("--plan", help="Plan file or 'example'.")] = "example",
@@ -73,7 +75,8 @@ def serve_cmd(
         list[str] | None, typer.Option("--allow-origin", help="Extra browser origin (repeatable).")
     ] = None,
     allow_host: Annotated[
-        list[str] | None, typer.Option("--allow-host", help="Extra Host name (repeatable).")
+        list[str] | None,
+        typer.Option("--allow-host", help="Extra Host name, no wildcards (repeatable)."),
     ] = None,
     drill_time_scale: Annotated[
         float, typer.Option("--drill-time-scale", help="Shorten drilling in the round (0-1].")
@@ -97,10 +100,15 @@ def serve_cmd(
             _add_token(new_token, tokens, as_json)
             return
         from jumboctl.hmi import HMIConfig, TokenStore, check_bind, serve
+        from jumboctl.hmi._auth import canonical_host, check_allow_hosts
 
         store = TokenStore.from_file(tokens) if tokens is not None else None
         anon = None if anonymous == "none" else anonymous
+        # every spelling of "every interface" ('', 0, ::0, [::]) is one: it needs --tokens
+        # and --allow-host; a wildcard --allow-host ('*') is refused
         check_bind(host, store, anon, tuple(allow_host or ()))
+        host = canonical_host(host)
+        allow_host = list(check_allow_hosts(allow_host or ()))
         cfg = HMIConfig(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),

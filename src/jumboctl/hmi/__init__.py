@@ -33,11 +33,12 @@ __all__ = [
 ]
 
 
-def create_app(service: RigService, tokens: TokenStore | None = None):  # type: ignore[no-untyped-def]
-    """The FastAPI app of a rig service (imports FastAPI on first use)."""
+def create_app(service: RigService, tokens: TokenStore | None = None, limits=None):  # type: ignore[no-untyped-def]
+    """The FastAPI app of a rig service (imports FastAPI on first use); ``limits`` a
+    jumboctl.hmi._server.Limits (None: the defaults)."""
     from jumboctl.hmi._app import create_app as _create
 
-    return _create(service, tokens)
+    return _create(service, tokens, limits)
 
 
 def serve(
@@ -49,29 +50,22 @@ def serve(
 ) -> None:
     """Run the rig service and its app under uvicorn until interrupted, then stop the rig.
     on_ready(url) is called once the socket is bound (port 0 picks a free port)."""
-    import socket
     import sys
 
-    import uvicorn
+    from jumboctl.hmi._server import bind_socket, make_server
 
     check_bind(cfg.host, tokens, cfg.anonymous, cfg.allow_hosts)
-    fam = socket.AF_INET6 if ":" in cfg.host else socket.AF_INET
-    sock = socket.socket(fam, socket.SOCK_STREAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.bind((cfg.host, cfg.port))
-    sock.listen(2048)  # connections wait in the backlog until uvicorn accepts them
+    sock = bind_socket(cfg.host, cfg.port)  # any spelling of the address, canonical
     port = sock.getsockname()[1]
     svc = RigService(cfg)
     app = create_app(svc, tokens)
-    server = uvicorn.Server(uvicorn.Config(
-        app, log_level=log_level, access_log=False, ws_ping_interval=5.0, ws_ping_timeout=5.0,
-        ws_per_message_deflate=False,  # loopback / LAN: compression would cost the rig's CPU
-        limit_concurrency=128,  # connections and requests at once; beyond: 503 (a flood)
-    ))  # fmt: skip
+    # connection, request, body and message limits: jumboctl.hmi._server.Limits
+    server = make_server(app, log_level=log_level)
     # the rig thread waits at most 1 ms (not CPython's 5 ms) for the GIL the server's thread holds
     sys.setswitchinterval(0.001)
     svc.start()
-    host = f"[{cfg.host}]" if ":" in cfg.host else cfg.host
+    bound = sock.getsockname()[0]
+    host = f"[{bound}]" if ":" in bound else bound
     if on_ready is not None:
         on_ready(f"http://{host}:{port}/")
     try:

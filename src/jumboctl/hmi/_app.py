@@ -1,6 +1,7 @@
 """The HMI's HTTP API, WebSocket status stream and operator page (FastAPI; API version 1).
 
-Routes (OpenAPI at /api/v1/openapi.json, interactive docs at /api/docs):
+Routes (OpenAPI at /api/v1/openapi.json, the API's page at /api/docs, served from this
+server: Swagger UI from the swagger-ui-bundle package, nothing from the network):
 
     GET  /api/v1/info | status | alarms | plan | log | diagnostics
     POST /api/v1/commands/<name>       one route per command (jumboctl.hmi._commands)
@@ -9,43 +10,72 @@ Routes (OpenAPI at /api/v1/openapi.json, interactive docs at /api/docs):
 
 Security (jumboctl.hmi._auth): bearer tokens with roles; a viewer may only read and press the
 e-stop; every other command needs the operator role, and the motion commands an active,
-enabled rig (the program refuses them otherwise, and nothing moves). The Host header must be
-one the server answers to (against DNS rebinding onto loopback); a browser's Origin must be the
-page's own or one given with --allow-origin, on the WebSocket and on every command. Commands
-are rate-limited per client (token bucket; the stops are exempt) and logged to the status
-memory with who sent them, refusals included. The WebSocket's token travels in its first
-message, never in a URL, and no secret is logged.
+enabled rig (the program refuses them otherwise, and nothing moves).
+
+`_Guard`, a pure ASGI layer outside everything else, decides from the request line and the
+headers alone, before one byte of a body is read: the Host header must be one the server
+answers to (against DNS rebinding onto loopback); the token must be valid (401) and of the
+role the route needs (403); a browser's Origin must be the page's own or one given with
+--allow-origin (403); a body may be 16 KiB (a plan 8 MiB): a larger Content-Length is 413 at
+once, and a body is counted as it arrives (413 when it passes the limit, 408 when it comes
+too slowly). A refused request is answered with ``Connection: close``, so an unread body is
+never read. At most 128 requests in progress and 128 WebSockets (503 beyond), the e-stop
+never refused; the connection-level limits are jumboctl.hmi._server's.
+
+Commands are rate-limited per client (token bucket: per token holder; an anonymous client
+per connection; the stops are exempt) and recorded in the status memory with who sent them,
+refusals and 401s included: a repeated record (a flood of refusals, a held-down e-stop) is
+written once per second with the count of its repeats. The WebSocket's token travels in its
+first message, never in a URL, and no secret is logged.
 """
 
 import asyncio
 import contextlib
 import itertools
 import json
-import threading
 import time
+from collections.abc import AsyncIterator
 from importlib import resources
 from typing import Annotated, Any
 
-from fastapi import Depends, FastAPI, HTTPException, Request, WebSocket, WebSocketDisconnect
+from fastapi import Depends, FastAPI, HTTPException, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, RedirectResponse
+from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ValidationError
-from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 import jumboctl
-from jumboctl.hmi._auth import WILDCARDS, Identity, RateLimiter, Role, TokenStore, is_loopback
+from jumboctl.hmi._auth import (
+    Identity,
+    RateLimiter,
+    Role,
+    Throttle,
+    TokenStore,
+    canonical_host,
+    check_allow_hosts,
+    is_loopback,
+    is_wildcard,
+)
 from jumboctl.hmi._commands import COMMANDS, UNLIMITED
+from jumboctl.hmi._server import Limits
 from jumboctl.hmi._service import CommandError, RigService
 
 API = 1
 PREFIX = f"/api/v{API}"
-_PLAN_MAX = 8 * 2**20  # bytes of an uploaded drill plan
 #: the page loads nothing but its own files and talks only to its own server
 _CSP = (
     "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
     "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'"
 )
+#: Swagger UI styles its elements inline; its scripts and data are still this server's
+_CSP_DOCS = _CSP.replace("style-src 'self'", "style-src 'self' 'unsafe-inline'")
+_SECURITY_HEADERS = [
+    (b"x-content-type-options", b"nosniff"),
+    (b"x-frame-options", b"DENY"),
+    (b"referrer-policy", b"no-referrer"),
+    (b"cache-control", b"no-store"),
+]
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1", "[::1]")
 
 
 class AckOut(BaseModel):
@@ -65,11 +95,38 @@ def _one_line(exc: ValidationError | RequestValidationError) -> str:
     return "; ".join(parts)
 
 
-class _Gate:
-    """Authentication, origin check and rate limit (shared by HTTP and WebSocket)."""
+def _record(svc: RigService, source: str, text: str) -> None:
+    """An event (kind ``command``) into the status memory; never waits (the one place the app
+    writes the memory itself)."""
+    svc.submit(lambda s: s.log_event("command", source, text))
 
-    def __init__(self, svc: RigService, tokens: TokenStore | None) -> None:
+
+def _info(svc: RigService, who: Identity) -> dict[str, Any]:
+    """GET /api/v1/info: the rig, its actuators and joints, the speed, and the caller."""
+    from jumboctl.boom import JOINT_NAMES
+
+    pg = svc.program
+    acts = [
+        {"name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
+         "x_min_m": float(lo), "x_max_m": float(hi)}
+        for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
+                                strict=True)
+    ]  # fmt: skip
+    return {
+        "api": API, "version": jumboctl.__version__, "rig": pg.cfg.name, "actuators": acts,
+        "joints": list(JOINT_NAMES), "speed": svc.cfg.speed,
+        "supervision_period_s": pg.ts, "role": who.role.value, "name": who.name,
+        "deadman_s": svc.cfg.deadman, "stream_hz": svc.cfg.stream_hz,
+    }  # fmt: skip
+
+
+class _Gate:
+    """Authentication, origin check, rate limits and the throttled records (shared by HTTP
+    and WebSocket)."""
+
+    def __init__(self, svc: RigService, tokens: TokenStore | None, limits: Limits) -> None:
         self.svc = svc
+        self.limits = limits
         self.tokens = tokens or TokenStore()
         anon = svc.cfg.anonymous
         if anon == "auto":
@@ -80,21 +137,40 @@ class _Gate:
         # a held jog refreshes 10 times a second: its own bucket, not the commands'
         self.jog_limiter = RateLimiter(40.0, 40.0)
         self.read_limiter = RateLimiter(100.0, 200.0)
-        self._last_refusal_log: dict[str, float] = {}
-        self._log_lock = threading.Lock()
+        self.records = Throttle(lambda src, text: _record(svc, src, text))
+        self.estops = Throttle(lambda src, text: _record(svc, src, text), max_keys=256)
+        hosts = {*LOOPBACK_HOSTS, *check_allow_hosts(svc.cfg.allow_hosts)}
+        bound = canonical_host(svc.cfg.host)
+        if not is_loopback(bound) and not is_wildcard(bound):
+            hosts.add(f"[{bound}]" if ":" in bound else bound)  # a wildcard: --allow-host only
+        self.hosts = frozenset(hosts)
+        self.requests = 0  # HTTP requests in progress
+        self.websockets = 0  # open WebSockets
 
-    def allow(self, name: str, who: Identity) -> bool:
-        """The rate limit of command ``name`` for ``who`` (the stops are never limited)."""
+    def allow(self, name: str, bucket: str) -> bool:
+        """The rate limit of command ``name`` for a client's bucket (stops never limited)."""
         if name in UNLIMITED:
             return True
         if name == "jog":
-            return self.jog_limiter.allow(who.source)
-        return self.limiter.allow(who.source)
+            return self.jog_limiter.allow(bucket)
+        return self.limiter.allow(bucket)
 
     def identify(self, token: str | None) -> Identity | None:
         if token:
             return self.tokens.authenticate(token)
         return self.anonymous
+
+    def bucket(self, who: Identity, conn: str) -> str:
+        """The rate-limit key: a token holder's name, or for an anonymous client its
+        connection (every anonymous client has its own bucket)."""
+        return f"{who.source}@{conn}" if who.name == "anonymous" else who.source
+
+    def host_ok(self, host: str | None) -> bool:
+        if not host:
+            return False
+        h = host.strip().lower()
+        name = h[: h.index("]") + 1] if h.startswith("[") and "]" in h else h.partition(":")[0]
+        return name.rstrip(".") in self.hosts
 
     def origin_ok(self, origin: str | None, host: str | None) -> bool:
         if origin is None:  # not a browser (a script, a SCADA client): the token decides
@@ -105,72 +181,292 @@ class _Gate:
         return host is not None and o in (f"http://{host}", f"https://{host}")
 
     def log_refusal(self, who: str, text: str) -> None:
-        """A refused command into the status memory, written by the rig thread (never waits;
-        at most one line per client per second, so a flood cannot flood the memory)."""
-        now = time.monotonic()
-        with self._log_lock:
-            if now - self._last_refusal_log.get(who, -1e9) < 1.0:
+        """A refused command into the status memory (never waits): every one is on record,
+        a repeat within a second as a count on the next line (Throttle)."""
+        self.records.note(f"{who}|{text}", who, text)
+
+    def log_unauthenticated(self, peer: str, what: str) -> None:
+        """A request or socket without a valid token (401), per peer address, throttled."""
+        self.records.note(f"401|{peer}", f"hmi:{peer}(no token)",
+                          f"{what}: refused (no valid token)")  # fmt: skip
+
+    async def estop(self, who: Identity, args: BaseModel, client: str,
+                    bucket: str) -> dict[str, Any]:  # fmt: skip
+        """An e-stop: requested every time (never refused, never waits in a queue); the
+        first of a second executed and recorded as a command, the repeats counted."""
+        if self.estops.note(bucket, who.source, "estop: accepted", write_first=False):
+            return await self.svc.aexecute("estop", args, who, client)
+        self.svc.request_estop(f"HMI e-stop ({who.name})")
+        return {"command": "estop", "accepted": True, "move_id": None,
+                "reason": "e-stop requested (repeated within 1 s: counted)"}  # fmt: skip
+
+    def flush(self) -> None:
+        self.records.flush()
+        self.estops.flush()
+
+
+def _http_reply(status: int, detail: str, close: bool = True) -> tuple[dict, dict]:
+    body = json.dumps({"detail": detail}).encode()
+    headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+               *_SECURITY_HEADERS]  # fmt: skip
+    if close:
+        headers.append((b"connection", b"close"))
+    return ({"type": "http.response.start", "status": status, "headers": headers},
+            {"type": "http.response.body", "body": body, "more_body": False})  # fmt: skip
+
+
+class _RefusedError(Exception):
+    def __init__(self, status: int, detail: str) -> None:
+        self.status, self.detail = status, detail
+
+
+class _Guard:
+    """The pure ASGI layer in front of the app (module docstring): Host, token, role, origin,
+    request and WebSocket counts, and the body limit, all before a body is read."""
+
+    def __init__(self, app: Any, gate: _Gate) -> None:
+        self.app = app
+        self.gate = gate
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        kind = scope["type"]
+        if kind == "http":
+            await self._http(scope, receive, send)
+        elif kind == "websocket":
+            await self._websocket(scope, receive, send)
+        else:
+            await self.app(scope, receive, send)
+
+    async def _websocket(self, scope: dict, receive: Any, send: Any) -> None:
+        g = self.gate
+        headers = _headers(scope)
+        refuse = None
+        if not g.host_ok(headers.get("host")):
+            refuse = (400, "Invalid host header")
+        elif g.websockets >= g.limits.max_websockets:
+            refuse = (503, f"at most {g.limits.max_websockets} WebSockets at once")
+        if refuse is not None:
+            await receive()  # websocket.connect
+            if "websocket.http.response" in scope.get("extensions", {}):
+                start, body = _http_reply(*refuse)
+                await send({**start, "type": "websocket.http.response.start"})
+                await send({**body, "type": "websocket.http.response.body"})
+            else:
+                await send({"type": "websocket.close", "code": 1013 if refuse[0] == 503 else 1008})
+            return
+        g.websockets += 1
+        try:
+            await self.app(scope, receive, send)
+        finally:
+            g.websockets -= 1
+
+    async def _http(self, scope: dict, receive: Any, send: Any) -> None:
+        g = self.gate
+        path: str = scope["path"]
+        method: str = scope["method"]
+        is_estop = path == f"{PREFIX}/commands/estop"
+        started = False
+
+        async def send_h(msg: dict) -> None:
+            nonlocal started
+            if msg["type"] == "http.response.start":
+                started = True
+                have = {k.lower() for k, _ in msg.get("headers", [])}
+                extra = [(k, v) for k, v in _SECURITY_HEADERS if k not in have]
+                if b"content-security-policy" not in have:
+                    csp = _CSP_DOCS if path.startswith("/api/docs") else _CSP
+                    extra.append((b"content-security-policy", csp.encode()))
+                msg = {**msg, "headers": [*msg.get("headers", []), *extra]}
+            await send(msg)
+
+        if not is_estop and g.requests >= g.limits.max_requests:
+            await self._refuse(send, 503, f"busy: more than {g.limits.max_requests} requests "
+                               "at once; retry")  # fmt: skip
+            return
+        g.requests += 1
+        try:
+            try:
+                body = await self._check(scope, receive, path, method)
+            except _RefusedError as r:
+                await self._refuse(send, r.status, r.detail)
                 return
-            self._last_refusal_log[who] = now
-            if len(self._last_refusal_log) > 10_000:
-                self._last_refusal_log.clear()
-        self.svc.submit(lambda s: s.log_event("command", who, text))
+            replayed = False
+
+            async def replay() -> dict:
+                nonlocal replayed
+                if not replayed:
+                    replayed = True
+                    return {"type": "http.request", "body": body, "more_body": False}
+                return await receive()
+
+            await self.app(scope, replay, send_h)
+        except OSError:  # the client went away mid-answer: nothing to answer, nothing to log
+            if not started:
+                raise
+        finally:
+            g.requests -= 1
+
+    async def _refuse(self, send: Any, status: int, detail: str) -> None:
+        start, body = _http_reply(status, detail)
+        with contextlib.suppress(OSError):
+            await send(start)
+            await send(body)
+
+    async def _check(self, scope: dict, receive: Any, path: str, method: str) -> bytes:
+        """Host, token, role and origin from the headers, then the body within its limit
+        (returned); _RefusedError otherwise."""
+        g = self.gate
+        headers = _headers(scope)
+        if not g.host_ok(headers.get("host")):
+            raise _RefusedError(400, "Invalid host header")
+        state = scope.setdefault("state", {})
+        peer = scope.get("client") or ("?", 0)
+        api = path.startswith(f"{PREFIX}/") and path != f"{PREFIX}/openapi.json"
+        limit = g.limits.command_body
+        if api:
+            tok = _bearer(headers.get("authorization"))
+            who = None if tok is False else g.identify(tok)
+            if who is None:
+                g.log_unauthenticated(str(peer[0]), f"{method} {path[:80]}")
+                if tok is False:
+                    raise _RefusedError(401, "Authorization header must be 'Bearer <token>'")
+                raise _RefusedError(401, "a valid token is needed (Authorization: Bearer <token>)")
+            state["identity"] = who
+            state["source"] = who.source
+            state["bucket"] = g.bucket(who, f"{peer[0]}:{peer[1]}")
+            name = None
+            if method == "POST" and path.startswith(f"{PREFIX}/commands/"):
+                name = path.rsplit("/", 1)[-1]
+                need = COMMANDS[name][1] if name in COMMANDS else None
+            elif method == "PUT" and path == f"{PREFIX}/plan":
+                name, need, limit = "plan", "operator", g.limits.plan_body
+            if name is not None and need is not None:
+                origin = headers.get("origin")
+                if not g.origin_ok(origin, headers.get("host")):
+                    g.log_refusal(who.source, f"{name}: refused (origin)")
+                    raise _RefusedError(403, f"origin {origin!r} not allowed")
+                if need == "operator" and who.role != Role.OPERATOR:
+                    g.log_refusal(who.source, f"{name}: refused (viewer)")
+                    raise _RefusedError(403, f"{name}: needs the operator role (you are "
+                                   f"{who.role.value})")  # fmt: skip
+        return await self._body(receive, headers, limit)
+
+    async def _body(self, receive: Any, headers: dict[str, str], limit: int) -> bytes:
+        """The request body, at most ``limit`` bytes, each piece within body_idle_s and the
+        whole within body_total_s."""
+        lim = self.gate.limits
+        cl = headers.get("content-length")
+        if cl is not None:
+            if not cl.strip().isdigit():
+                raise _RefusedError(400, f"Content-Length {cl[:20]!r} is not a number")
+            if int(cl) > limit:
+                raise _RefusedError(413, f"body of {int(cl)} bytes: larger than {limit} bytes")
+        data = bytearray()
+        t_end = time.monotonic() + lim.body_total_s
+        while True:
+            wait = min(lim.body_idle_s, t_end - time.monotonic())
+            try:
+                msg = await asyncio.wait_for(receive(), max(0.0, wait))
+            except TimeoutError:
+                raise _RefusedError(408, "the request body came too slowly") from None
+            if msg["type"] == "http.disconnect":
+                raise _RefusedError(400, "the client went away")
+            data += msg.get("body", b"")
+            if len(data) > limit:
+                raise _RefusedError(413, f"body larger than {limit} bytes")
+            if not msg.get("more_body", False):
+                return bytes(data)
 
 
-def _bearer(request: Request) -> str | None:
-    h = request.headers.get("authorization")
+def _headers(scope: dict) -> dict[str, str]:
+    """The request headers by lower-case name (the first of a repeated name)."""
+    out: dict[str, str] = {}
+    for k, v in scope.get("headers", ()):
+        out.setdefault(k.decode("latin-1").lower(), v.decode("latin-1"))
+    return out
+
+
+def _bearer(h: str | None) -> str | bool | None:
+    """The token of an Authorization header; None without one; False if it is not
+    'Bearer <token>'."""
     if not h:
         return None
     scheme, _, tok = h.partition(" ")
     if scheme.lower() != "bearer" or not tok.strip():
-        raise HTTPException(401, "Authorization header must be 'Bearer <token>'")
+        return False
     return tok.strip()
 
 
-def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
-    """The FastAPI application for a rig service (module docstring)."""
-    gate = _Gate(svc, tokens)
-    app = FastAPI(
+class _HMIApp(FastAPI):
+    """FastAPI with `_Guard` outside its whole middleware stack (errors included)."""
+
+    guard_gate: _Gate
+
+    def build_middleware_stack(self) -> Any:
+        return _Guard(super().build_middleware_stack(), self.guard_gate)
+
+
+_DOCS_HTML = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>jumboctl HMI API</title>
+<link rel="stylesheet" href="/api/docs/assets/swagger-ui.css"></head>
+<body><div id="swagger-ui"></div>
+<script src="/api/docs/assets/swagger-ui-bundle.js"></script>
+<script src="/api/docs/init.js"></script></body></html>
+"""
+_DOCS_JS = (
+    f'window.ui = SwaggerUIBundle({{url: "{PREFIX}/openapi.json", dom_id: "#swagger-ui", '
+    "deepLinking: true, validatorUrl: null});\n"
+)
+
+
+def create_app(svc: RigService, tokens: TokenStore | None = None,
+               limits: Limits | None = None) -> FastAPI:  # fmt: skip
+    """The FastAPI application for a rig service (module docstring); ``limits`` the body,
+    message and count limits (jumboctl.hmi._server.Limits; the defaults if None)."""
+    lim = limits or Limits()
+    gate = _Gate(svc, tokens, lim)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        async def flusher() -> None:  # the counts of repeated records, once a period ends
+            while True:
+                await asyncio.sleep(0.25)
+                gate.flush()
+
+        task = asyncio.create_task(flusher())
+        try:
+            yield
+        finally:
+            task.cancel()
+            gate.flush()
+
+    app = _HMIApp(
         title="jumboctl HMI",
         version=f"{API}.0 (jumboctl {jumboctl.__version__})",
         description="Operator HMI of the jumboctl rig: status, commands, alarms, plan, log.",
         openapi_url=f"{PREFIX}/openapi.json",
-        docs_url="/api/docs",
+        docs_url=None,
         redoc_url=None,
+        lifespan=lifespan,
     )
+    app.guard_gate = gate
     app.state.service = svc
     app.state.gate = gate
-    hosts = ["127.0.0.1", "localhost", "::1", "[::1]", "testserver", *svc.cfg.allow_hosts]
-    if not is_loopback(svc.cfg.host) and svc.cfg.host not in WILDCARDS:
-        hosts.append(svc.cfg.host)  # a wildcard bind answers to --allow-host names only
-    app.add_middleware(TrustedHostMiddleware, allowed_hosts=hosts)
-
-    @app.middleware("http")
-    async def _headers(request: Request, call_next: Any) -> Any:
-        resp = await call_next(request)
-        resp.headers.setdefault("X-Content-Type-Options", "nosniff")
-        resp.headers.setdefault("X-Frame-Options", "DENY")
-        resp.headers.setdefault("Referrer-Policy", "no-referrer")
-        resp.headers.setdefault("Cache-Control", "no-store")
-        if not request.url.path.startswith("/api/docs"):  # Swagger UI loads its own assets
-            resp.headers.setdefault("Content-Security-Policy", _CSP)
-        return resp
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         name = request.url.path.rsplit("/", 1)[-1]
-        who = getattr(request.state, "who", "unknown")
+        who = request.scope.get("state", {}).get("source", "unknown")
         text = f"{name}: refused (invalid: {_one_line(exc)})"
         gate.log_refusal(who, text)
         return JSONResponse({"detail": f"{name}: {_one_line(exc)}"}, status_code=422)
 
     async def reader(request: Request) -> Identity:  # the dependency of every route
-        tok = _bearer(request)
-        who = gate.identify(tok)
-        if who is None:
+        st = request.scope.get("state", {})
+        who = st.get("identity")
+        if who is None:  # the guard authenticates every /api/v1 request; this is a backstop
             raise HTTPException(401, "a valid token is needed (Authorization: Bearer <token>)")
-        request.state.who = who.source
-        if request.method == "GET" and not gate.read_limiter.allow(who.source):
+        if request.method == "GET" and not gate.read_limiter.allow(st["bucket"]):
             raise HTTPException(429, "rate limit: 100 reads/s (bursts of 200) per client")
         return who
 
@@ -180,21 +476,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     @app.get(f"{PREFIX}/info", tags=["status"])
     async def info(who: Who) -> dict[str, Any]:
         """The rig, its actuators and joints, the speed, and your role."""
-        pg = svc.program
-        acts = [
-            {"name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
-             "x_min_m": float(lo), "x_max_m": float(hi)}
-            for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
-                                    strict=True)
-        ]  # fmt: skip
-        from jumboctl.boom import JOINT_NAMES
-
-        return {
-            "api": API, "version": jumboctl.__version__, "rig": pg.cfg.name, "actuators": acts,
-            "joints": list(JOINT_NAMES), "speed": svc.cfg.speed,
-            "supervision_period_s": pg.ts, "role": who.role.value, "name": who.name,
-            "deadman_s": svc.cfg.deadman, "stream_hz": svc.cfg.stream_hz,
-        }  # fmt: skip
+        return _info(svc, who)
 
     @app.get(f"{PREFIX}/status", tags=["status"])
     async def status(who: Who) -> dict[str, Any]:
@@ -219,25 +501,12 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         CSV plan (``format`` = xml | json | csv), at most 8 MiB; refused while a round runs."""
         if format not in ("xml", "json", "csv"):
             raise HTTPException(422, f"format: {format!r}; allowed: xml, json, csv")
-        if not gate.origin_ok(request.headers.get("origin"), request.headers.get("host")):
-            gate.log_refusal(who.source, "plan: refused (origin)")
-            raise HTTPException(403, "origin not allowed")
-        if not gate.limiter.allow(who.source):
+        if not gate.limiter.allow(request.scope["state"]["bucket"]):
             gate.log_refusal(who.source, "plan: refused (rate)")
             raise HTTPException(429, "rate limit")
-        if who.role != Role.OPERATOR:
-            gate.log_refusal(who.source, "plan: refused (viewer)")
-            raise HTTPException(403, f"plan: needs the operator role (you are {who.role.value})")
-        data = bytearray()
-        async for chunk in request.stream():
-            data += chunk
-            if len(data) > _PLAN_MAX:
-                gate.log_refusal(who.source, "plan: refused (too large)")
-                raise HTTPException(413, f"plan: larger than {_PLAN_MAX} bytes")
+        data = await request.body()  # read by the guard already, within its limit
         try:  # parsed and prepared off the rig thread (IK and LKH take 0.1-2 s)
-            plan, runner, view, findings = await asyncio.to_thread(
-                svc.parse_plan, bytes(data), format
-            )
+            plan, runner, view, findings = await asyncio.to_thread(svc.parse_plan, data, format)
             await svc.acall(lambda s: s.install_plan(plan, runner, view, who))
         except CommandError as exc:
             gate.log_refusal(who.source, f"plan: refused ({exc.detail})")
@@ -261,22 +530,19 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
         return svc.diagnostics(last)
 
     # ---- commands ---------------------------------------------------------------------------
-    async def run_command(request: Request, name: str, args: BaseModel, who: Identity,
-                          client: str) -> dict[str, Any]:  # fmt: skip
-        need = COMMANDS[name][1]
-        origin = request.headers.get("origin")
-        if not gate.origin_ok(origin, request.headers.get("host")):
-            gate.log_refusal(who.source, f"{name}: refused (origin)")
-            raise HTTPException(403, f"origin {origin!r} not allowed")
-        if not gate.allow(name, who):
+    async def run_command(request: Request, name: str, args: BaseModel,
+                          who: Identity) -> dict[str, Any]:  # fmt: skip
+        # the token, role and origin were checked by the guard, before the body was read
+        bucket = request.scope["state"]["bucket"]
+        client = f"http:{who.name}"
+        if name == "estop":
+            return await gate.estop(who, args, client, bucket)
+        if not gate.allow(name, bucket):
             gate.log_refusal(who.source, f"{name}: refused (rate)")
             raise HTTPException(
                 429, f"rate limit: {svc.cfg.command_rate:g} commands/s "
                 f"(bursts of {svc.cfg.command_burst:g}) per client",
             )  # fmt: skip
-        if need == "operator" and who.role != Role.OPERATOR:
-            gate.log_refusal(who.source, f"{name}: refused (viewer)")
-            raise HTTPException(403, f"{name}: needs the operator role (you are {who.role.value})")
         try:
             return await svc.aexecute(name, args, who, client)
         except CommandError as exc:
@@ -291,7 +557,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
                 except ValidationError as exc:
                     gate.log_refusal(who.source, f"{name}: refused (no body)")
                     raise HTTPException(422, f"{name}: {_one_line(exc)} (no body sent)") from None
-            return await run_command(request, name, body, who, f"http:{who.name}")
+            return await run_command(request, name, body, who)
 
         handler.__doc__ = (model.__doc__ or name).strip()
         app.post(f"{PREFIX}/commands/{name}", response_model=AckOut, tags=["commands"],
@@ -307,44 +573,74 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     async def ws(sock: WebSocket) -> None:
         origin = sock.headers.get("origin")
         if not gate.origin_ok(origin, sock.headers.get("host")):
-            await sock.close(code=4403, reason="origin not allowed")
+            await _close(sock, 4403, "origin not allowed")
             return
-        await sock.accept()
-        client = f"ws-{next(counter)}"
         try:
-            hello = json.loads(await asyncio.wait_for(sock.receive_text(), 5.0))
-        except (TimeoutError, ValueError, WebSocketDisconnect):
-            await _close(sock, 4400, "first message must be hello")
+            await sock.accept()
+        except (OSError, RuntimeError):  # gone before the handshake ended
             return
+        client = f"ws-{next(counter)}"
+        peer = sock.client.host if sock.client else "?"
+        try:
+            first = await asyncio.wait_for(_receive(sock, lim.ws_message), 5.0)
+        except TimeoutError:
+            first = None
+        if first is _GONE:
+            return
+        hello = _parse(first) if isinstance(first, str) else None
         if not isinstance(hello, dict) or hello.get("type") != "hello":
-            await _close(sock, 4400, "first message must be hello")
+            await _close(sock, 4400, "first message must be hello (a JSON text message)")
             return
         tok = hello.get("token")
         who = gate.identify(tok if isinstance(tok, str) else None)
         if who is None:
+            gate.log_unauthenticated(peer, "WebSocket hello")
             await _close(sock, 4401, "a valid token is needed")
             return
         rate = hello.get("rate_hz", svc.cfg.stream_hz)
-        if not isinstance(rate, int | float) or not 1 <= rate <= 50:
+        if not isinstance(rate, int | float) or isinstance(rate, bool) or not 1 <= rate <= 50:
             rate = svc.cfg.stream_hz
-        await sock.send_text(json.dumps({
-            "type": "welcome", "role": who.role.value, "name": who.name, "api": API,
-            "rate_hz": rate, "client": client, "deadman_s": svc.cfg.deadman,
-        }))  # fmt: skip
+        welcome = {"type": "welcome", "role": who.role.value, "name": who.name, "api": API,
+                   "rate_hz": rate, "client": client, "deadman_s": svc.cfg.deadman}  # fmt: skip
+        if not await _send(sock, json.dumps(welcome)):
+            return
         svc.clients += 1
         sender = asyncio.create_task(_stream(sock, svc, float(rate)))
+        bucket = gate.bucket(who, client)
         try:
             while True:
-                msg = await sock.receive_text()
-                reply = await _ws_message(msg, sock, who, client, gate, svc)
-                if reply is not None:
-                    await sock.send_text(json.dumps(reply, default=str))
-        except WebSocketDisconnect:
-            pass
+                msg = await _receive(sock, lim.ws_message)
+                if msg is _GONE:
+                    break
+                if msg is _TOO_LARGE:
+                    await _close(sock, 1009, f"message larger than {lim.ws_message} bytes")
+                    break
+                reply = await _ws_message(msg, who, client, bucket, gate, svc)
+                if reply is not None and not await _send(sock, json.dumps(reply, default=str)):
+                    break
         finally:
             sender.cancel()
             svc.clients -= 1
             svc.submit(lambda s: s.drop_client(client))  # runs even if this task is cancelled
+
+    # ---- the API's own page (Swagger UI, from this server only) ------------------------------
+    try:
+        import swagger_ui_bundle
+
+        assets: str | None = str(swagger_ui_bundle.swagger_ui_path)
+    except ImportError:  # pragma: no cover - a runtime dependency; the JSON stays without it
+        assets = None
+    if assets is not None:
+
+        @app.get("/api/docs", include_in_schema=False)
+        async def docs() -> HTMLResponse:
+            return HTMLResponse(_DOCS_HTML)
+
+        @app.get("/api/docs/init.js", include_in_schema=False)
+        async def docs_js() -> Response:
+            return Response(_DOCS_JS, media_type="text/javascript")
+
+        app.mount("/api/docs/assets", StaticFiles(directory=assets), name="docs-assets")
 
     # ---- the page ---------------------------------------------------------------------------
     static = resources.files("jumboctl.hmi") / "static"
@@ -357,9 +653,44 @@ def create_app(svc: RigService, tokens: TokenStore | None = None) -> FastAPI:
     return app
 
 
+_GONE = object()  # the client closed the socket
+_TOO_LARGE = object()  # a message over the limit (only without uvicorn's ws_max_size)
+
+
+async def _receive(sock: WebSocket, limit: int) -> Any:
+    """The next message: its text, bytes for a binary one, _GONE or _TOO_LARGE."""
+    try:
+        msg = await sock.receive()
+    except (OSError, RuntimeError):
+        return _GONE
+    if msg["type"] == "websocket.disconnect":
+        return _GONE
+    data = msg.get("text")
+    if data is None:
+        data = msg.get("bytes") or b""
+    return _TOO_LARGE if len(data) > limit else data
+
+
+async def _send(sock: WebSocket, text: str) -> bool:
+    """Send a text message; False if the client has gone (never raises on a lost client)."""
+    try:
+        await sock.send_text(text)
+    except Exception:  # every way a send can fail: OSError, RuntimeError, a disconnect
+        return False
+    return True
+
+
 async def _close(sock: WebSocket, code: int, reason: str) -> None:
     with contextlib.suppress(Exception):
         await sock.close(code=code, reason=reason)
+
+
+def _parse(text: str) -> Any:
+    """JSON, or None for anything that is not (too deep a nesting included)."""
+    try:
+        return json.loads(text)
+    except (ValueError, RecursionError):
+        return None
 
 
 async def _stream(sock: WebSocket, svc: RigService, rate: float) -> None:
@@ -382,12 +713,16 @@ async def _stream(sock: WebSocket, svc: RigService, rate: float) -> None:
 
 
 async def _ws_message(
-    msg: str, sock: WebSocket, who: Identity, client: str, gate: _Gate, svc: RigService
+    msg: Any, who: Identity, client: str, bucket: str, gate: _Gate, svc: RigService
 ) -> dict[str, Any] | None:
+    if not isinstance(msg, str):
+        return {"type": "error", "id": None, "detail": "message is not JSON text (binary)"}
     try:
         m = json.loads(msg)
     except ValueError:
         return {"type": "error", "id": None, "detail": "message is not JSON"}
+    except RecursionError:
+        return {"type": "error", "id": None, "detail": "message is not JSON (nested too deep)"}
     if not isinstance(m, dict):
         return {"type": "error", "id": None, "detail": "message must be a JSON object"}
     kind = m.get("type")
@@ -396,19 +731,21 @@ async def _ws_message(
         svc.submit(lambda s: s.heartbeat(client))
         return None
     if kind != "command":
-        return {"type": "error", "id": mid, "detail": f"unknown message type {kind!r}"}
+        return {"type": "error", "id": mid, "detail": f"unknown message type {str(kind)[:40]!r}"}
     name = m.get("name")
-    if name not in COMMANDS:
+    if not isinstance(name, str) or name not in COMMANDS:
         gate.log_refusal(who.source, f"{str(name)[:40]}: refused (unknown command)")
-        return {"type": "error", "id": mid, "status": 404,
-                "detail": f"unknown command {name!r}; allowed: {', '.join(COMMANDS)}"}  # fmt: skip
+        detail = f"unknown command {str(name)[:40]!r}; allowed: {', '.join(COMMANDS)}"
+        return {"type": "error", "id": mid, "status": 404, "detail": detail}
     model, need = COMMANDS[name]
     try:
         args = model.model_validate(m.get("args") or {})
     except ValidationError as exc:
         gate.log_refusal(who.source, f"{name}: refused (invalid)")
         return {"type": "error", "id": mid, "status": 422, "detail": f"{name}: {_one_line(exc)}"}
-    if not gate.allow(name, who):
+    if name == "estop":
+        return {"type": "ack", "id": mid, **await gate.estop(who, args, client, bucket)}
+    if not gate.allow(name, bucket):
         gate.log_refusal(who.source, f"{name}: refused (rate)")
         detail = f"rate limit: {svc.cfg.command_rate:g} commands/s per client"
         return {"type": "error", "id": mid, "status": 429, "detail": detail}

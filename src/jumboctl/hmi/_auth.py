@@ -24,7 +24,10 @@ import ipaddress
 import math
 import re
 import secrets
+import socket
+import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
@@ -168,18 +171,92 @@ def _nth_table_line(text: list[str], k: int) -> int | None:
 
 
 LOOPBACK_NAMES = ("localhost",)
-#: addresses that bind every interface
-WILDCARDS = ("0.0.0.0", "::", "[::]")
+#: the canonical spellings of "every interface" (every other spelling maps to one of these)
+WILDCARDS = ("0.0.0.0", "::")
+
+
+def canonical_host(host: str) -> str:
+    """The address ``host`` binds, in one spelling: a wildcard in any spelling ('', '0', '::0',
+    '[::]', '0.0.0.0', '000.0.0.0') becomes 0.0.0.0 or ::; an IP address its compressed form
+    (brackets dropped); a name is returned as given (lower case). ParameterError if ``host``
+    is not a string a socket could bind."""
+    h = host.strip().lower() if isinstance(host, str) else host
+    if not isinstance(h, str) or any(c.isspace() for c in h) or "/" in h or "*" in h:
+        raise ParameterError("--host", host, "an IP address or a host name")
+    if h in ("", "[]"):
+        return "0.0.0.0"
+    bare = h[1:-1] if h.startswith("[") and h.endswith("]") else h
+    try:
+        ip = ipaddress.ip_address(bare)
+    except ValueError:
+        ip = None
+    if ip is None and ":" not in bare:
+        try:  # the forms the C library's inet_aton takes too: '0', '127.1', '0x7f.0.0.1'
+            ip = ipaddress.IPv4Address(socket.inet_aton(bare))
+        except OSError:
+            ip = None
+    if ip is None:
+        if ":" in bare or not _HOSTNAME.match(bare):
+            raise ParameterError("--host", host, "an IP address or a host name")
+        return bare
+    if isinstance(ip, ipaddress.IPv6Address) and ip.ipv4_mapped is not None:
+        ip = ip.ipv4_mapped  # ::ffff:0.0.0.0 is 0.0.0.0
+    return str(ip)
+
+
+def is_wildcard(host: str) -> bool:
+    """True if binding ``host`` binds every interface (any spelling, canonical_host)."""
+    try:
+        h = canonical_host(host)
+    except ParameterError:
+        return False
+    return h in WILDCARDS
 
 
 def is_loopback(host: str) -> bool:
-    """True for a loopback address or 'localhost'."""
-    if host in LOOPBACK_NAMES:
+    """True for a loopback address in any spelling, or 'localhost'."""
+    try:
+        h = canonical_host(host)
+    except ParameterError:
+        return False
+    if h in LOOPBACK_NAMES:
         return True
     try:
-        return ipaddress.ip_address(host.strip("[]")).is_loopback
+        return ipaddress.ip_address(h).is_loopback
     except ValueError:
         return False
+
+
+def check_allow_hosts(names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """The --allow-host names, lower case; ParameterError for a wildcard ('*', '*.x') or
+    anything that is not a host name or an address: the Host check is never switched off."""
+    out = []
+    for n in names:
+        v = n.strip().lower() if isinstance(n, str) else ""
+        bare = v[1:-1] if v.startswith("[") and v.endswith("]") else v
+        ok = bool(bare) and "*" not in bare and (_HOSTNAME.match(bare) is not None
+                                                or _is_ip(bare))  # fmt: skip
+        if not ok:
+            raise ParameterError(
+                "--allow-host", n, "a host name or address clients use (no wildcard: every "
+                "name is given, so the Host check stays on)",
+            )  # fmt: skip
+        if _is_ip(bare) and ":" in bare:
+            v = f"[{ipaddress.ip_address(bare)}]"
+        out.append(v)
+    return tuple(out)
+
+
+def _is_ip(s: str) -> bool:
+    try:
+        ipaddress.ip_address(s)
+    except ValueError:
+        return False
+    return True
+
+
+_LABEL = r"[a-z0-9_][a-z0-9_-]{0,62}"
+_HOSTNAME = re.compile(rf"^(?=.{{1,253}}$){_LABEL}(\.{_LABEL})*\.?$")
 
 
 def check_bind(
@@ -189,7 +266,10 @@ def check_bind(
     allow_hosts: tuple[str, ...] | list[str] = (),
 ) -> None:
     """Refuse a non-loopback bind without tokens, with anonymous operators, or on every
-    interface without the Host names clients use (ParameterError naming the way out)."""
+    interface (any spelling) without the Host names clients use; refuse a wildcard Host
+    name (ParameterError naming the way out)."""
+    check_allow_hosts(allow_hosts)
+    canonical_host(host)  # a bad spelling is refused before anything else
     if is_loopback(host):
         return
     if not (tokens and len(tokens)):
@@ -202,11 +282,11 @@ def check_bind(
         raise ParameterError(
             "--anonymous", anonymous, "viewer or none when binding a non-loopback address"
         )
-    if host in WILDCARDS and not allow_hosts:
+    if is_wildcard(host) and not allow_hosts:
         raise ParameterError(
             "--allow-host", None,
-            f"the names or addresses clients use (repeatable) when binding {host}: the server "
-            "answers no other Host (no DNS rebinding)",
+            f"the names or addresses clients use (repeatable) when binding {host!r} (every "
+            "interface): the server answers no other Host (no DNS rebinding)",
         )  # fmt: skip
 
 
@@ -232,3 +312,52 @@ class RateLimiter:
         if len(self._buckets) > 10_000:  # forget idle clients (bounded memory)
             self._buckets = {k: v for k, v in self._buckets.items() if t - v[1] < 60.0}
         return ok
+
+
+class Throttle:
+    """Records into the status memory at most once per ``period`` s per key; the repeats in
+    between are counted and written as one line when the period ends (``flush``), so a flood
+    is on record with its size but cannot flood the memory. At most ``max_keys`` keys at a
+    time; beyond, the rest share one key (``"*"``)."""
+
+    def __init__(self, write: Callable[[str, str], None], period: float = 1.0,
+                 max_keys: int = 64) -> None:  # fmt: skip
+        self.write = write  # write(source, text)
+        self.period = period
+        self.max_keys = max_keys
+        self._open: dict[str, list] = {}  # key -> [t0, repeats, source, text]
+        self._lock = threading.Lock()
+
+    def note(self, key: str, source: str, text: str, now: float | None = None,
+             write_first: bool = True) -> bool:  # fmt: skip
+        """One event; True if it is the first of its period (written now unless
+        ``write_first`` is False: the caller records it some other way)."""
+        t = time.monotonic() if now is None else now
+        self.flush(t)
+        with self._lock:
+            if key not in self._open and len(self._open) >= self.max_keys:
+                key, source = "*", "hmi:many-clients"
+            w = self._open.get(key)
+            if w is None:
+                self._open[key] = [t, 0, source, text]
+                first = True
+            else:
+                w[1] += 1
+                w[3] = text
+                first = False
+        if first and write_first:
+            self.write(source, text)
+        return first
+
+    def flush(self, now: float | None = None) -> None:
+        """Write the counts of every period that has ended."""
+        t = time.monotonic() if now is None else now
+        done = []
+        with self._lock:
+            for k, w in list(self._open.items()):
+                if t - w[0] >= self.period:
+                    del self._open[k]
+                    if w[1]:
+                        done.append(w)
+        for _t0, n, source, text in done:
+            self.write(source, f"{text} (and {n} more like it within {self.period:g} s)")
