@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -376,3 +377,143 @@ def test_commands_are_strict_and_the_heartbeat_keeps_a_jog(
         assert svc.program.jogging() == {"tilt": 0.3}
         ws.send_json({"type": "command", "id": 2, "name": "jog_stop", "args": {}})
         assert wait(lambda: not svc.program.jogging(), 5.0)
+
+
+def _counted(texts: list[tuple[str, str]], source: str, text: str) -> int:
+    """How many events a throttled record stands for: its lines plus their counts."""
+    n = 0
+    for s, t in texts:
+        if s == source and t.startswith(text):
+            m = re.search(r"\(and (\d+) more like it within 1 s\)$", t)
+            n += int(m.group(1)) if m else 1  # a count line: the repeats after the first
+    return n
+
+
+def test_floods_are_recorded_with_their_counts(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    activate(c, svc)
+    for _ in range(300):  # a held-down e-stop: every one accepted, none refused
+        r = cmd(c, "estop", None, VW)
+        assert r.status_code == 200 and r.json()["accepted"]
+    assert wait(lambda: svc.program.state == "safe_stop")
+    for _ in range(40):
+        assert c.get(f"{API}/status").status_code == 401
+    for _ in range(25):
+        assert cmd(c, "pump_start", {}, VW).status_code == 403
+    time.sleep(1.3)  # the last counts are written when their second ends
+    texts = log_texts(c)
+    office = "hmi:office(viewer)"
+    # the e-stops: the first of each second executed and recorded, the repeats counted in
+    estops = [t for s, t in texts if s == office and t.startswith("estop: accepted (and")]
+    firsts = [t for s, t in texts if s == office and t == "safe_stop: accepted (HMI e-stop "
+              "(office))"]  # fmt: skip
+    assert estops and firsts
+    n = sum(int(re.search(r"and (\d+) more", t).group(1)) for t in estops)  # type: ignore[union-attr]
+    assert n + len(firsts) == 300
+    assert len(texts) < 60  # not a record per e-stop
+    assert _counted(texts, "hmi:testclient(no token)", "GET /api/v1/status: refused") == 40
+    assert _counted(texts, office, "pump_start: refused (viewer)") == 25
+
+
+def test_anonymous_clients_each_have_their_own_bucket(
+    live_server: Callable[..., Any],
+) -> None:
+    import http.client
+
+    s = live_server(speed=5.0, plan=None, command_rate=1.0, command_burst=3.0)
+    host, port = s.url.removeprefix("http://").split(":")
+    a, b = http.client.HTTPConnection(host, int(port)), http.client.HTTPConnection(host, int(port))
+
+    def ack(conn: http.client.HTTPConnection) -> int:
+        conn.request("POST", f"{API}/commands/acknowledge", body=b"{}",
+                     headers={"Content-Type": "application/json"})  # fmt: skip
+        r = conn.getresponse()
+        r.read()
+        return r.status
+
+    codes = [ack(a) for _ in range(6)]  # client a, anonymous: its 3 and then refused
+    assert codes[:3] == [200, 200, 200] and 429 in codes[3:], codes
+    assert ack(b) == 200  # client b, anonymous too, on its own connection: its own bucket
+    a.close()
+    b.close()
+
+
+def test_websocket_messages_that_are_not_commands(hmi: tuple[TestClient, RigService]) -> None:
+    c, svc = hmi
+    # a binary first frame: refused in words (not a KeyError in the handler)
+    with pytest.raises(WebSocketDisconnect) as ei, c.websocket_connect(f"{API}/ws") as ws:
+        ws.send_bytes(b"\x81\x00")
+        ws.receive_text()
+    assert ei.value.code == 4400
+    with c.websocket_connect(f"{API}/ws") as ws:
+        ws.send_json({"type": "hello", "token": VIEW_TOKEN})
+        assert ws.receive_json()["type"] == "welcome"
+
+        def reply() -> dict[str, Any]:
+            m = ws.receive_json()
+            while m["type"] == "status":
+                m = ws.receive_json()
+            return m
+
+        ws.send_bytes(b"{}")
+        assert reply()["detail"] == "message is not JSON text (binary)"
+        deep = "[" * 30000 + "]" * 30000  # within the 64 KiB message limit, 30 000 deep
+        ws.send_text(deep)
+        assert reply()["detail"].startswith("message is not JSON")
+        ws.send_json({"type": "command", "id": 3, "name": ["x"] * 3})
+        assert reply()["status"] == 404
+        ws.send_text(" " * (64 * 2**10 + 1))  # over the limit: closed with 1009
+        with pytest.raises(WebSocketDisconnect) as ei:
+            reply()
+        assert ei.value.code == 1009
+    assert wait(lambda: svc.clients == 0)
+    # the same depth over HTTP: a 4xx with its reason, never a 500
+    r = c.post(f"{API}/commands/acknowledge", content="[" * 8000 + "]" * 8000,
+               headers={**OP, "Content-Type": "application/json"})  # fmt: skip
+    assert 400 <= r.status_code < 500 and r.json()["detail"]
+
+
+def test_bodies_are_bounded(hmi: tuple[TestClient, RigService]) -> None:
+    c, _ = hmi
+    big = json.dumps({"code": "x" * (16 * 2**10)})
+    r = c.post(f"{API}/commands/acknowledge", content=big,
+               headers={**OP, "Content-Type": "application/json"})  # fmt: skip
+    assert r.status_code == 413 and "16384" in r.json()["detail"]
+    assert r.headers["connection"] == "close"
+    r = c.post(f"{API}/commands/acknowledge", content=big, headers={"Content-Type": "x"})
+    assert r.status_code == 401  # the token first, the size never looked at
+    r = c.put(f"{API}/plan", content=b"x" * (8 * 2**20 + 1), headers=OP)
+    assert r.status_code == 413
+    r = c.post(f"{API}/commands/acknowledge", content=b"{}",
+               headers={**OP, "Content-Length": "12abc"})  # fmt: skip
+    assert r.status_code == 400
+
+
+def test_the_host_name_testserver_is_a_test_setting(service: Callable[..., RigService]) -> None:
+    svc = service(speed=5.0, plan=None)
+    app = create_app(svc, TokenStore.from_tokens(TOKENS))
+    with TestClient(app) as c:  # TestClient's own Host, not allowed in production
+        assert c.get(f"{API}/info", headers=VW).status_code == 400
+    for base in ("http://127.0.0.1:8750", "http://localhost", "http://[::1]:8750"):
+        with TestClient(app, base_url=base) as c:
+            assert c.get(f"{API}/info", headers=VW).status_code == 200, base
+    svc2 = service(speed=5.0, plan=None, host="0.0.0.0", allow_hosts=("rig-cab.local",))
+    with TestClient(create_app(svc2, TokenStore.from_tokens(TOKENS)),
+                    base_url="http://rig-cab.local:8750") as c:  # fmt: skip
+        assert c.get(f"{API}/info", headers=VW).status_code == 200
+        assert c.get(f"{API}/info", headers={**VW, "Host": "0.0.0.0"}).status_code == 400
+
+
+def test_the_api_page_loads_nothing_from_the_network(hmi: tuple[TestClient, RigService]) -> None:
+    c, _ = hmi
+    r = c.get("/api/docs")
+    assert r.status_code == 200 and "swagger-ui" in r.text
+    assert "//" not in r.text.replace("<!doctype html>", "")  # no absolute URL: no CDN
+    csp = r.headers["content-security-policy"]
+    assert "default-src 'self'" in csp and "script-src 'self';" in csp
+    srcs = re.findall(r'(?:src|href)="([^"]+)"', r.text)
+    assert len(srcs) == 3
+    for src in srcs:
+        assert c.get(src).status_code == 200, src
+    assert "/api/v1/openapi.json" in c.get("/api/docs/init.js").text
+    assert c.get(f"{API}/openapi.json").json()["info"]["title"] == "jumboctl HMI"

@@ -160,10 +160,13 @@ class _Gate:
             return self.tokens.authenticate(token)
         return self.anonymous
 
-    def bucket(self, who: Identity, conn: str) -> str:
-        """The rate-limit key: a token holder's name, or for an anonymous client its
-        connection (every anonymous client has its own bucket)."""
-        return f"{who.source}@{conn}" if who.name == "anonymous" else who.source
+    def bucket(self, who: Identity, peer: str, conn: str) -> str:
+        """The rate-limit key: a token holder's name; an anonymous client's connection
+        (``conn``) on loopback, where every client is its own (the cab's page, its scripts),
+        and its address (``peer``) from the network (a new connection is no new bucket)."""
+        if who.name != "anonymous":
+            return who.source
+        return f"{who.source}@{conn if is_loopback(peer) else peer}"
 
     def host_ok(self, host: str | None) -> bool:
         if not host:
@@ -192,11 +195,16 @@ class _Gate:
 
     async def estop(self, who: Identity, args: BaseModel, client: str,
                     bucket: str) -> dict[str, Any]:  # fmt: skip
-        """An e-stop: requested every time (never refused, never waits in a queue); the
-        first of a second executed and recorded as a command, the repeats counted."""
+        """An e-stop: never refused, never waiting in a queue. The first of a client's second
+        is executed and recorded as a command; a repeat within that second is counted (one
+        record a second with the count) and requested past the queue again, unless the
+        newest status (at most half a second old) shows the rig in safe stop already, the
+        state an e-stop brings: then it is in effect and is not requested once more."""
         if self.estops.note(bucket, who.source, "estop: accepted", write_first=False):
             return await self.svc.aexecute("estop", args, who, client)
-        self.svc.request_estop(f"HMI e-stop ({who.name})")
+        _seq, t_wall, data, _text = self.svc.snapshot
+        if data.get("state") != "safe_stop" or abs(time.time() - t_wall) > 0.5:
+            self.svc.request_estop(f"HMI e-stop ({who.name})")
         return {"command": "estop", "accepted": True, "move_id": None,
                 "reason": "e-stop requested (repeated within 1 s: counted)"}  # fmt: skip
 
@@ -333,7 +341,7 @@ class _Guard:
                 raise _RefusedError(401, "a valid token is needed (Authorization: Bearer <token>)")
             state["identity"] = who
             state["source"] = who.source
-            state["bucket"] = g.bucket(who, f"{peer[0]}:{peer[1]}")
+            state["bucket"] = g.bucket(who, str(peer[0]), f"{peer[0]}:{peer[1]}")
             name = None
             if method == "POST" and path.startswith(f"{PREFIX}/commands/"):
                 name = path.rsplit("/", 1)[-1]
@@ -606,7 +614,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None,
             return
         svc.clients += 1
         sender = asyncio.create_task(_stream(sock, svc, float(rate)))
-        bucket = gate.bucket(who, client)
+        bucket = gate.bucket(who, peer, client)
         try:
             while True:
                 msg = await _receive(sock, lim.ws_message)
