@@ -8,6 +8,7 @@ import sys
 import urllib.request
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from jumboctl.cli.main import app
@@ -66,7 +67,25 @@ def test_serve_starts_and_answers_with_tokens(tmp_path: Path) -> None:
             assert json.loads(resp.read())["role"] == "operator"
         with urllib.request.urlopen(f"{url}index.html", timeout=10) as resp:
             assert b"<" in resp.read()
+        # the e-stop's own port (--estop-port; here any free one, as --port 0)
+        req = urllib.request.Request(ready["estop_url"], data=b"{}", method="POST",
+                                     headers={"Authorization": f"Bearer {tok}"})  # fmt: skip
+        with urllib.request.urlopen(req, timeout=10) as resp:
+            assert json.loads(resp.read())["accepted"] is True
     finally:
         proc.terminate()
         _, err = proc.communicate(timeout=20)
     assert tok not in err  # no secret in the server's output
+
+
+@pytest.mark.parametrize("host", ["0", "", "::0", "[::]", "0.0.0.0"])
+def test_every_spelling_of_every_interface_needs_allow_host(tmp_path: Path, host: str) -> None:
+    f = tmp_path / "tokens.toml"
+    runner.invoke(app, ["serve", "--new-token", "cab:operator", "--tokens", str(f)])
+    db = str(tmp_path / "x.db")
+    r = runner.invoke(app, ["serve", "--host", host, "--tokens", str(f), "--db", db])
+    assert r.exit_code == 2 and "--allow-host" in r.output, r.output
+    r = runner.invoke(app, ["serve", "--host", host, "--tokens", str(f), "--db", db,
+                            "--allow-host", "*"])  # fmt: skip
+    assert r.exit_code == 2 and "no wildcard" in r.output, r.output
+    assert not (tmp_path / "x.db").exists()  # refused before anything started

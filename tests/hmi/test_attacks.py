@@ -19,7 +19,8 @@ import pytest
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect as ws_connect
 
-from jumboctl.hmi._server import Limits
+from jumboctl.hmi._app import estop_request
+from jumboctl.hmi._server import EstopListener, Limits, bind_socket
 
 from .conftest import OP_TOKEN, TOKENS, VIEW_TOKEN, Server, wait
 
@@ -246,3 +247,55 @@ def test_requests_in_progress_are_bounded_but_never_the_estop(
         code, ack = _http(s.url, "commands/estop", {})
         assert code == 200 and ack["accepted"]
         assert wait(lambda: s.service.snapshot_data["state"] == "safe_stop")
+
+
+def _listener(s: Server) -> EstopListener:
+    gate = s.server.config.app.state.gate
+    lst = EstopListener(bind_socket("127.0.0.1", 0),
+                        lambda m, p, h, peer: estop_request(gate, m, p, h, peer))  # fmt: skip
+    lst.start()
+    return lst
+
+
+def _post(url: str, headers: dict[str, str], body: bytes = b"{}",
+          method: str = "POST") -> tuple[int, Any]:  # fmt: skip
+    req = urllib.request.Request(url, data=body if method == "POST" else None, method=method,
+                                 headers=headers)  # fmt: skip
+    try:
+        with urllib.request.urlopen(req, timeout=20) as r:
+            return r.status, json.loads(r.read())
+    except urllib.error.HTTPError as exc:
+        return exc.code, json.loads(exc.read() or b"null")
+
+
+def test_the_estop_port_serves_the_estop_through_a_flood(hmi: Callable[..., Server]) -> None:
+    s = hmi(limits=Limits(max_idle=64))
+    lst = _listener(s)
+    try:
+        base = f"http://127.0.0.1:{lst.port}"
+        url = f"{base}/api/v1/commands/estop"
+        vw = {"Authorization": f"Bearer {VIEW_TOKEN}"}
+        assert _post(url, {})[0] == 401
+        assert _post(url, {"Authorization": "Bearer nope-nope-nope-nope"})[0] == 401
+        assert _post(f"{base}/api/v1/commands/reset", {**OP})[0] == 404  # the e-stop only
+        assert _post(url, vw, method="GET")[0] == 405
+        assert _post(url, {**vw, "Host": "rebind.example"})[0] == 400
+        assert _post(url, {**vw, "Origin": "http://evil.example"})[0] == 403
+        assert _post(url, vw, body=b"x" * 2000)[0] == 413
+        _armed(s)
+        with ExitStack() as stack:  # the HMI's port flooded with idle connections
+            for _ in range(300):
+                stack.enter_context(closing(_raw(s.url)))
+            code, ack = _post(url, vw)
+            assert code == 200 and ack["accepted"] and ack["command"] == "estop"
+            assert wait(lambda: s.service.snapshot_data["state"] == "safe_stop")
+            with ExitStack() as flood:  # and the e-stop's port too: the newest get in
+                for _ in range(100):
+                    flood.enter_context(closing(_raw(base)))
+                _armed(s)
+                assert _post(url, vw)[0] == 200
+                assert wait(lambda: s.service.snapshot_data["state"] == "safe_stop")
+        texts = [r["text"] for r in _http(s.url, "log?limit=1000")[1]["records"]]
+        assert any("e-stop port" in t and "no valid token" in t for t in texts)
+    finally:
+        lst.stop()

@@ -55,6 +55,10 @@ def serve_cmd(
         str, typer.Option("--host", help="Address to bind (non-loopback: needs --tokens).")
     ] = "127.0.0.1",
     port: Annotated[int, typer.Option("--port", help="TCP port (0: any free port).")] = 8750,
+    estop_port: Annotated[
+        int | None,
+        typer.Option("--estop-port", help="The e-stop's own port (default --port + 1; -1: off)."),
+    ] = None,
     speed: Annotated[float, typer.Option("--speed", help="Rig time per wall time (0.1-20).")] = 1.0,
     plan: Annotated[str | None, typer.Option("--plan", help="Plan file or 'example'.")] = "example",
     rig: Annotated[str, typer.Option("--rig", help="Rig data set (name or TOML).")] = "default",
@@ -116,12 +120,23 @@ def serve_cmd(
             rt_priority=rt_priority, bus=bus,
         )  # fmt: skip
 
+        if estop_port is None:  # the HMI's port + 1; any free one beside a free HMI port
+            estop_port = port + 1 if 0 < port < 65535 else 0
+        if not -1 <= estop_port <= 65535 or (estop_port == port and port != 0):
+            raise ParameterError("--estop-port", estop_port, "0..65535 other than --port "
+                                 "(0: any free port), or -1 for none")  # fmt: skip
+        estop_url: list[str] = []
+
         def ready(url: str) -> None:
+            e = estop_url[0] if estop_url else None
             if as_json:
-                print(json.dumps({"url": url, "speed": speed, "rig": rig, "db": str(db),
-                                  "tokens": len(store) if store else 0}), flush=True)  # fmt: skip
+                print(json.dumps({"url": url, "estop_url": e, "speed": speed, "rig": rig,
+                                  "db": str(db), "tokens": len(store) if store else 0}),
+                      flush=True)  # fmt: skip
             else:
                 print(f"jumboctl HMI on {url} (rig {rig}, speed {speed:g}x, memory {db}); "
-                      "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
+                      f"e-stop also at POST {e or '-'}; Ctrl-C stops", file=sys.stderr,
+                      flush=True)  # fmt: skip
 
-        serve(cfg, store, on_ready=ready)
+        serve(cfg, store, on_ready=ready, estop_port=None if estop_port == -1 else estop_port,
+              on_estop=estop_url.append)  # fmt: skip

@@ -213,6 +213,30 @@ class _Gate:
         self.estops.flush()
 
 
+async def estop_request(gate: _Gate, method: str, path: str, headers: dict[str, str],
+                        peer: tuple[str, int]) -> tuple[int, dict[str, Any]]:  # fmt: skip
+    """One request to the e-stop listener (jumboctl.hmi._server.EstopListener): the same
+    Host, token and origin checks as the API, then the e-stop (`_Gate.estop`); returns the
+    HTTP status and the JSON answer. Only ``POST /api/v1/commands/estop`` is served there."""
+    if path != f"{PREFIX}/commands/estop":
+        return 404, {"detail": f"only POST {PREFIX}/commands/estop is served on this port"}
+    if method != "POST":
+        return 405, {"detail": "method not allowed: POST"}
+    if not gate.host_ok(headers.get("host")):
+        return 400, {"detail": "Invalid host header"}
+    tok = _bearer(headers.get("authorization"))
+    who = None if tok is False else gate.identify(tok)
+    if who is None:
+        gate.log_unauthenticated(peer[0], f"POST {path} (e-stop port)")
+        return 401, {"detail": "a valid token is needed (Authorization: Bearer <token>)"}
+    origin = headers.get("origin")
+    if not gate.origin_ok(origin, headers.get("host")):
+        gate.log_refusal(who.source, "estop: refused (origin)")
+        return 403, {"detail": f"origin {origin!r} not allowed"}
+    bucket = gate.bucket(who, peer[0], f"estop:{peer[0]}:{peer[1]}")
+    return 200, await gate.estop(who, COMMANDS["estop"][0](), f"estop-port:{who.name}", bucket)
+
+
 def _http_reply(status: int, detail: str, close: bool = True) -> tuple[dict, dict]:
     body = json.dumps({"detail": detail}).encode()
     headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),

@@ -3,6 +3,7 @@
     Limits(...)                      the numbers (defaults below; docs/hmi_api.md)
     make_server(app, limits, ...)    a uvicorn.Server running ``app`` with them
     bind_socket(host, port)          the listening socket (backlog 2048)
+    EstopListener(sock, handle)      the e-stop's own port, on its own thread and event loop
 
 uvicorn's h11 protocol holds a fresh connection that sends nothing forever (its keep-alive
 timer starts only after a first response, and any byte cancels it), and its
@@ -21,16 +22,29 @@ timer starts only after a first response, and any byte cancels it), and its
 WebSocket messages are limited to ``ws_message`` bytes by the websockets protocol itself
 (``ws_max_size``: a larger frame is refused from its header, close 1009, before its payload
 is read).
+
+A flood of connects (an attacker re-opening each connection the server closes, ~1500 a
+second on loopback) keeps the server's event loop busy accepting and closing, and every
+request on it waits its turn. So the e-stop has a port of its own as well
+(`EstopListener`, `jumboctl serve --estop-port`, by default the HMI's port + 1): its own
+thread, its own event loop, its own few connections; it serves ``POST
+/api/v1/commands/estop`` only, with the same Host, token and origin checks, and the e-stop
+it requests never waits on a queue (RigService.request_estop).
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import json
 import socket
+import threading
 from collections import OrderedDict
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
 from typing import Any
 
+import h11
 import uvicorn
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
@@ -150,3 +164,115 @@ def bind_socket(host: str, port: int) -> socket.socket:
     sock.bind((h, port))
     sock.listen(2048)
     return sock
+
+
+#: handle(method, path, headers by lower-case name, peer) -> (HTTP status, JSON answer)
+EstopHandler = Callable[[str, str, dict[str, str], tuple[str, int]],
+                        Awaitable[tuple[int, dict[str, Any]]]]  # fmt: skip
+
+
+class EstopListener:
+    """The e-stop's own port (module docstring): a thread with its own asyncio loop, serving
+    one request per connection with h11 (headers at most 8 KiB within ``header_timeout_s``,
+    a body of at most 1 KiB, which is not used); at most ``max_conns`` connections at once,
+    the oldest closed for a new one. ``handle`` decides and acts (jumboctl.hmi._app)."""
+
+    def __init__(self, sock: socket.socket, handle: EstopHandler, *,
+                 header_timeout_s: float = 2.0, max_conns: int = 32) -> None:  # fmt: skip
+        self.sock = sock
+        self.handle = handle
+        self.header_timeout_s = header_timeout_s
+        self.max_conns = max_conns
+        self.port: int = sock.getsockname()[1]
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._thread: threading.Thread | None = None
+        self._ready = threading.Event()
+        self._conns: OrderedDict[asyncio.StreamWriter, None] = OrderedDict()
+
+    def start(self) -> None:
+        """Serve on the thread ``jumboctl-estop`` until stop()."""
+        self._thread = threading.Thread(target=self._run, name="jumboctl-estop", daemon=True)
+        self._thread.start()
+        self._ready.wait(10.0)
+
+    def stop(self) -> None:
+        if self._loop is not None:
+            self._loop.call_soon_threadsafe(self._loop.stop)
+        if self._thread is not None:
+            self._thread.join(5.0)
+        self.sock.close()
+
+    def _run(self) -> None:
+        loop = asyncio.new_event_loop()
+        self._loop = loop
+        server = loop.run_until_complete(
+            asyncio.start_server(self._serve, sock=self.sock, backlog=256, limit=8192)
+        )
+        self._ready.set()
+        try:
+            loop.run_forever()
+        finally:
+            server.close()
+            for w in list(self._conns):
+                w.transport.abort()
+            loop.run_until_complete(asyncio.sleep(0))
+            loop.close()
+
+    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self._conns[writer] = None
+        while len(self._conns) > self.max_conns:
+            old, _ = self._conns.popitem(last=False)
+            old.transport.abort()
+        try:
+            await asyncio.wait_for(self._one(reader, writer), self.header_timeout_s + 5.0)
+        except (TimeoutError, OSError, h11.ProtocolError):
+            pass
+        finally:
+            self._conns.pop(writer, None)
+            writer.close()
+
+    async def _one(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        conn = h11.Connection(h11.SERVER, max_incomplete_event_size=8192)
+        req = None
+        body = 0
+        t_end = asyncio.get_running_loop().time() + self.header_timeout_s
+        while True:
+            ev = conn.next_event()
+            if ev is h11.NEED_DATA:
+                left = t_end - asyncio.get_running_loop().time()
+                data = await asyncio.wait_for(reader.read(4096), max(0.0, left))
+                conn.receive_data(data)
+                continue
+            if isinstance(ev, h11.Request):
+                req = ev
+                t_end += 2.0  # the body's time
+            elif isinstance(ev, h11.Data):
+                body += len(ev.data)
+                if body > 1024:
+                    await self._reply(writer, conn, 413, {"detail": "body larger than 1 KiB"})
+                    return
+            elif isinstance(ev, h11.EndOfMessage | h11.ConnectionClosed):
+                break
+        if req is None:
+            return
+        headers: dict[str, str] = {}
+        for k, v in req.headers:
+            headers.setdefault(k.decode("latin-1").lower(), v.decode("latin-1"))
+        peer = writer.get_extra_info("peername") or ("?", 0)
+        status, answer = await self.handle(req.method.decode("ascii", "replace"),
+                                           req.target.decode("ascii", "replace"), headers,
+                                           (str(peer[0]), int(peer[1])))  # fmt: skip
+        await self._reply(writer, conn, status, answer)
+
+    async def _reply(self, writer: asyncio.StreamWriter, conn: h11.Connection, status: int,
+                     answer: dict[str, Any]) -> None:  # fmt: skip
+        body = json.dumps(answer).encode()
+        head = [("content-type", "application/json"), ("content-length", str(len(body))),
+                ("connection", "close"), ("cache-control", "no-store"),
+                ("x-content-type-options", "nosniff")]  # fmt: skip
+        with contextlib.suppress(h11.LocalProtocolError):
+            writer.write(conn.send(h11.Response(status_code=status, headers=head)))
+            writer.write(conn.send(h11.Data(data=body)))
+            writer.write(conn.send(h11.EndOfMessage()))
+        with contextlib.suppress(OSError):
+            await writer.drain()
