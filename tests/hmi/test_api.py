@@ -512,7 +512,7 @@ def test_the_api_page_loads_nothing_from_the_network(hmi: tuple[TestClient, RigS
     csp = r.headers["content-security-policy"]
     assert "default-src 'self'" in csp and "script-src 'self';" in csp
     srcs = re.findall(r'(?:src|href)="([^"]+)"', r.text)
-    assert len(srcs) == 3
+    assert len(srcs) == 4  # icon, style, Swagger UI, its set-up
     for src in srcs:
         assert c.get(src).status_code == 200, src
     assert "/api/v1/openapi.json" in c.get("/api/docs/init.js").text

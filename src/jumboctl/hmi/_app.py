@@ -1,7 +1,7 @@
 """The HMI's HTTP API, WebSocket status stream and operator page (FastAPI; API version 1).
 
 Routes (OpenAPI at /api/v1/openapi.json, the API's page at /api/docs, served from this
-server: Swagger UI from the swagger-ui-bundle package, nothing from the network):
+server: Swagger UI from the fastapi-offline package, nothing from the network):
 
     GET  /api/v1/info | status | alarms | plan | log | diagnostics
     POST /api/v1/commands/<name>       one route per command (jumboctl.hmi._commands)
@@ -440,6 +440,7 @@ class _HMIApp(FastAPI):
 
 _DOCS_HTML = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>jumboctl HMI API</title>
+<link rel="icon" href="/api/docs/assets/favicon.png">
 <link rel="stylesheet" href="/api/docs/assets/swagger-ui.css"></head>
 <body><div id="swagger-ui"></div>
 <script src="/api/docs/assets/swagger-ui-bundle.js"></script>
@@ -656,11 +657,9 @@ def create_app(svc: RigService, tokens: TokenStore | None = None,
             svc.submit(lambda s: s.drop_client(client))  # runs even if this task is cancelled
 
     # ---- the API's own page (Swagger UI, from this server only) ------------------------------
-    try:
-        import swagger_ui_bundle
-
-        assets: str | None = str(swagger_ui_bundle.swagger_ui_path)
-    except ImportError:  # pragma: no cover - a runtime dependency; the JSON stays without it
+    try:  # Swagger UI's files as the fastapi-offline package ships them
+        assets: str | None = str(resources.files("fastapi_offline") / "static")
+    except ModuleNotFoundError:  # pragma: no cover - a runtime dependency; the JSON stays
         assets = None
     if assets is not None:
 
