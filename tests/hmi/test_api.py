@@ -391,7 +391,6 @@ def _counted(texts: list[tuple[str, str]], source: str, text: str) -> int:
 
 def test_floods_are_recorded_with_their_counts(hmi: tuple[TestClient, RigService]) -> None:
     c, svc = hmi
-    activate(c, svc)
     for _ in range(300):  # a held-down e-stop: every one accepted, none refused
         r = cmd(c, "estop", None, VW)
         assert r.status_code == 200 and r.json()["accepted"]

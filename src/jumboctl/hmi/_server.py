@@ -139,19 +139,39 @@ def protocol_class(limits: Limits) -> type[H11Protocol]:
     return HMIProtocol
 
 
+#: connections the kernel queues for accept() (bind_socket)
+LISTEN_BACKLOG = 2048
+#: connections asyncio accepts in one turn of the event loop: a flood of connects is taken
+#: in small bites between the other connections' events (asyncio uses the listen backlog)
+ACCEPT_BATCH = 16
+
+
+class _Server(uvicorn.Server):
+    """uvicorn.Server whose listening sockets keep the kernel's long queue (LISTEN_BACKLOG)
+    while asyncio accepts ACCEPT_BATCH connections a turn (it re-listens with its backlog)."""
+
+    async def startup(self, sockets: list[socket.socket] | None = None) -> None:
+        await super().startup(sockets)
+        for s in sockets or ():
+            with contextlib.suppress(OSError):
+                s.listen(LISTEN_BACKLOG)
+
+
 def make_server(app: Any, limits: Limits | None = None, *, log_level: str = "warning",
                 **extra: Any) -> uvicorn.Server:  # fmt: skip
     """A uvicorn server for ``app`` with ``limits`` (the h11 protocol of `protocol_class`,
-    WebSocket messages at most ``limits.ws_message`` bytes, pings every 5 s)."""
+    WebSocket messages at most ``limits.ws_message`` bytes, pings every 5 s, connections
+    accepted ACCEPT_BATCH a turn of the event loop)."""
     lim = limits or Limits()
     cfg = uvicorn.Config(
         app, http=protocol_class(lim), ws="websockets-sansio", log_level=log_level,
+        backlog=ACCEPT_BATCH,
         access_log=False, ws_max_size=lim.ws_message,
         ws_ping_interval=5.0, ws_ping_timeout=5.0,
         ws_per_message_deflate=False,  # loopback / LAN: compression would only cost CPU
         timeout_keep_alive=max(1, int(lim.keep_alive_s)), **extra,
     )  # fmt: skip
-    return uvicorn.Server(cfg)
+    return _Server(cfg)
 
 
 def bind_socket(host: str, port: int) -> socket.socket:
@@ -162,7 +182,7 @@ def bind_socket(host: str, port: int) -> socket.socket:
     sock = socket.socket(fam, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     sock.bind((h, port))
-    sock.listen(2048)
+    sock.listen(LISTEN_BACKLOG)
     return sock
 
 
