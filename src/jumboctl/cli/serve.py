@@ -61,8 +61,14 @@ def _add_token(spec: str, path: Path | None, as_json: bool) -> None:
 
 
 def serve_cmd(
-    host: Annotated[str, typer.Option("--host", help="Address to bind.")] = "127.0.0.1",
+    host: Annotated[
+        str, typer.Option("--host", help="Address to bind (non-loopback: needs --tokens).")
+    ] = "127.0.0.1",
     port: Annotated[int, typer.Option("--port", help="TCP port (0: any free port).")] = 8750,
+    estop_port: Annotated[
+        int | None,
+        typer.Option("--estop-port", help="The e-stop's own port (default --port + 1; -1: off)."),
+    ] = None,
     speed: Annotated[float, typer.Option("--speed", help="Rig time per wall time (0.1-20).")] = 1.0,
     plan: Annotated[str | None, typer.Option("--plan", help="Plan file or 'example'.")] = "example",
     rig: Annotated[str, typer.Option("--rig", help="Rig data set (name or TOML).")] = "default",
@@ -83,7 +89,8 @@ def serve_cmd(
         list[str] | None, typer.Option("--allow-origin", help="Extra browser origin (repeatable).")
     ] = None,
     allow_host: Annotated[
-        list[str] | None, typer.Option("--allow-host", help="Extra Host name (repeatable).")
+        list[str] | None,
+        typer.Option("--allow-host", help="Extra Host name, no wildcards (repeatable)."),
     ] = None,
     drill_time_scale: Annotated[
         float, typer.Option("--drill-time-scale", help="Shorten drilling in the round (0-1].")
@@ -124,6 +131,7 @@ def serve_cmd(
             _add_token(new_token, tokens, as_json)
             return
         from jumboctl.hmi import HMIConfig, TokenStore, check_bind, is_loopback, serve
+        from jumboctl.hmi._auth import canonical_host, check_allow_hosts
 
         if (tls_cert is None) != (tls_key is None):
             raise ParameterError("--tls-key" if tls_key is None else "--tls-cert", None,
@@ -143,7 +151,11 @@ def serve_cmd(
             raise ParameterError("--anonymous", anonymous, "none or viewer: a command needs a "
                                  "token, except from the cab kiosk (--cab)")  # fmt: skip
         anon = None if anonymous in ("none", "auto") else anonymous
+        # every spelling of "every interface" ('', 0, ::0, [::]) is one: it needs --tokens
+        # and --allow-host; a wildcard --allow-host ('*') is refused
         check_bind(host, store, anon, tuple(allow_host or ()))
+        host = canonical_host(host)
+        allow_host = list(check_allow_hosts(allow_host or ()))
         cfg = HMIConfig(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),
@@ -152,23 +164,33 @@ def serve_cmd(
             runtime_dir=None if runtime_dir is None else str(runtime_dir),
         )  # fmt: skip
 
+        if estop_port is None:  # the HMI's port + 1; any free one beside a free HMI port
+            estop_port = port + 1 if 0 < port < 65535 else 0
+        if not -1 <= estop_port <= 65535 or (estop_port == port and port != 0):
+            raise ParameterError("--estop-port", estop_port, "0..65535 other than --port "
+                                 "(0: any free port), or -1 for none")  # fmt: skip
+        estop_url: list[str] = []
+
         def ready(url: str) -> None:
             open_url = None if first_token is None else f"{url}#token={first_token}"
+            e = estop_url[0] if estop_url else None
             if as_json:
-                print(json.dumps({"url": url, "speed": speed, "rig": rig, "db": str(db),
-                                  "tokens": len(store) if store else 0,
+                print(json.dumps({"url": url, "estop_url": e, "speed": speed, "rig": rig,
+                                  "db": str(db), "tokens": len(store) if store else 0,
                                   "token_file": str(tokens), "open_url": open_url,
                                   "cab": cab}), flush=True)  # fmt: skip
                 return
             print(f"jumboctl HMI on {url} (rig {rig}, speed {speed:g}x, memory {db}); "
-                  "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
+                  f"e-stop also at POST {e or '-'}; Ctrl-C stops", file=sys.stderr,
+                  flush=True)  # fmt: skip
             if open_url is not None:
                 print(f"first start: an operator token was made (only its SHA-256 is kept, in "
                       f"{tokens}). Open the page once with\n    {open_url}\n(the page keeps "
                       "the token for its tab; it is shown only now)", file=sys.stderr,
                       flush=True)  # fmt: skip
 
-        serve(cfg, store, on_ready=ready,
+        serve(cfg, store, on_ready=ready, estop_port=None if estop_port == -1 else estop_port,
+              on_estop=estop_url.append,
               tls=None if tls_cert is None else (str(tls_cert), str(tls_key)))  # fmt: skip
 
 

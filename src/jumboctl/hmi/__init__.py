@@ -42,11 +42,12 @@ __all__ = [
 ]
 
 
-def create_app(service: RigService, tokens: TokenStore | None = None):  # type: ignore[no-untyped-def]
-    """The FastAPI app of a rig service (imports FastAPI on first use)."""
+def create_app(service: RigService, tokens: TokenStore | None = None, limits=None):  # type: ignore[no-untyped-def]
+    """The FastAPI app of a rig service (imports FastAPI on first use); ``limits`` a
+    jumboctl.hmi._server.Limits (None: the defaults)."""
     from jumboctl.hmi._app import create_app as _create
 
-    return _create(service, tokens)
+    return _create(service, tokens, limits)
 
 
 def serve(
@@ -56,35 +57,44 @@ def serve(
     log_level: str = "warning",
     on_ready: Callable[[str], None] | None = None,
     tls: tuple[str, str] | None = None,
+    estop_port: int | None = None,
+    on_estop: Callable[[str], None] | None = None,
 ) -> None:
     """Start (or attach to) the runtime, serve its app under uvicorn until interrupted, then
     stop the runtime it started. on_ready(url) is called once the socket is bound (port 0
-    picks a free port); tls: (certificate, key) PEM files for https."""
-    import socket
+    picks a free port); tls: (certificate, key) PEM files for https. With ``estop_port``
+    (0: any free port) the e-stop is also served on that port, on its own thread
+    (jumboctl.hmi._server.EstopListener); on_estop(url) is called with its URL."""
 
-    import uvicorn
+    from jumboctl.hmi._app import estop_request
+    from jumboctl.hmi._server import EstopListener, bind_socket, make_server
 
     check_bind(cfg.host, tokens, cfg.anonymous, cfg.allow_hosts)
-    fam = socket.AF_INET6 if ":" in cfg.host else socket.AF_INET
-    sock = socket.socket(fam, socket.SOCK_STREAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.bind((cfg.host, cfg.port))
-    sock.listen(2048)  # connections wait in the backlog until uvicorn accepts them
+    sock = bind_socket(cfg.host, cfg.port)  # any spelling of the address, canonical
     port = sock.getsockname()[1]
     svc = RigService(cfg)
     app = create_app(svc, tokens)
-    server = uvicorn.Server(uvicorn.Config(
-        app, log_level=log_level, access_log=False, ws_ping_interval=5.0, ws_ping_timeout=5.0,
-        ws_per_message_deflate=False,  # loopback / LAN: compression would cost the CPU
-        limit_concurrency=128,  # connections and requests at once; beyond: 503 (a flood)
-        ssl_certfile=None if tls is None else tls[0], ssl_keyfile=None if tls is None else tls[1],
-    ))  # fmt: skip
+    # connection, request, body and message limits: jumboctl.hmi._server.Limits
+    tls_kw = {} if tls is None else {"ssl_certfile": tls[0], "ssl_keyfile": tls[1]}
+    server = make_server(app, log_level=log_level, **tls_kw)
+    estop = None
+    if estop_port is not None:
+        gate = app.state.gate
+        estop = EstopListener(bind_socket(cfg.host, estop_port),
+                              lambda m, p, h, peer: estop_request(gate, m, p, h, peer))  # fmt: skip
     svc.start()
-    host = f"[{cfg.host}]" if ":" in cfg.host else cfg.host
+    bound = sock.getsockname()[0]
+    host = f"[{bound}]" if ":" in bound else bound
+    if estop is not None:
+        estop.start()
+        if on_estop is not None:
+            on_estop(f"http://{host}:{estop.port}/api/v1/commands/estop")
     if on_ready is not None:
         on_ready(f"{'https' if tls else 'http'}://{host}:{port}/")
     try:
         server.run(sockets=[sock])
     finally:
+        if estop is not None:
+            estop.stop()
         svc.stop()
         sock.close()
