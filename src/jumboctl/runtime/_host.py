@@ -113,6 +113,8 @@ class _Conn:
         self.out = bytearray()
         self.bucket = wire.Bucket(cfg.door_rate, cfg.door_burst)
         self.refused = 0
+        self.hold = False  # its turn ended with a command: the next frames wait for a tick
+        self.watched = True  # registered with the selector
 
 
 class RuntimeHost:
@@ -194,6 +196,7 @@ class RuntimeHost:
         self._seq = 0
         self._last_publish = -math.inf
         self._conns: dict[int, _Conn] = {}
+        self._held: list[_Conn] = []
         self._prev_scan = 0.0
         self._io_work = 0.0
         self._next_cid = 1
@@ -317,6 +320,8 @@ class RuntimeHost:
                     self._check_parent(now_m)
                 self._control_timeouts(time.time())
                 rt.tick()
+                if self._held:
+                    self._release_held()
                 if self.runner is not None:
                     self.runner.on_tick()
                 if self.memory is not None:
@@ -468,8 +473,9 @@ class RuntimeHost:
     def _drop(self, c: _Conn) -> None:
         if self._conns.pop(c.cid, None) is None:
             return
-        with contextlib.suppress(Exception):
-            self.sel.unregister(c.sock)
+        if c.watched:
+            with contextlib.suppress(Exception):
+                self.sel.unregister(c.sock)
         c.sock.close()
         prefix = f"{c.cid}/"
         for act, (sess, _) in list(self._jogs.items()):
@@ -494,7 +500,14 @@ class RuntimeHost:
             self._drop(c)
             return
         c.inbuf += data
-        while c.cid in self._conns and len(c.inbuf) >= wire.HEAD_SIZE:
+        self._drain(c)
+
+    def _drain(self, c: _Conn) -> None:
+        """Run the complete frames in c's buffer, in order. A command that changes the rig's
+        state ends the connection's turn: its next frames wait for the next tick, so that each
+        command sees the effect of the one before (reset, then pump start), as on a PLC's
+        command interface; the connection is not read meanwhile (its sender waits)."""
+        while c.cid in self._conns and not c.hold and len(c.inbuf) >= wire.HEAD_SIZE:
             try:
                 kind, n = wire.head(c.inbuf)
             except wire.WireError as exc:
@@ -510,6 +523,35 @@ class RuntimeHost:
                 self._fatal(c, str(exc))
                 return
             self._frame(c, kind, msg)
+            if msg.get("op") in ("cmd", "plan") and msg.get("name") not in _NO_TURN:
+                c.hold = True
+                self._held.append(c)
+                self._watch(c)
+
+    def _watch(self, c: _Conn) -> None:
+        want = (0 if c.hold else selectors.EVENT_READ) | (selectors.EVENT_WRITE if c.out else 0)
+        with contextlib.suppress(Exception):
+            if want:
+                self.sel.modify(c.sock, want, c)
+            else:  # held, nothing to send: not watched until the next tick
+                self.sel.unregister(c.sock)
+                c.watched = False
+                return
+            c.watched = True
+
+    def _release_held(self) -> None:
+        """After a tick: the held connections may go on (their buffered frames first)."""
+        held, self._held = self._held, []
+        for c in held:
+            if c.cid not in self._conns:
+                continue
+            c.hold = False
+            if not c.watched:
+                with contextlib.suppress(Exception):
+                    self.sel.register(c.sock, selectors.EVENT_READ, c)
+                    c.watched = True
+            self._watch(c)
+            self._drain(c)
 
     def _fatal(self, c: _Conn, why: str) -> None:
         self.log_event("command", f"runtime:conn{c.cid}", f"connection closed: {why}")
@@ -537,9 +579,11 @@ class RuntimeHost:
         except OSError:
             self._drop(c)
             return
-        want = selectors.EVENT_READ | (selectors.EVENT_WRITE if c.out else 0)
-        with contextlib.suppress(Exception):
-            self.sel.modify(c.sock, want, c)
+        if not c.watched and c.out:
+            with contextlib.suppress(Exception):
+                self.sel.register(c.sock, selectors.EVENT_WRITE, c)
+                c.watched = True
+        self._watch(c)
 
     def _frame(self, c: _Conn, kind: bytes, m: dict[str, Any]) -> None:
         op = m.get("op")
@@ -919,6 +963,10 @@ class RuntimeHost:
         out["runtime"] = {"pid": os.getpid(), **self.granted}
         out["error"] = None if self.error is None else str(self.error)
         return out
+
+
+#: commands after which the same connection's next frame need not wait for a tick
+_NO_TURN = frozenset({"jog", "jog_stop", "estop", "select_hole"})
 
 
 def _st(key: tuple[str, str] | None) -> str:
