@@ -137,7 +137,7 @@ def test_boot_up_with_a_wrong_device_type_is_refused(cfg) -> None:
 def test_boot_up_without_nodes_names_the_missing(cfg) -> None:
     master = BusMaster(cfg, None, bus=_bus())
     try:
-        with pytest.raises(BootUpError, match=r"no boot-up message from node.*valve"):
+        with pytest.raises(BootUpError, match=r"no boot-up message or heartbeat from node.*valve"):
             master.start_up(timeout=0.2)
     finally:
         master.close()

@@ -107,7 +107,9 @@ def test_hardware_interfaces_are_chosen_by_configuration() -> None:
     assert _bus_kw("socketcan", "can0", 500000) == {
         "interface": "socketcan", "channel": "can0", "bitrate": 500000,
     }  # fmt: skip
-    assert _bus_kw("pcan", "PCAN_USBBUS1", None) == {"interface": "pcan", "channel": "PCAN_USBBUS1"}
+    assert _bus_kw("pcan", "PCAN_USBBUS1", None) == {  # 1 Mbit/s unless told otherwise
+        "interface": "pcan", "channel": "PCAN_USBBUS1", "bitrate": 1_000_000,
+    }  # fmt: skip
     assert _bus_kw("virtual", None, None) == {"interface": "virtual", "channel": "jumboctl"}
     with pytest.raises(ParameterError, match="--channel"):
         _bus_kw("kvaser", None, None)

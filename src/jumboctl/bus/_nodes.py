@@ -1,22 +1,53 @@
 """Simulated CANopen nodes in front of the simulated rig (the devices of jumboctl.bus._profile).
 
-Each node is a canopen.LocalNode (object dictionary, SDO server, NMT slave state machine, EMCY
-producer) on its own python-can bus connection; the physics behind all of them is one
-jumboctl.rig.SimulatedRig. CiA 301 synchronous behaviour, on every SYNC (0x080):
+Each node is a CiA 301 slave built on a canopen.LocalNode (its object dictionary and SDO
+server); NMT, heartbeat, PDOs and EMCY are this module's own, because canopen's slave neither
+sends a boot-up after a reset nor restores values, answers SDO in STOPPED, and runs its heartbeat
+on a timer of its own. Per node:
 
-1. every OPERATIONAL node takes over the RPDO data received since the last SYNC (synchronous
-   RPDOs act at the SYNC) into its held outputs;
+- **NMT** (0x000): start, stop, enter pre-operational, reset node, reset communication. A reset
+  restores the communication area 0x1000..0x1FFF (reset communication) or every object (reset
+  node) to its EDS default, sends the boot-up message (0x700 + id, ``00``) and enters
+  PRE-OPERATIONAL. Services per state as CiA 301 allows: SDO and EMCY in PRE-OPERATIONAL and
+  OPERATIONAL (not in STOPPED), PDOs only in OPERATIONAL (an RPDO received in another state is
+  dropped), heartbeat and NMT in every state.
+- **Heartbeat producer** per 0x1017 (ms; 0 = off), one producer whatever is written; the first
+  heartbeat one period after the boot-up.
+- **Heartbeat consumer** of the master (0x1016.1 = master node-ID << 16 | time ms): when the
+  master's heartbeat is older than the consumer time the node sends EMCY 0x8130 (heartbeat
+  error), sets the communication bit of 0x1001 and leaves OPERATIONAL for PRE-OPERATIONAL
+  (CiA 301 0x1029's default): its outputs drop to the safe state (valve set-points 0 V, pump
+  inverter stopped, unloading valve open, panel outputs off). Monitoring starts with the first
+  heartbeat received, as CiA 301 has it.
+- **PDO parameters** (0x14xx/0x16xx/0x18xx/0x1Axx) are written in PRE-OPERATIONAL and take
+  effect at the next NMT start; the CiA 301 procedure is enforced with its abort codes: a write
+  in OPERATIONAL 0x08000022 (present device state); a mapping changed while the PDO is valid or
+  its count is not 0, 0x06010000; an object that is not mappable or of another length
+  0x06040041; more than 64 bits 0x06040042; a COB-ID changed while valid, a 29-bit COB-ID or a
+  transmission type other than 0..240 (synchronous) 0x06090030.
+- **Process objects by SDO** read the live value (the input the node samples now, or the output
+  it holds), not the EDS default.
+- **EMCY** with 0x1001 (error register) and 0x1003 (error history, newest first, 8 entries;
+  writing 0 to 0x1003.0 clears it, any other value 0x06090030).
+
+CiA 301 synchronous behaviour, on every SYNC (0x080):
+
+1. every OPERATIONAL node takes over the RPDO data received since the last SYNC into its held
+   outputs (synchronous RPDOs act at the SYNC);
 2. the rig's output image is formed from the held outputs: a valve's command is its set-point
    when its control word enables it; a node that is powered off or not OPERATIONAL outputs its
-   safe state (valve 0 V, inverter stopped, panel outputs off: all valves de-energised);
-3. each node checks its faults and sends EMCY on a change (0x7300 sensor: signal in the NAMUR
-   NE 43 failure band or NaN; 0x2310 output overcurrent, injected; 0x0000 on recovery);
-4. each node whose heartbeat is due (rig time, producer time 0x1017) sends it (0x700 + id);
-5. every OPERATIONAL node samples the rig's input image and sends its TPDOs.
+   safe state (above);
+3. each PRE-OPERATIONAL or OPERATIONAL node checks its faults and sends EMCY on a change (0x7300
+   sensor: signal in the NAMUR NE 43 failure band or NaN; 0x2310 output over-current, injected;
+   0x0000 on recovery);
+4. every OPERATIONAL node samples the rig's input image and sends its TPDOs.
 
-Time is the rig's (``advance``), not the wall clock, so that a run is reproducible. A node that
-is killed (`kill`) stops sending anything and drops to its safe outputs (a lost supply or a cut
-cable); `revive` boots it again (boot-up message, PRE-OPERATIONAL), as a node does at power-up.
+Clock (``clock``): 'rig' (default) runs heartbeats and the consumer on the rig's time, advanced by
+the master's `advance` calls, so that an in-process run is reproducible and as fast as the machine
+allows; 'wall' runs them on the wall clock in a thread of their own, and advances the physics at
+each SYNC by the wall time since the last one, as real devices do (`serve_nodes`, the nodes in a
+process of their own). A killed node (`kill`) sends nothing and drops to its safe outputs (a lost
+supply or a cut cable); `revive` boots it again, as a node does at power-up.
 """
 
 from __future__ import annotations
@@ -24,18 +55,26 @@ from __future__ import annotations
 import math
 import struct
 import threading
+import time
 from typing import Any
 
 import canopen
+from canopen.sdo import SdoAbortedError
 
 from jumboctl import sensors as _s
 from jumboctl.bus._profile import (
+    ERROR_HISTORY,
     HEARTBEAT_PERIOD,
+    MASTER_ID,
     PROFILE_ENCODER,
     PROFILE_VALVE,
     NodeSpec,
+    Pdo,
+    Signal,
     bus_profile,
+    from_raw,
     object_dictionary,
+    to_raw,
 )
 from jumboctl.hydraulics import S_V, S_XV
 from jumboctl.rig._config import RigConfig
@@ -43,8 +82,23 @@ from jumboctl.rig._simrig import SimulatedRig
 
 EMCY_SENSOR = 0x7300  # CiA 301: sensor
 EMCY_OVERCURRENT = 0x2310  # CiA 301: continuous over-current at outputs
+EMCY_HEARTBEAT = 0x8130  # CiA 301: life guard error or heartbeat error
 EMCY_NONE = 0x0000  # error reset / no error
-_NMT_OPERATIONAL, _NMT_PREOP, _NMT_INIT = 5, 127, 0
+NMT_INIT, NMT_STOPPED, NMT_OPERATIONAL, NMT_PREOP = 0, 4, 5, 127
+_START, _STOP, _PREOP, _RESET_NODE, _RESET_COMM = 0x01, 0x02, 0x80, 0x81, 0x82
+
+ABORT_UNSUPPORTED = 0x06010000  # unsupported access to an object
+ABORT_NOT_MAPPABLE = 0x06040041  # object cannot be mapped to the PDO
+ABORT_PDO_LENGTH = 0x06040042  # number and length of objects exceed the PDO length
+ABORT_VALUE = 0x06090030  # invalid value for parameter
+ABORT_STATE = 0x08000022  # data cannot be transferred because of the present device state
+
+
+def _field_raw(fmt: str, sigs: list[Signal], values: dict[str, float]) -> int:
+    """The raw integer of one PDO field (a bit field or a scaled value) from channel values."""
+    if sigs[0].bit >= 0:
+        return sum((1 << s.bit) for s in sigs if values.get(s.channel, 0.0) >= 0.5)
+    return to_raw(values.get(sigs[0].channel, 0.0), sigs[0].scale, fmt)
 
 
 class _Node:
@@ -54,14 +108,27 @@ class _Node:
         self.spec = spec
         self.local = local
         self.alive = True
+        self.state = NMT_INIT
         self.pending: dict[int, bytes] = {}  # RPDO COB-ID -> data since the last SYNC
         self.held: dict[str, float] = {}
-        self.next_hb = 0.0
         self.emcy = EMCY_NONE
         self.overcurrent = False
-        self.rpdos = {p.cob_id(spec.node_id): p for p in spec.pdos if p.direction == "rpdo"}
-        self.tpdos = [p for p in spec.pdos if p.direction == "tpdo"]
         self.bad_frames = 0
+        self.hb_period = 0.0  # s, 0: no heartbeat
+        self.next_hb = math.inf
+        self.consumer = 0.0  # s, 0: no master monitoring
+        self.last_master: float | None = None
+        #: the objects this node can map: (index, subindex) -> (struct format, signals)
+        self.fields: dict[tuple[int, int], tuple[str, list[Signal]]] = {}
+        for p in spec.pdos:
+            for idx, sub, fmt, sigs in p.fields():
+                self.fields.setdefault((idx, sub), (fmt, list(sigs)))
+        self.rpdos: dict[int, Pdo] = {}  # active RPDOs by COB-ID
+        self.tpdos: list[tuple[int, Pdo, int]] = []  # active TPDOs: (COB-ID, PDO, every n SYNC)
+
+    def u(self, index: int, sub: int) -> int:
+        """An unsigned value of the node's object dictionary (as stored, or its default)."""
+        return int.from_bytes(self.local.get_data(index, sub), "little")
 
 
 class SimulatedNodes:
@@ -70,7 +137,7 @@ class SimulatedNodes:
     cfg: rig data set; sim: the physics (a SimulatedRig; made from cfg if None); bus: keyword
     arguments of python-can's Bus (default the in-process virtual bus, channel 'jumboctl');
     heartbeat_period: producer heartbeat time (s); layout: 'devices' | 'axis'
-    (jumboctl.bus._profile.bus_profile).
+    (jumboctl.bus._profile.bus_profile); clock: 'rig' | 'wall' (module docstring).
     """
 
     def __init__(
@@ -81,16 +148,24 @@ class SimulatedNodes:
         heartbeat_period: float = HEARTBEAT_PERIOD,
         device_type_override: dict[str, int] | None = None,
         layout: str = "devices",
+        clock: str = "rig",
     ) -> None:
+        if clock not in ("rig", "wall"):
+            from jumboctl.errors import ParameterError
+
+            raise ParameterError("clock", clock, "rig | wall")
         self.cfg = cfg
+        self.clock = clock
         self.sim = sim if sim is not None else SimulatedRig(cfg)
         self.specs = bus_profile(cfg, layout)
         self.layout = layout
         self.heartbeat_period = heartbeat_period
         self.net = canopen.Network()
         self.net.connect(**(bus or {"interface": "virtual", "channel": "jumboctl"}))
-        self.lock = threading.Lock()
+        self.lock = threading.RLock()
         self.nodes: dict[str, _Node] = {}
+        self._by_sdo: dict[int, _Node] = {}
+        self._by_cob: dict[int, _Node] = {}
         hb_ms = round(heartbeat_period * 1000)
         for spec in self.specs:
             d = object_dictionary(spec, hb_ms)
@@ -100,14 +175,22 @@ class SimulatedNodes:
             self.net.add_node(local)
             node = _Node(spec, local)
             self.nodes[spec.name] = node
-            for cob in node.rpdos:
-                self.net.subscribe(cob, self._on_rpdo)
-        self._by_cob = {c: n for n in self.nodes.values() for c in n.rpdos}
+            # this module's NMT, heartbeat and SDO gate replace canopen's slave services
+            local._write_callbacks.remove(local.nmt.on_write)
+            local.add_write_callback(self._write_hook(node))
+            local.add_read_callback(self._read_hook(node))
+            self.net.unsubscribe(local.sdo.rx_cobid, local.sdo.on_request)
+            self._by_sdo[local.sdo.rx_cobid] = node
+            self.net.subscribe(local.sdo.rx_cobid, self._on_sdo)
+        self.net.unsubscribe(0)
+        self.net.subscribe(0, self._on_nmt)
+        self.net.subscribe(0x700 + MASTER_ID, self._on_master_heartbeat)
         self.net.subscribe(0x80, self._on_sync)
         self.t = self.sim.t
         self.outputs = self.sim.iomap.new_outputs()
         self.syncs = 0
         self._steps = 0
+        self._due = math.inf  # the next clock time a heartbeat or a consumer check is due
         self._n_slow = max(1, round(cfg.timing.supervision_period / cfg.timing.fast_period))
         m = self.sim.iomap
         self._valve_ch = {a: m.index("ao", f"valve.{a}") for a in self.sim.names}
@@ -116,7 +199,9 @@ class SimulatedNodes:
         self._out_map: list[tuple[str, int, str, _Node]] = []
         self._valve_node: dict[str, _Node] = {}
         for n in self.nodes.values():
-            for p in n.rpdos.values():
+            for p in n.spec.pdos:
+                if p.direction != "rpdo":
+                    continue
                 for sg in p.signals:
                     if sg.channel == "valve_enable" and n.spec.profile == PROFILE_VALVE:
                         continue
@@ -128,22 +213,95 @@ class SimulatedNodes:
             p = self.sim.sp[j]
             if p[_s.P_OUTPUT] != _s.OUT_DIGITAL:
                 self._fault_band[m.ai[int(ch)]] = (float(p[_s.P_FAULT_LO]), float(p[_s.P_FAULT_HI]))
+        self._wall0 = time.monotonic()
+        self._wall_sync: float | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        if clock == "wall":
+            self._thread = threading.Thread(target=self._timer, name="bus-nodes", daemon=True)
+            self._thread.start()
+
+    # ---- clock --------------------------------------------------------------------------------
+    def now(self) -> float:
+        """The nodes' clock (s): rig time, or wall time since the node set was made."""
+        return self.t if self.clock == "rig" else time.monotonic() - self._wall0
+
+    def _timer(self) -> None:
+        while not self._stop.is_set():
+            with self.lock:
+                now = self.now()
+                if now >= self._due:
+                    self._tick(now)
+                wait = min(0.005, max(0.0005, self._due - now))
+            self._stop.wait(wait)
+
+    def _tick(self, now: float) -> None:
+        """Heartbeats due and the consumer check of every live node at clock time ``now``."""
+        due = math.inf
+        for n in self.nodes.values():
+            if not n.alive or n.state == NMT_INIT:
+                continue
+            if n.hb_period > 0 and now >= n.next_hb - 1e-9:
+                self.net.send_message(0x700 + n.spec.node_id, bytes([n.state]))
+                n.next_hb += n.hb_period
+                if n.next_hb <= now:
+                    n.next_hb = now + n.hb_period
+            if n.hb_period > 0:
+                due = min(due, n.next_hb)
+            if n.consumer > 0 and n.last_master is not None:
+                if now - n.last_master > n.consumer + 1e-9:
+                    self._master_lost(n)
+                else:
+                    due = min(due, n.last_master + n.consumer + 1e-6)
+        self._due = due
+
+    def _master_lost(self, n: _Node) -> None:
+        """Heartbeat consumer event (module docstring): EMCY 0x8130, 0x1001 bit 4, PRE-OP."""
+        n.last_master = None
+        if n.state in (NMT_OPERATIONAL, NMT_PREOP):
+            self._send_emcy(n, EMCY_HEARTBEAT, 0x10)
+        if n.state == NMT_OPERATIONAL:
+            self._set_state(n, NMT_PREOP)
 
     # ---- life cycle ---------------------------------------------------------------------------
     def power_on(self) -> None:
         """Every node boots: boot-up message (0x700 + id, state 0), then PRE-OPERATIONAL."""
-        for n in self.nodes.values():
-            self._boot(n)
+        with self.lock:
+            for n in self.nodes.values():
+                self._boot(n, True)
 
-    def _boot(self, n: _Node) -> None:
+    def _boot(self, n: _Node, application: bool) -> None:
+        """Reset (communication, and the application too if ``application``), boot-up message,
+        PRE-OPERATIONAL (module docstring)."""
         n.alive = True
+        store = n.local.data_store
+        for idx in list(store):
+            if application or idx < 0x2000:
+                del store[idx]
         n.pending.clear()
         n.held.clear()
         n.emcy = EMCY_NONE
-        n.local.nmt._state = _NMT_INIT
+        self._set_state(n, NMT_INIT)
         self.net.send_message(0x700 + n.spec.node_id, bytes([0]))
-        n.local.nmt._state = _NMT_PREOP
-        n.next_hb = self.t + self.heartbeat_period
+        self._set_state(n, NMT_PREOP)
+        now = self.now()
+        n.hb_period = n.u(0x1017, 0) / 1000.0
+        n.next_hb = now + n.hb_period if n.hb_period > 0 else math.inf
+        self._read_consumer(n)
+        n.last_master = None
+        self._configure_pdos(n)
+        self._due = min(self._due, n.next_hb)
+
+    def _read_consumer(self, n: _Node) -> None:
+        v = n.u(0x1016, 1)
+        n.consumer = (v & 0xFFFF) / 1000.0 if (v >> 16) & 0x7F == MASTER_ID else 0.0
+
+    def _set_state(self, n: _Node, state: int) -> None:
+        if state != NMT_OPERATIONAL:
+            n.held.clear()
+            n.pending.clear()
+        n.state = state
+        n.local.nmt._state = state  # canopen's view (local.nmt.state) follows
 
     def kill(self, name: str) -> None:
         """Node ``name`` goes silent and drops to its safe outputs (lost supply, cut cable)."""
@@ -152,7 +310,7 @@ class SimulatedNodes:
     def revive(self, name: str) -> None:
         """Node ``name`` powers up again (boot-up message, PRE-OPERATIONAL)."""
         with self.lock:
-            self._boot(self.node(name))
+            self._boot(self.node(name), True)
 
     def inject_overcurrent(self, name: str, on: bool = True) -> None:
         """Valve amplifier ``name`` (valve.<actuator>) detects an output over-current: it
@@ -170,27 +328,182 @@ class SimulatedNodes:
             raise KeyError(f"no bus node {name!r}; nodes: {', '.join(self.nodes)}") from None
 
     def close(self) -> None:
-        """Disconnect from the bus."""
+        """Stop the timer thread and disconnect from the bus."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(1.0)
         self.net.disconnect()
 
     # ---- physics ------------------------------------------------------------------------------
     def advance(self, dt: float) -> None:
         """Advance the rig by one fast period with the held outputs (step 2 of the docstring);
-        the slow plant (loads, oil temperature) once per supervision period."""
+        the slow plant (loads, oil temperature) once per supervision period; on the rig clock,
+        the heartbeats and consumer checks now due."""
         with self.lock:
-            self.sim.t = self.t
-            self.sim.step(self.outputs)
-            self._steps += 1
-            if self._steps % self._n_slow == 0:
-                self.sim.update_loads()
-                self.sim.advance_slow(self.cfg.timing.supervision_period)
-            self.t = self.sim.t
+            self._step_physics()
+            if self.clock == "rig" and self.t >= self._due:
+                self._tick(self.t)
+
+    def _step_physics(self) -> None:
+        self.sim.t = self.t
+        self.sim.step(self.outputs)
+        self._steps += 1
+        if self._steps % self._n_slow == 0:
+            self.sim.update_loads()
+            self.sim.advance_slow(self.cfg.timing.supervision_period)
+        self.t = self.sim.t
+
+    def _advance_wall(self) -> None:
+        """Wall clock: the physics catches up with the wall time since the last SYNC (at most
+        0.2 s, in fast periods)."""
+        now = time.monotonic()
+        if self._wall_sync is not None:
+            dt = self.cfg.timing.fast_period
+            n = min(round((now - self._wall_sync) / dt), round(0.2 / dt))
+            for _ in range(n):
+                self._step_physics()
+        self._wall_sync = now
+
+    # ---- PDO configuration ----------------------------------------------------------------------
+    def _configure_pdos(self, n: _Node) -> None:
+        """The node's active PDOs from its object dictionary (COB-ID, transmission type,
+        mapping)."""
+        for cob in n.rpdos:
+            self._by_cob.pop(cob, None)
+            self.net.unsubscribe(cob, self._on_rpdo)
+        n.rpdos, n.tpdos = {}, []
+        d = n.local.object_dictionary
+        for comm in range(0x1400, 0x1A00):
+            if comm not in d or 0x1600 <= comm < 0x1800:
+                continue
+            cob = n.u(comm, 1)
+            if cob >> 31:
+                continue  # PDO not valid
+            mapi = comm + 0x200
+            sigs: list[Signal] = []
+            for k in range(1, n.u(mapi, 0) + 1):
+                v = n.u(mapi, k)
+                sigs += n.fields[(v >> 16, (v >> 8) & 0xFF)][1]
+            tpdo = comm >= 0x1800
+            p = Pdo("tpdo" if tpdo else "rpdo", (comm & 0x1FF) + 1, tuple(sigs))
+            if tpdo:
+                n.tpdos.append((cob & 0x7FF, p, max(1, n.u(comm, 2))))
+            else:
+                n.rpdos[cob & 0x7FF] = p
+                self._by_cob[cob & 0x7FF] = n
+                self.net.subscribe(cob & 0x7FF, self._on_rpdo)
+
+    def _check_write(self, n: _Node, index: int, sub: int, value: int) -> None:
+        """Refuse a PDO parameter write that CiA 301 does not allow (module docstring)."""
+        if n.state == NMT_OPERATIONAL:
+            raise SdoAbortedError(ABORT_STATE)
+        if 0x1400 <= index < 0x1600 or 0x1800 <= index < 0x1A00:  # communication parameter
+            if sub == 1:
+                old = n.u(index, 1)
+                if value & 0x3FFFF800:  # a 29-bit COB-ID, or bits beyond 11
+                    raise SdoAbortedError(ABORT_VALUE)
+                if not old >> 31 and not value >> 31 and (old & 0x7FF) != (value & 0x7FF):
+                    raise SdoAbortedError(ABORT_VALUE)
+            elif sub == 2 and value > 240:
+                raise SdoAbortedError(ABORT_VALUE)
+            return
+        comm = index - 0x200
+        if not n.u(comm, 1) >> 31:
+            raise SdoAbortedError(ABORT_UNSUPPORTED)  # remapping a valid PDO
+        if sub == 0:
+            bits = 0
+            for k in range(1, value + 1):
+                if k not in n.local.object_dictionary[index]:
+                    raise SdoAbortedError(ABORT_PDO_LENGTH)
+                bits += n.u(index, k) & 0xFF
+            if bits > 64:
+                raise SdoAbortedError(ABORT_PDO_LENGTH)
+            return
+        if n.u(index, 0) != 0:
+            raise SdoAbortedError(ABORT_UNSUPPORTED)
+        if value:
+            f = n.fields.get((value >> 16, (value >> 8) & 0xFF))
+            if f is None or struct.calcsize(f[0]) * 8 != value & 0xFF:
+                raise SdoAbortedError(ABORT_NOT_MAPPABLE)
+
+    def _write_hook(self, n: _Node) -> Any:
+        def hook(index: int, subindex: int, od: Any, data: bytes) -> None:
+            value = int.from_bytes(data, "little")
+            if 0x1400 <= index < 0x1C00:
+                self._check_write(n, index, subindex, value)
+            elif index == 0x1003:
+                if value != 0:
+                    raise SdoAbortedError(ABORT_VALUE)
+                n.local.data_store.pop(0x1003, None)
+            elif index == 0x1017:
+                n.hb_period = value / 1000.0
+                n.next_hb = self.now() + n.hb_period if value else math.inf
+                self._due = min(self._due, n.next_hb)
+            elif index == 0x1016:
+                self._due = 0.0  # re-read below, at the next tick
+                n.local.data_store.setdefault(0x1016, {})[subindex] = bytes(data)
+                self._read_consumer(n)
+            elif (index, subindex) in n.fields:
+                fmt, sigs = n.fields[(index, subindex)]
+                if n.state == NMT_OPERATIONAL and sigs[0].kind in ("ao", "do"):
+                    raw = struct.unpack("<" + fmt, bytes(data))[0]
+                    for s in sigs:
+                        n.held[s.channel] = (
+                            float((raw >> s.bit) & 1) if s.bit >= 0 else from_raw(raw, s.scale, fmt)
+                        )
+
+        return hook
+
+    def _read_hook(self, n: _Node) -> Any:
+        def hook(index: int, subindex: int, od: Any) -> int | None:
+            f = n.fields.get((index, subindex))
+            if f is None:
+                return None
+            fmt, sigs = f
+            if sigs[0].kind in ("ao", "do"):
+                return _field_raw(fmt, sigs, n.held)
+            with self.lock:
+                return _field_raw(fmt, sigs, self._sample(n))
+
+        return hook
 
     # ---- bus callbacks (the notifier thread) --------------------------------------------------
-    def _on_rpdo(self, can_id: int, data: bytearray, timestamp: float) -> None:
-        n = self._by_cob[can_id]
-        if not n.alive:
+    def _on_nmt(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        if len(data) != 2:
             return
+        cmd, target = data[0], data[1]
+        with self.lock:
+            for n in self.nodes.values():
+                if not n.alive or target not in (0, n.spec.node_id):
+                    continue
+                if cmd == _START and n.state in (NMT_PREOP, NMT_STOPPED):
+                    self._configure_pdos(n)
+                    self._set_state(n, NMT_OPERATIONAL)
+                elif cmd == _STOP:
+                    self._set_state(n, NMT_STOPPED)
+                elif cmd == _PREOP:
+                    self._set_state(n, NMT_PREOP)
+                elif cmd in (_RESET_NODE, _RESET_COMM):
+                    self._boot(n, cmd == _RESET_NODE)
+
+    def _on_sdo(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        n = self._by_sdo[can_id]
+        if n.alive and n.state in (NMT_PREOP, NMT_OPERATIONAL):
+            n.local.sdo.on_request(can_id, data, timestamp)
+
+    def _on_master_heartbeat(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        with self.lock:
+            now = self.now()
+            for n in self.nodes.values():
+                if n.consumer > 0:
+                    n.last_master = now
+            c = min((n.consumer for n in self.nodes.values() if n.consumer > 0), default=math.inf)
+            self._due = min(self._due, now + c)
+
+    def _on_rpdo(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        n = self._by_cob.get(can_id)
+        if n is None or not n.alive or n.state != NMT_OPERATIONAL:
+            return  # CiA 301: PDOs only in OPERATIONAL
         if len(data) != n.rpdos[can_id].struct.size:
             n.bad_frames += 1
             return
@@ -198,28 +511,27 @@ class SimulatedNodes:
 
     def _on_sync(self, can_id: int, data: bytearray, timestamp: float) -> None:
         with self.lock:
+            if self.clock == "wall":
+                self._advance_wall()
             self.syncs += 1
             for n in self.nodes.values():
-                if n.alive and n.local.nmt._state == _NMT_OPERATIONAL:
+                if n.alive and n.state == NMT_OPERATIONAL:
                     for cob, raw in n.pending.items():
                         n.held.update(n.rpdos[cob].decode(raw))
                     n.pending.clear()
             self._form_outputs()
             for n in self.nodes.values():
-                if not n.alive:
+                if not n.alive or n.state not in (NMT_PREOP, NMT_OPERATIONAL):
                     continue
                 self._check_emcy(n)
-                if self.t >= n.next_hb - 1e-9:
-                    self.net.send_message(0x700 + n.spec.node_id, bytes([n.local.nmt._state]))
-                    n.next_hb += self.heartbeat_period * max(
-                        1, math.floor((self.t - n.next_hb) / self.heartbeat_period + 1e-9) + 1
-                    )
-                if n.local.nmt._state == _NMT_OPERATIONAL:
-                    for p in n.tpdos:
-                        self.net.send_message(p.cob_id(n.spec.node_id), p.encode(self._sample(n)))
+                if n.state == NMT_OPERATIONAL and n.tpdos:
+                    vals = self._sample(n)
+                    for cob, p, every in n.tpdos:
+                        if self.syncs % every == 0:
+                            self.net.send_message(cob, p.encode(vals))
 
     def _operational(self, n: _Node) -> bool:
-        return n.alive and n.local.nmt._state == _NMT_OPERATIONAL
+        return n.alive and n.state == NMT_OPERATIONAL
 
     def _form_outputs(self) -> None:
         """The rig's output image from the nodes' held outputs (module docstring, step 2)."""
@@ -239,11 +551,11 @@ class SimulatedNodes:
                 ao[k] = 0.0
 
     def _sample(self, n: _Node) -> dict[str, float]:
-        """The node's TPDO values from the rig's input image (and its own state)."""
+        """The node's input values from the rig's input image (and its own state)."""
         inp = self.sim.inputs
         v: dict[str, float] = {}
-        for p in n.tpdos:
-            for s in p.signals:
+        for _fmt, sigs in n.fields.values():
+            for s in sigs:
                 if s.kind in ("ai", "di"):
                     v[s.channel] = inp.get(s.channel)
         prof = n.spec.profile
@@ -270,8 +582,8 @@ class SimulatedNodes:
             code = EMCY_OVERCURRENT
         else:
             inp = self.sim.inputs
-            for p in n.tpdos:
-                for s in p.signals:
+            for _fmt, sigs in n.fields.values():
+                for s in sigs:
                     if s.kind != "ai" or s.channel.startswith("lever."):
                         continue
                     x = inp.get(s.channel)
@@ -281,5 +593,16 @@ class SimulatedNodes:
         if code != n.emcy:
             n.emcy = code
             reg = 0 if code == EMCY_NONE else (0x01 | (0x02 if code == EMCY_OVERCURRENT else 0))
-            n.local.set_data(0x1001, 0, bytes([reg]), check_writable=False)
-            self.net.send_message(0x80 + n.spec.node_id, struct.pack("<HB5s", code, reg, b""))
+            self._send_emcy(n, code, reg)
+
+    def _send_emcy(self, n: _Node, code: int, reg: int) -> None:
+        """EMCY frame, error register 0x1001 and, for an error (code != 0), the history 0x1003."""
+        store = n.local.data_store
+        store.setdefault(0x1001, {})[0] = bytes([reg])
+        if code != EMCY_NONE:
+            hist = [n.u(0x1003, k) for k in range(1, n.u(0x1003, 0) + 1)]
+            hist = [code, *hist][:ERROR_HISTORY]
+            store[0x1003] = {0: bytes([len(hist)])}
+            for k, c in enumerate(hist, 1):
+                store[0x1003][k] = c.to_bytes(4, "little")
+        self.net.send_message(0x80 + n.spec.node_id, struct.pack("<HB5s", code, reg, b""))

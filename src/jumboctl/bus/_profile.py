@@ -6,19 +6,19 @@ PDO encoding and decoding, and the log decoder. Nodes (CiA 301 node-IDs):
 =============  ======  ===========================================  ====================
 node           id      PDO content (process-image channels)         device profile
 =============  ======  ===========================================  ====================
-valve.<a>      1..     RPDO1 set-point mV INT16 (0x6300), control   CiA 408-like valve
+valve.<a>      1..     RPDO1 set-point mV INT16 (0x6300.1), control CiA 408-like valve
                        word (0x6040); TPDO1 actual spool 1e-4       amplifier
-                       INT16 (0x6301), status word (0x6041)
+                       INT16 (0x6301.1), status word (0x6041)
 pos.<a>        21..    TPDO1 position INT32 (0x6004) in uA / uV /   CiA 406-like linear
                        counts, speed INT32 per s (0x6030)           (draw-wire) encoder
 enc.<j>        41..    TPDO1 as pos.<a> (joint encoder counts)      CiA 406-like encoder
-press.<a>      61..    TPDO1 pa, pb INT32 uA (0x6130.1/.2)          CiA 404-like AI
+press.<a>      61..    TPDO1 pa, pb INT32 uA (0x9130.1/.2)          CiA 404-like AI
 pump           100     RPDO1 frequency set mHz INT32 (0x60FF),      CiA 402-like inverter
                        control word (0x6040); TPDO1 frequency mHz
                        (0x606C), status word (0x6041)
 hpu            101     TPDO1 supply pressure, oil temperature uA    CiA 404-like AI +
-                       (0x6130.1/.2); TPDO2 oil level 1e-4          CiA 401 DO
-                       (0x6130.3); RPDO1 unload bit (0x6200.1)
+                       (0x9130.1/.2); TPDO2 oil level 1e-4          CiA 401 DO
+                       (0x9130.3); RPDO1 unload bit (0x6200.1)
 panel          110     TPDO1 e-stop, enable bits (0x6000.1);        CiA 401 I/O module
                        TPDO2/3 levers 1e-4 INT16 (0x6401.n);
                        RPDO1 valve_enable, horn, lamp bits
@@ -28,6 +28,12 @@ panel          110     TPDO1 e-stop, enable bits (0x6000.1);        CiA 401 I/O 
 The 'axis' layout (bus_profile(cfg, 'axis')) has fewer nodes: axis.<a> (id 1..) is a CiA 408
 axis valve carrying its actuator's position (TPDO1 with spool and status) and chamber pressures
 (TPDO2); the pump inverter (100) also carries the hpu's PDOs; encoders and panel as above.
+
+Where the objects differ from the device profiles' own tables (as objdictgen's DS-40x profiles
+give them): the encoders' position 0x6004 is INTEGER32, not UNSIGNED32, and their speed 0x6030.1
+INTEGER32, not INTEGER16 (signed positions, the NaN marker below, draw-wire speeds in counts/s
+beyond 16 bits); the AI process values use CiA 404's 32-bit integer object 0x9130 (scaled
+integers) rather than the REAL32 0x6130; everything else is typed as the profiles type it.
 
 Values travel as scaled integers: raw = round(value·scale); a NaN (no valid value: an encoder's
 line break) travels as the type's minimum and decodes to NaN. Safety-relevant nodes (pump, hpu,
@@ -40,7 +46,6 @@ import math
 import struct
 from dataclasses import dataclass, field
 
-import canopen
 from canopen import objectdictionary as od
 from canopen.objectdictionary import datatypes as dt
 
@@ -55,6 +60,10 @@ _MAX = {INT16: 2**15 - 1, INT32: 2**31 - 1, UINT16: 2**16 - 1, UINT8: 255}
 PROFILE_VALVE, PROFILE_ENCODER, PROFILE_AI, PROFILE_DRIVE, PROFILE_IO = 408, 406, 404, 402, 401
 VENDOR_ID = 0x00000A5B  # jumboctl's simulated vendor (not a CiA-assigned ID)
 HEARTBEAT_PERIOD = 0.05  # s, producer heartbeat time (0x1017) of every node [E]
+REVISION = 0x00010000  # 0x1018.3
+MASTER_ID = 0x7F  # the master's node-ID: its heartbeat is 0x77F, consumed by every node (0x1016)
+BAUD_RATES = (10, 20, 50, 125, 250, 500, 800, 1000)  # kbit/s the nodes support (EDS BaudRate_*)
+DEFAULT_BITRATE = 1_000_000  # bit/s
 
 
 @dataclass(frozen=True)
@@ -230,7 +239,7 @@ def _device_nodes(cfg: RigConfig) -> list[NodeSpec]:
             "rpdo",
             1,
             (
-                Signal(f"valve.{a}", "ao", 0x6300, 0, INT16, 1000.0, name="set-point"),
+                Signal(f"valve.{a}", "ao", 0x6300, 1, INT16, 1000.0, name="set-point"),
                 Signal("valve_enable", "do", 0x6040, 0, UINT16, bit=0, name="control word"),
             ),
         )
@@ -238,7 +247,7 @@ def _device_nodes(cfg: RigConfig) -> list[NodeSpec]:
             "tpdo",
             1,
             (
-                Signal(f"spool.{a}", "x", 0x6301, 0, INT16, 1e4, name="actual spool"),
+                Signal(f"spool.{a}", "x", 0x6301, 1, INT16, 1e4, name="actual spool"),
                 Signal(f"status.{a}", "x", 0x6041, 0, UINT16, name="status word"),
             ),
         )
@@ -300,8 +309,8 @@ def _device_nodes(cfg: RigConfig) -> list[NodeSpec]:
             "tpdo",
             1,
             (
-                Signal(f"pa.{a}", "ai", 0x6130, 1, INT32, 1000.0, name="AI process value A"),
-                Signal(f"pb.{a}", "ai", 0x6130, 2, INT32, 1000.0, name="AI process value B"),
+                Signal(f"pa.{a}", "ai", 0x9130, 1, INT32, 1000.0, name="AI process value A"),
+                Signal(f"pb.{a}", "ai", 0x9130, 2, INT32, 1000.0, name="AI process value B"),
             ),
         )
         nodes.append(
@@ -354,14 +363,14 @@ def _device_nodes(cfg: RigConfig) -> list[NodeSpec]:
             "tpdo",
             1,
             (
-                Signal("pump.pressure", "ai", 0x6130, 1, INT32, 1000.0, name="AI supply pressure"),
+                Signal("pump.pressure", "ai", 0x9130, 1, INT32, 1000.0, name="AI supply pressure"),
                 Signal(
-                    "pump.temperature", "ai", 0x6130, 2, INT32, 1000.0, name="AI oil temperature"
+                    "pump.temperature", "ai", 0x9130, 2, INT32, 1000.0, name="AI oil temperature"
                 ),
             ),
         ),
         Pdo(
-            "tpdo", 2, (Signal("pump.oil_level", "ai", 0x6130, 3, INT32, 1e4, name="AI oil level"),)
+            "tpdo", 2, (Signal("pump.oil_level", "ai", 0x9130, 3, INT32, 1e4, name="AI oil level"),)
         ),
     )
     nodes.append(
@@ -407,73 +416,100 @@ def _device_nodes(cfg: RigConfig) -> list[NodeSpec]:
         )
     nodes.append(
         NodeSpec(
-            "panel", 110, PROFILE_IO, tuple(panel), (), safety=True, product="operator panel I/O"
+            "panel",
+            110,
+            PROFILE_IO,
+            tuple(panel),
+            (),
+            safety=True,
+            product="operator panel I/O",
+            params={"debounce_ms": (1, 20)},
         )
     )
     return nodes
 
 
 def _var(
-    name: str, index: int, sub: int, typ: int, value: int, access: str = "ro"
+    name: str, index: int, sub: int, typ: int, value: int, access: str = "ro", pdo: bool = False
 ) -> od.ODVariable:
     v = od.ODVariable(name, index, sub)
     v.data_type = typ
     v.access_type = access
     v.default = value
     v.value = value
+    v.pdo_mappable = pdo
     return v
 
 
-def object_dictionary(node: NodeSpec, heartbeat_ms: int) -> od.ObjectDictionary:
-    """The node's object dictionary: CiA 301 communication objects (0x1000, 0x1001, 0x1017,
-    0x1018, PDO communication/mapping 0x14xx/0x16xx/0x18xx/0x1Axx), the process objects of its
-    PDOs, manufacturer parameters 0x2000.n (rw)."""
+#: Process objects that the device profiles define as a RECORD (value in sub-index 1):
+#: CiA 408's VPOC set-point and actual value; every other multi-entry process object is an
+#: ARRAY of one type, as the profiles define them.
+_RECORDS = {0x6300: ("Value", "SI unit", "Prefix"), 0x6301: ("Value", "SI unit", "Prefix")}
+ERROR_HISTORY = 8  # sub-indices of the pre-defined error field 0x1003
+
+
+def object_dictionary(
+    node: NodeSpec, heartbeat_ms: int, consumer_ms: int | None = None
+) -> od.ObjectDictionary:
+    """The node's object dictionary: CiA 301 communication objects (0x1000 device type, 0x1001
+    error register, 0x1003 error history, 0x1014 COB-ID EMCY, 0x1016 consumer heartbeat time of
+    the master (MASTER_ID; consumer_ms, default 3·heartbeat_ms), 0x1017 producer heartbeat
+    time, 0x1018 identity, PDO communication/mapping 0x14xx/0x16xx/0x18xx/0x1Axx), the process
+    objects of its PDOs (PDO-mappable), manufacturer parameters 0x2000.n (rw)."""
+    if consumer_ms is None:
+        consumer_ms = 3 * heartbeat_ms
     d = od.ObjectDictionary()
     d.node_id = node.node_id
     d.device_information.vendor_name = "jumboctl (simulated)"
     d.device_information.vendor_number = VENDOR_ID
     d.device_information.product_name = f"{node.product} {node.name}"
     d.device_information.product_number = node.product_code
+    d.device_information.revision_number = REVISION
+    d.device_information.order_code = f"JC-{node.profile}-{node.node_id:03d}"
     d.device_information.nr_of_RXPDO = sum(p.direction == "rpdo" for p in node.pdos)
     d.device_information.nr_of_TXPDO = sum(p.direction == "tpdo" for p in node.pdos)
+    d.device_information.allowed_baudrates = {1000 * r for r in BAUD_RATES}
     d.add_object(_var("Device type", 0x1000, 0, dt.UNSIGNED32, node.device_type))
     d.add_object(_var("Error register", 0x1001, 0, dt.UNSIGNED8, 0))
+    err = od.ODArray("Pre-defined error field", 0x1003)
+    err.add_member(_var("Number of errors", 0x1003, 0, dt.UNSIGNED8, 0, "rw"))
+    for k in range(1, ERROR_HISTORY + 1):
+        err.add_member(_var(f"Standard error field {k}", 0x1003, k, dt.UNSIGNED32, 0))
+    d.add_object(err)
+    d.add_object(_var("COB-ID EMCY", 0x1014, 0, dt.UNSIGNED32, 0x80 + node.node_id))
+    hbc = od.ODArray("Consumer heartbeat time", 0x1016)
+    hbc.add_member(_var("Highest sub-index supported", 0x1016, 0, dt.UNSIGNED8, 1))
+    hbc.add_member(_var("Consumer heartbeat time 1", 0x1016, 1, dt.UNSIGNED32,
+                        (MASTER_ID << 16) | consumer_ms, "rw"))  # fmt: skip
+    d.add_object(hbc)
     d.add_object(_var("Producer heartbeat time", 0x1017, 0, dt.UNSIGNED16, heartbeat_ms, "rw"))
     ident = od.ODRecord("Identity object", 0x1018)
+    ident.add_member(_var("Highest sub-index supported", 0x1018, 0, dt.UNSIGNED8, 4))
     for sub, nm, val in (
         (1, "Vendor-ID", VENDOR_ID),
         (2, "Product code", node.product_code),
-        (3, "Revision number", 0x00010000),
+        (3, "Revision number", REVISION),
         (4, "Serial number", node.node_id),
     ):
         ident.add_member(_var(nm, 0x1018, sub, dt.UNSIGNED32, val))
-    ident.add_member(_var("Highest sub-index supported", 0x1018, 0, dt.UNSIGNED8, 4))
     d.add_object(ident)
     process: dict[tuple[int, int], Signal] = {}
     for p in node.pdos:
         n = p.number - 1
         comm = 0x1800 + n if p.direction == "tpdo" else 0x1400 + n
         mapi = 0x1A00 + n if p.direction == "tpdo" else 0x1600 + n
-        rec = od.ODRecord(f"{p.direction.upper()}{p.number} communication parameter", comm)
+        word = "Transmit" if p.direction == "tpdo" else "Receive"
+        rec = od.ODRecord(f"{word} PDO {p.number} communication parameter", comm)
         rec.add_member(_var("Highest sub-index supported", comm, 0, dt.UNSIGNED8, 2))
         rec.add_member(_var("COB-ID", comm, 1, dt.UNSIGNED32, p.cob_id(node.node_id), "rw"))
         rec.add_member(_var("Transmission type", comm, 2, dt.UNSIGNED8, 1, "rw"))  # 1: every SYNC
         d.add_object(rec)
-        m = od.ODRecord(f"{p.direction.upper()}{p.number} mapping parameter", mapi)
+        m = od.ODRecord(f"{word} PDO {p.number} mapping parameter", mapi)
         flds = p.fields()
         m.add_member(_var("Number of mapped objects", mapi, 0, dt.UNSIGNED8, len(flds), "rw"))
         for k, (idx, sub, fmt, sigs) in enumerate(flds):
-            bits = struct.calcsize(fmt) * 8
-            m.add_member(
-                _var(
-                    f"Mapped object {k + 1}",
-                    mapi,
-                    k + 1,
-                    dt.UNSIGNED32,
-                    (idx << 16) | (sub << 8) | bits,
-                    "rw",
-                )
-            )
+            val = (idx << 16) | (sub << 8) | (struct.calcsize(fmt) * 8)
+            m.add_member(_var(f"Mapped object {k + 1}", mapi, k + 1, dt.UNSIGNED32, val, "rw"))
             process.setdefault((idx, sub), sigs[0])
         d.add_object(m)
     by_index: dict[int, list[tuple[int, Signal]]] = {}
@@ -483,38 +519,43 @@ def object_dictionary(node: NodeSpec, heartbeat_ms: int) -> od.ObjectDictionary:
         acc = "rww" if any(s.kind in ("ao", "do") for _, s in members) else "ro"
         if len(members) == 1 and members[0][0] == 0:
             s = members[0][1]
-            d.add_object(_var(s.name or s.channel, idx, 0, _OD_TYPE[s.fmt], 0, acc))
+            d.add_object(_var(s.name or s.channel, idx, 0, _OD_TYPE[s.fmt], 0, acc, True))
             continue
-        rec = od.ODRecord(f"Process object {idx:04X}", idx)
         top = max(sub for sub, _ in members)
-        rec.add_member(_var("Highest sub-index supported", idx, 0, dt.UNSIGNED8, top))
-        for sub, s in sorted(members, key=lambda m: m[0]):
-            rec.add_member(_var(s.name or s.channel, idx, sub, _OD_TYPE[s.fmt], 0, acc))
-        d.add_object(rec)
-    if node.params:
-        rec = od.ODRecord("Manufacturer parameters", 0x2000)
-        rec.add_member(
-            _var(
-                "Highest sub-index supported",
-                0x2000,
-                0,
-                dt.UNSIGNED8,
-                max(s for s, _ in node.params.values()),
-            )
-        )
-        for nm, (sub, val) in sorted(node.params.items(), key=lambda kv: kv[1][0]):
-            rec.add_member(_var(nm, 0x2000, sub, dt.UNSIGNED32, val, "rw"))
-        d.add_object(rec)
+        if idx in _RECORDS:
+            rec = od.ODRecord(f"Process object {idx:04X}", idx)
+            rec.add_member(_var("Highest sub-index supported", idx, 0, dt.UNSIGNED8, 3))
+            s = dict(members)[1]
+            v, unit, prefix = _RECORDS[idx]
+            rec.add_member(_var(f"{s.name} {v}".strip(), idx, 1, _OD_TYPE[s.fmt], 0, acc, True))
+            rec.add_member(_var(unit, idx, 2, dt.UNSIGNED8, 0x26, "ro"))  # CiA 303-2: volt
+            rec.add_member(_var(prefix, idx, 3, dt.INTEGER8, -3, "ro"))  # 10^-3: mV
+            d.add_object(rec)
+            continue
+        arr = od.ODArray(f"Process object {idx:04X}", idx)
+        arr.add_member(_var("Highest sub-index supported", idx, 0, dt.UNSIGNED8, top))
+        by_sub = dict(members)
+        fmt0 = members[0][1].fmt
+        for sub in range(1, top + 1):
+            s = by_sub.get(sub)
+            nm = (s.name or s.channel) if s is not None else f"unused {sub}"
+            arr.add_member(_var(nm, idx, sub, _OD_TYPE[fmt0], 0, acc, True))
+        d.add_object(arr)
+    rec = od.ODRecord("Manufacturer parameters", 0x2000)
+    params = node.params or {"reserved": (1, 0)}
+    top = max(s for s, _ in params.values())
+    rec.add_member(_var("Highest sub-index supported", 0x2000, 0, dt.UNSIGNED8, top))
+    for nm, (sub, val) in sorted(params.items(), key=lambda kv: kv[1][0]):
+        rec.add_member(_var(nm, 0x2000, sub, dt.UNSIGNED32, val, "rw"))
+    d.add_object(rec)
     return d
 
 
 def export_eds(node: NodeSpec, heartbeat_ms: int) -> str:
-    """The node's EDS file text (CiA 306, written by canopen's exporter)."""
-    import io
+    """The node's EDS file text (CiA 306 v1.3: jumboctl.bus._eds.write_eds)."""
+    from jumboctl.bus._eds import write_eds
 
-    buf = io.StringIO()
-    canopen.export_od(object_dictionary(node, heartbeat_ms), buf, doc_type="eds")
-    return buf.getvalue()
+    return write_eds(object_dictionary(node, heartbeat_ms), f"{node.name}.eds")
 
 
 def frame_bits(dlc: int) -> int:

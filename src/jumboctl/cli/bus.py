@@ -2,9 +2,11 @@
 
 Thin layer over jumboctl.bus. Default bus: python-can's in-process ``virtual`` interface with
 simulated nodes in front of the simulated rig; ``--interface socketcan --channel can0
---bitrate 500000`` (or pcan, kvaser, ... any python-can interface) talks to real nodes instead
-(``--no-sim-nodes``). Exit status: 0 ok, 1 the rig did not start or a move did not finish
-without an injected cause, 2 bad argument or file.
+--bitrate 1000000`` (or pcan, kvaser, remote, ... any python-can interface) talks to real nodes
+instead (``--no-sim-nodes``; paced by the wall clock). The bit rate defaults to 1 Mbit/s: the
+load figure is stated against it, and hardware interfaces are opened with it. Exit status: 0 ok,
+1 the rig did not start or a move did not finish without an injected cause, 2 bad argument or
+file.
 """
 
 from __future__ import annotations
@@ -43,7 +45,11 @@ ChanOpt = Annotated[
     str | None, typer.Option("--channel", help="Channel (virtual: a name; socketcan: can0).")
 ]
 BitrateOpt = Annotated[
-    int | None, typer.Option("--bitrate", help="Bit rate in bit/s (hardware interfaces).")
+    int | None,
+    typer.Option("--bitrate", help="Bit rate in bit/s (default 1000000; hardware interfaces)."),
+]
+LayoutOpt = Annotated[
+    str, typer.Option("--layout", help="devices (a node per device) | axis (fewer nodes).")
 ]
 SimOpt = Annotated[
     bool | None,
@@ -88,11 +94,21 @@ def _bus_kw(interface: str, channel: str | None, bitrate: int | None) -> dict[st
     )
     if kw["channel"] is None:
         raise ParameterError("--channel", None, "a channel name for this interface, e.g. can0")
-    if bitrate is not None:
-        if not (10_000 <= bitrate <= 1_000_000):
-            raise ParameterError("--bitrate", bitrate, "10000 <= bitrate <= 1000000 bit/s")
-        kw["bitrate"] = bitrate
+    if bitrate is not None and not (10_000 <= bitrate <= 1_000_000):
+        raise ParameterError("--bitrate", bitrate, "10000 <= bitrate <= 1000000 bit/s")
+    if interface not in ("virtual", "remote"):  # the hardware's own bit rate
+        from jumboctl.bus._profile import DEFAULT_BITRATE
+
+        kw["bitrate"] = bitrate or DEFAULT_BITRATE
     return kw
+
+
+def _layout(layout: str) -> str:
+    from jumboctl.bus._profile import LAYOUTS
+
+    if layout not in LAYOUTS:
+        raise ParameterError("--layout", layout, " | ".join(LAYOUTS))
+    return layout
 
 
 def _parse_kills(specs: list[str], names: dict[str, str]) -> list[tuple[str, float]]:
@@ -136,9 +152,7 @@ def run(
         float, typer.Option("--sync-period", help="SYNC period (s), a multiple of the fast period.")
     ] = 0.01,
     log: Annotated[Path | None, typer.Option("--log", help="Write a candump bus log.")] = None,
-    layout: Annotated[
-        str, typer.Option("--layout", help="devices (a node per device) | axis (fewer nodes).")
-    ] = "devices",
+    layout: LayoutOpt = "devices",
     interface: IfaceOpt = "virtual",
     channel: ChanOpt = None,
     bitrate: BitrateOpt = None,
@@ -151,7 +165,7 @@ def run(
 
     from jumboctl.boom import q_from_edge
     from jumboctl.bus import bus_profile, open_bus_rig
-    from jumboctl.bus._profile import bus_load
+    from jumboctl.bus._profile import DEFAULT_BITRATE, bus_load
 
     with _clean_errors():
         if not (math.isfinite(duration) and 0.0 <= duration <= MAX_DURATION):
@@ -160,6 +174,7 @@ def run(
             raise ParameterError("--to", list(to), "finite numbers with |v| < 1e6")
         cfg = _load(rig)
         kw = _bus_kw(interface, channel, bitrate)
+        layout = _layout(layout)
         names = {str(n.node_id): n.name for n in bus_profile(cfg, layout)}
         names.update({n: n for n in names.values()})
         kills = _parse_kills(kill_node or [], names)
@@ -194,6 +209,7 @@ def run(
                 rt.tick()
             wall = time.perf_counter() - w0
             ex = [w * 1e3 for w in m.exchange_walls]
+            rate = bitrate or DEFAULT_BITRATE
             out = {
                 "started": started,
                 "state": pg.state,
@@ -211,14 +227,16 @@ def run(
                     "bad_frames": m.bad_frames,
                     "exchange_ms_mean": round(sum(ex) / len(ex), 4) if ex else 0.0,
                     "exchange_ms_p99": round(_pct(ex, 99), 4),
+                    "realtime": m.realtime,
                     "load_at_bitrate": round(
-                        bus_load(
-                            m.specs, 1.0 / m.sync_period, bitrate or 500_000, m.heartbeat_period
-                        ),
-                        4,
+                        bus_load(m.specs, 1.0 / m.sync_period, rate, m.heartbeat_period), 4
                     ),
-                    "bitrate": bitrate or 500_000,
+                    "bitrate": rate,
                 },
+                "joints": [
+                    {"name": j["name"], "mode": j["mode"], "fault": j["fault"]}
+                    for j in pg.status()["joints"]
+                ],
                 "move": None if move is None else move.summary(),
                 "alarms": [
                     {"code": a.code, "source": a.source, "state": a.state.value}
@@ -250,6 +268,8 @@ def run(
             typer.echo(f"move: {out['move']['state']} {out['move']['reason']}")
         for a in out["alarms"]:
             typer.echo(f"alarm {a['code']} {a['source']}: {a['state']}")
+        modes = ", ".join(f"{j['name']} {j['mode']}" for j in out["joints"])
+        typer.echo(f"joints: {modes}")
         lost = [v["name"] for v in out["nodes"] if v["lost"]]
         typer.echo(f"nodes: {len(out['nodes'])}, lost: {', '.join(lost) or 'none'}")
     if not out["started"]:
@@ -260,6 +280,7 @@ def run(
 
 @app.command()
 def nodes(
+    layout: LayoutOpt = "devices",
     interface: IfaceOpt = "virtual",
     channel: ChanOpt = None,
     bitrate: BitrateOpt = None,
@@ -273,8 +294,9 @@ def nodes(
     with _clean_errors():
         cfg = _load(rig)
         kw = _bus_kw(interface, channel, bitrate)
+        layout = _layout(layout)
         simulate = interface == "virtual" if sim_nodes is None else sim_nodes
-        _pg, rt, m = open_bus_rig(cfg, bus=kw, simulate_nodes=simulate, record=False)
+        _pg, rt, m = open_bus_rig(cfg, bus=kw, simulate_nodes=simulate, record=False, layout=layout)
         try:
             rt.run(0.5)
             views = m.node_views()
@@ -295,6 +317,7 @@ def nodes(
 @app.command()
 def eds(
     output: Annotated[Path, typer.Option("--output", help="Directory for the EDS files.")],
+    layout: LayoutOpt = "devices",
     rig: RigOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -304,43 +327,51 @@ def eds(
     from jumboctl.bus._profile import HEARTBEAT_PERIOD
 
     with _clean_errors():
+        layout = _layout(layout)
         cfg = _load(rig)
         if output.exists() and not output.is_dir():
             raise ParameterError("--output", str(output), "a directory")
         output.mkdir(parents=True, exist_ok=True)
         files = []
-        for n in bus_profile(cfg):
+        for n in bus_profile(cfg, layout):
             p = output / f"{n.name}.eds"
             atomic_write_text(p, export_eds(n, round(HEARTBEAT_PERIOD * 1000)))
             files.append({"node": n.name, "node_id": n.node_id, "file": str(p)})
     if as_json:
         typer.echo(_dump({"files": files}, indent=2))
     else:
-        typer.echo(f"{len(files)} EDS files in {output}")
+        typer.echo(f"{len(files)} EDS files ({layout} layout) in {output}")
 
 
 @app.command("log")
 def log_cmd(
     file: Annotated[Path, typer.Argument(help="A candump-format bus log.")],
     limit: Annotated[int, typer.Option("--limit", help="At most this many frames.")] = 200,
+    layout: LayoutOpt = "devices",
     rig: RigOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Decode a bus log: PDOs as named signals, heartbeats, EMCY, SYNC, SDO."""
+    """Decode a bus log: PDOs as named signals (of --layout), heartbeats, EMCY, SYNC, NMT, SDO."""
     from jumboctl.bus import decode_log
 
     with _clean_errors():
         if limit < 0:
             raise ParameterError("--limit", limit, ">= 0")
-        out = decode_log(file, _load(rig))
+        layout = _layout(layout)
+        out = decode_log(file, _load(rig), layout)
     frames = out["frames"][:limit]
     if as_json:
         typer.echo(_dump({**out, "frames": frames}, indent=2))
         return
     for f in frames:
-        what = f.get("signals") or f.get("code") or f.get("state", "")
+        what = f.get("signals") or f.get("code") or f.get("nmt") or f.get("state", "")
         if isinstance(what, dict):
             what = " ".join(f"{k}={v:g}" for k, v in what.items())
+        if f["kind"] == "sdo" and "sdo" in f:
+            what = f"{f['sdo']} {f['index']}.{f['subindex']}"
+            what += f" abort {f['abort_code']}" if "abort_code" in f else ""
+            what += f" = {f['value']}" if "value" in f else ""
+        what = f.get("error", what)
         typer.echo(f"{f['t']:.6f} {f['cob_id']} {f['kind']:<9} {f.get('node', ''):<20} {what}")
     typer.echo(
         f"{len(out['frames'])} frames, {out['unknown']} unknown, {out['malformed']} malformed"

@@ -669,6 +669,18 @@ ALARM_CATALOGUE: tuple[AlarmDef, ...] = (
         "heartbeat time is the delay, so none is added here.",
     ),
     AlarmDef(
+        "BUS_NODE_STATE",
+        "Field-bus node {source} left OPERATIONAL (NMT state {value}; 0 = boot-up).",
+        "Find who stopped or reset the node (a tool on the bus, a supply dip); reset after "
+        "the master has started it again.",
+        Priority.CRITICAL,
+        latched=True,
+        safety=True,
+        reason="A node that is not OPERATIONAL neither acts on its outputs nor sends its "
+        "inputs although its heartbeat goes on: the same reaction as a lost node, at the "
+        "first heartbeat that shows the state (CiA 301 heartbeat state).",
+    ),
+    AlarmDef(
         "BUS_NODE_EMCY",
         "Field-bus node {source} reports an emergency (EMCY code {value}).",
         "Read the node's error register and fault code; clear the cause, then reset.",
