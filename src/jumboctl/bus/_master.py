@@ -18,7 +18,10 @@ naming the node, the object, the value read and the value expected. Then, with
 ``configure_pdos``, the PDO communication and mapping parameters of each node are written by SDO
 from the bus profile (the EDS), so that a replaced device gets the mapping the master decodes;
 then NMT start (OPERATIONAL). The master produces its own heartbeat (0x700 + MASTER_ID, every
-``heartbeat_period``), which the nodes consume (0x1016).
+``heartbeat_period``), which the nodes consume (0x1016): on the rig clock at each bus cycle that
+is due, on the wall clock from a thread of its own (as a CANopen stack's timer) that stops once
+the bus cycle has not run for CYCLE_STALL (0.5 s), so that a hung control program brings the
+nodes' outputs to their safe state.
 
 Supervision, per SYNC: a heartbeat consumer per node (a node whose last heartbeat is older than
 ``miss_factor`` (3) producer periods is LOST); the NMT state in each heartbeat of a started node:
@@ -49,6 +52,7 @@ from typing import Any
 
 import can
 import canopen
+from canopen.sdo.exceptions import SdoError
 
 from jumboctl.bus._nodes import EMCY_NONE, NMT_OPERATIONAL, SimulatedNodes
 from jumboctl.bus._profile import (
@@ -67,6 +71,7 @@ log = logging.getLogger("jumboctl.bus")
 log.addHandler(logging.NullHandler())  # a library: the application decides where logs go
 
 _NMT_START, _NMT_STOP, _NMT_RESET_COMM = 0x01, 0x02, 0x82
+CYCLE_STALL = 0.5  # s without a bus cycle after which the wall-clock master heartbeat stops
 
 
 class BootUpError(RuntimeError):
@@ -98,6 +103,8 @@ class NodeStatus:
     faults: int = 0
     need_reset: bool = False
     restarts: int = 0
+    confirmed: bool = False  # a heartbeat has shown OPERATIONAL since the NMT start
+    t_started: float = -1.0
 
     def view(self, now: float) -> dict[str, Any]:
         """JSON-able status (heartbeat age in s at master-clock time ``now``, NaN-free)."""
@@ -196,6 +203,12 @@ class BusMaster:
                     known.add(p.cob_id(s.node_id))
                 else:
                     self._rpdo.append((st, p))
+        self._cond = threading.Condition()
+        self._expect: set[int] = set()
+        self._got: dict[int, bytes] = {}
+        self._boot_pending: set[str] = set()
+        self._present: set[str] = set()  # boot-up or heartbeat seen since the reset
+        self.realtime = realtime
         self.net = canopen.Network()
         self.monitor = _Monitor(known)
         self.net.listeners.append(self.monitor)
@@ -215,9 +228,6 @@ class BusMaster:
             self.net.subscribe(0x080 + s.node_id, self._on_emcy)
         for cob in self._tpdo:
             self.net.subscribe(cob, self._on_tpdo)
-        self._cond = threading.Condition()
-        self._expect: set[int] = set()
-        self._got: dict[int, bytes] = {}
         self._sync_t = self.t
         self._k = 0
         self.syncs = 0
@@ -226,15 +236,16 @@ class BusMaster:
         self.wall_bus = 0.0  # s of wall time spent in PDO exchanges
         self.exchange_walls: list[float] = []
         self.link: BusLink | None = None
-        self.realtime = realtime
         self._wall0: float | None = None
         self.sync_lateness: list[float] = []  # s, wall time of each SYNC after its due time
         self.sync_walls: list[float] = []  # perf_counter time of each SYNC sent (paced)
         self.overruns = 0  # SYNCs later than one period (the schedule restarts from there)
-        self._boot_pending: set[str] = set()
-        self._present: set[str] = set()  # boot-up or heartbeat seen since the reset
         self._next_master_hb = -1.0
         self._running = False
+        self._recovering: threading.Thread | None = None
+        self._hb_thread: threading.Thread | None = None
+        self._hb_stop = threading.Event()
+        self._last_cycle = 0.0
 
     def now(self) -> float:
         """The master's supervision clock (s): the wall clock when paced, else rig time."""
@@ -259,7 +270,11 @@ class BusMaster:
                 st.rebooted = True
             elif st.lost:  # back without a boot-up: reset it, then check and start it
                 st.need_reset = True
-            if st.started and state != NMT_OPERATIONAL:
+            if st.started and not st.confirmed and state == NMT_OPERATIONAL:
+                st.confirmed = True
+            elif st.started and not st.confirmed and state == 127:
+                pass  # sent before the node took the NMT start
+            elif st.started and state != NMT_OPERATIONAL:
                 st.started = False
                 if not st.lost:
                     st.state_fault = True
@@ -325,11 +340,26 @@ class BusMaster:
             self.net.send_message(0x000, bytes([_NMT_STOP, 0]))  # every node stopped
             raise
         self._running = True
+        if self.realtime:
+            self._last_cycle = time.monotonic()
+            self._hb_thread = threading.Thread(target=self._heartbeat, name="bus-heartbeat",
+                                               daemon=True)  # fmt: skip
+            self._hb_thread.start()
         self._sync_t = self.t
         now = self.now()
         for st in self.status.values():
             st.last_hb = now
         self._exchange(None)
+
+    def _heartbeat(self) -> None:
+        """Wall clock: the master's heartbeat every period while its bus cycle runs (none once
+        the cycle has stopped for CYCLE_STALL s: the nodes' consumers then drop their outputs)."""
+        t_next = time.monotonic()
+        while not self._hb_stop.is_set():
+            if time.monotonic() - self._last_cycle < CYCLE_STALL:
+                self.net.send_message(0x700 + MASTER_ID, bytes([NMT_OPERATIONAL]))
+            t_next += self.heartbeat_period
+            self._hb_stop.wait(max(0.0, t_next - time.monotonic()))
 
     def _check(self, s: NodeSpec) -> None:
         """Device type and identity by SDO; BootUpError on a failed read or a mismatch."""
@@ -339,7 +369,7 @@ class BusMaster:
         for idx, sub, expected, what in want:
             try:
                 raw = node.sdo.upload(idx, sub)
-            except (canopen.SdoError, OSError) as e:
+            except (SdoError, OSError) as e:
                 raise BootUpError(f"node {s.name} (id {s.node_id}): SDO read of {what} "
                                   f"0x{idx:04X}.{sub} failed: {e}") from None  # fmt: skip
             got = int.from_bytes(raw[:4], "little")
@@ -357,7 +387,7 @@ class BusMaster:
         def w(idx: int, sub: int, value: int, size: int) -> None:
             try:
                 sdo.download(idx, sub, int(value).to_bytes(size, "little"))
-            except (canopen.SdoError, OSError) as e:
+            except (SdoError, OSError) as e:
                 raise BootUpError(
                     f"node {s.name} (id {s.node_id}): SDO write of PDO parameter "
                     f"0x{idx:04X}.{sub} = 0x{value:X} failed: {e}"
@@ -383,6 +413,8 @@ class BusMaster:
             self._boot_pending.discard(s.name)
             st.rebooted = False
             st.started = True
+            st.confirmed = False
+            st.t_started = self.now()
             st.need_reset = False
             st.state = "OPERATIONAL"
         self.net[s.node_id].nmt.send_command(_NMT_START)
@@ -431,7 +463,8 @@ class BusMaster:
         with self._cond:
             self._sync_t = self.t
         now = self.now()
-        if now >= self._next_master_hb - 1e-9:  # the master's heartbeat (NMT master: 5)
+        self._last_cycle = time.monotonic()
+        if not self.realtime and now >= self._next_master_hb - 1e-9:  # the master's heartbeat
             self.net.send_message(0x700 + MASTER_ID, bytes([NMT_OPERATIONAL]))
             self._next_master_hb = max(self._next_master_hb + self.heartbeat_period,
                                        now + 0.5 * self.heartbeat_period)  # fmt: skip
@@ -471,6 +504,15 @@ class BusMaster:
         self.syncs += 1
         now = self.now()
         for st in self.status.values():
+            if st.started and not st.confirmed and now - st.t_started > self.miss_time + 1e-9:
+                with self._cond:  # started, but no heartbeat has shown OPERATIONAL since
+                    st.started = False
+                    st.state_fault = True
+                    st.state_code = 127
+                    st.t_state_fault = self.t
+                    st.faults += 1
+                    st.need_reset = True
+                log.error("node %s did not enter OPERATIONAL", st.spec.name)
             if not st.lost and st.last_hb >= 0 and now - st.last_hb > self.miss_time + 1e-9:
                 st.lost = True
                 st.started = False
@@ -511,6 +553,18 @@ class BusMaster:
                 st.need_reset = False
         for st in resets:
             self.net.send_message(0x000, bytes([_NMT_RESET_COMM, st.spec.node_id]))
+        if not again:
+            return
+        if not self.realtime:  # rig time: at once, reproducibly
+            self._restart(again)
+        elif self._recovering is None or not self._recovering.is_alive():
+            # wall clock: SDO round trips must not hold up the bus cycle and its heartbeat
+            self._recovering = threading.Thread(
+                target=self._restart, args=(again,), name="bus-recovery", daemon=True
+            )
+            self._recovering.start()
+
+    def _restart(self, again: list[NodeStatus]) -> None:
         for st in again:
             try:
                 self._check_and_start(st.spec)
@@ -532,6 +586,11 @@ class BusMaster:
     def close(self) -> None:
         """Safe outputs (RPDOs of a zero output image, unloading valve open, and a SYNC), NMT
         stop to every node, then stop the notifier, close the log, disconnect."""
+        if self._recovering is not None:
+            self._recovering.join(5.0)
+        self._hb_stop.set()
+        if self._hb_thread is not None:
+            self._hb_thread.join(1.0)
         try:
             if self._running:
                 safe = dict.fromkeys(self.iomap.ao + self.iomap.do, 0.0)

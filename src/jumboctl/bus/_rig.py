@@ -15,6 +15,27 @@ from jumboctl.rig._simrig import SimulatedRig
 _channels = itertools.count()
 
 
+class _Idle:
+    """An I/O provider that does nothing (for `_warm_up`)."""
+
+    t = 0.0
+
+    def read_inputs(self, image: Any) -> None:
+        """Nothing to read."""
+
+    def step(self, outputs: Any) -> None:
+        """Nothing to write."""
+
+
+def _warm_up(cfg: RigConfig, compiled: bool) -> None:
+    """Two ticks of a throw-away program on an idle provider: the JIT-compiled kernels are
+    ready before the bus is paced by the wall clock (a first tick that compiles would hold up
+    the bus cycle, and with it the master's heartbeat, for seconds)."""
+    rt = Runtime(RigProgram(cfg), _Idle(), compiled=compiled, record=False)
+    rt.tick()
+    rt.tick()
+
+
 def open_bus_rig(
     cfg: RigConfig,
     *,
@@ -40,13 +61,15 @@ def open_bus_rig(
             nodes.close()
         raise
     try:
+        pg = program if program is not None else RigProgram(cfg)
+        if master.realtime:  # compile the program's kernels now, not in the first bus cycles
+            _warm_up(cfg, compiled)
         master.start_up()
     except BaseException:
         master.close()
         if nodes is not None:
             nodes.close()
         raise
-    pg = program if program is not None else RigProgram(cfg)
     BusLink(master, pg)
     rt = Runtime(pg, master, compiled=compiled, record=record)
     return pg, rt, master
