@@ -129,7 +129,13 @@ def test_boot_up_with_a_wrong_device_type_is_refused(cfg) -> None:
     try:
         with pytest.raises(BootUpError, match=r"valve\.tilt.*device type.*0x00000191.*0x00000198"):
             master.start_up()
-        assert nodes.node("valve.tilt").local.nmt.state == "PRE-OPERATIONAL"
+        # identity is checked before any node is started, and a refusal stops them all
+        import time
+
+        t_end = time.monotonic() + 2.0
+        while time.monotonic() < t_end and any(n.state != 4 for n in nodes.nodes.values()):
+            time.sleep(0.01)
+        assert {n.local.nmt.state for n in nodes.nodes.values()} == {"STOPPED"}
     finally:
         _close(master)
 

@@ -272,8 +272,8 @@ class BusMaster:
                 st.need_reset = True
             if st.started and not st.confirmed and state == NMT_OPERATIONAL:
                 st.confirmed = True
-            elif st.started and not st.confirmed and state == 127:
-                pass  # sent before the node took the NMT start
+            elif st.started and not st.confirmed and state in (0, 127):
+                pass  # sent before the node took the NMT start (canopen's slave: 0 after a reset)
             elif st.started and state != NMT_OPERATIONAL:
                 st.started = False
                 if not st.lost:
@@ -593,6 +593,9 @@ class BusMaster:
             self._hb_thread.join(1.0)
         try:
             if self._running:
+                with self._cond:
+                    for st in self.status.values():
+                        st.started = False  # their STOPPED heartbeats are no fault now
                 safe = dict.fromkeys(self.iomap.ao + self.iomap.do, 0.0)
                 safe["pump.unload"] = 1.0
                 self._send_rpdos(safe)
