@@ -123,7 +123,7 @@ def test_a_fast_reboot_is_a_state_fault(cfg) -> None:
 
 
 def test_close_leaves_safe_outputs_and_every_node_stopped(cfg) -> None:
-    pg, rt, m, _bus = _rig(cfg)
+    _pg, rt, m, _bus = _rig(cfg)
     nodes = m.nodes
     try:
         rt.run(0.2)
@@ -151,7 +151,7 @@ def test_master_starts_canopen_nodes_that_booted_before_it(cfg, peers) -> None:
     communication with no boot-up message, only its heartbeat (state 0): the master finds them
     by it, checks them, writes their PDO parameters and starts them; paced by the wall clock,
     no node is lost over 1 s."""
-    pg, rt, m = open_bus_rig(cfg, bus=peers.bus, simulate_nodes=False)
+    _pg, rt, m = open_bus_rig(cfg, bus=peers.bus, simulate_nodes=False)
     try:
         assert m.realtime and m.configure_pdos
         assert all(st.started for st in m.status.values())
