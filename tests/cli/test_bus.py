@@ -66,6 +66,9 @@ def test_eds_writes_files_canopen_reads(tmp_path: Path) -> None:
         (["bus", "run", "--sync-period", "0.0015"], "sync_period"),
         (["bus", "run", "--bitrate", "5"], "--bitrate"),
         (["bus", "run", "--layout", "star"], "layout"),
+        (["bus", "eds", "--output", "/tmp/x", "--layout", "star"], "--layout"),
+        (["bus", "log", "/dev/null", "--layout", "star"], "--layout"),
+        (["bus", "nodes", "--layout", "star"], "--layout"),
         (["bus", "log", "/nonexistent/bus.log"], "bus.log"),
         (["bus", "log", "/dev/zero"], "limit"),
     ],
@@ -113,3 +116,43 @@ def test_hardware_interfaces_are_chosen_by_configuration() -> None:
     assert _bus_kw("virtual", None, None) == {"interface": "virtual", "channel": "jumboctl"}
     with pytest.raises(ParameterError, match="--channel"):
         _bus_kw("kvaser", None, None)
+
+
+def test_layout_on_eds_log_and_nodes(tmp_path: Path) -> None:
+    """--layout axis: 13 EDS files, the nodes of that layout, and an axis log decoded with the
+    axis table (no unknown or malformed frame); NMT and SDO named, a boot-up not a heartbeat."""
+    res = invoke(["bus", "eds", "--output", str(tmp_path / "eds"), "--layout", "axis", "--json"])
+    assert res.exit_code == 0, res.stderr
+    files = json.loads(res.stdout)["files"]
+    assert len(files) == 13 and {f["node"] for f in files} >= {"axis.tilt", "pump", "panel"}
+    res = invoke(["bus", "nodes", "--channel", "cli-nodes-axis", "--layout", "axis", "--json"])
+    assert res.exit_code == 0, res.stderr
+    assert len(json.loads(res.stdout)["nodes"]) == 13
+    log = tmp_path / "axis.log"
+    res = invoke(["bus", "run", "--channel", "cli-axis", "--layout", "axis", "--duration", "0.3",
+                  "--log", str(log), "--json"])  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    dec = invoke(["bus", "log", str(log), "--layout", "axis", "--limit", "100000", "--json"])
+    assert dec.exit_code == 0, dec.stderr
+    d = json.loads(dec.stdout)
+    assert d["unknown"] == 0 and d["malformed"] == 0
+    nmt = [f for f in d["frames"] if f["kind"] == "nmt"]
+    assert nmt[0]["nmt"] == "reset communication" and nmt[0]["node"] == "all"
+    assert {"start", "stop"} <= {f["nmt"] for f in nmt}
+    boots = [f for f in d["frames"] if f["kind"] == "heartbeat" and f["state"] == "boot-up"]
+    assert {f["node"] for f in boots} == {f["node"] for f in files}
+    sdo = [f for f in d["frames"] if f["kind"] == "sdo"]
+    assert any(f["sdo"] == "upload response" and f["index"] == "0x1000" and f["value"] == 408
+               for f in sdo)  # fmt: skip
+    text = invoke(["bus", "log", str(log), "--layout", "axis", "--limit", "400"])
+    assert "reset communication" in text.stdout and "upload request 0x1000.0" in text.stdout
+
+
+def test_run_json_states_the_bit_rate_and_the_joint_modes() -> None:
+    res = invoke(["bus", "run", "--channel", "cli-modes", "--duration", "1", "--kill-node",
+                  "valve.tilt@0.3", "--json"])  # fmt: skip
+    assert res.exit_code == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["bus"]["bitrate"] == 1_000_000 and 0 < out["bus"]["load_at_bitrate"] < 0.5
+    modes = {j["name"]: j["mode"] for j in out["joints"]}
+    assert modes["tilt"] == "fault" and modes["swing"] != "fault"
