@@ -14,9 +14,9 @@ python-can-remote bridge (WebSocket, 127.0.0.1, an ephemeral port) in front of a
 Every client (the master, a log, a test's own tool) connects with python-can's ``remote``
 interface: ``NodeProcess.bus`` gives the keyword arguments. The bridge passes each client's
 frames to every other client, as a CAN bus does. Commands go to the process on its standard
-input, one per line, each answered by ``ok`` or ``error ...``: ``kill NAME``, ``revive NAME``
-(sim), ``nmt CMD NAME`` (the node's own state change, e.g. a node that stops itself: eds),
-``boot NAME`` (eds: boot-up and PRE-OPERATIONAL), ``quit``.
+input, one per line, each answered by ``ok`` or ``error ...``: ``kill NAME`` (silent from then
+on), ``revive NAME`` (sim), ``nmt CMD NAME`` (eds: the node's own state change), ``boot NAME``
+(eds: boot-up and PRE-OPERATIONAL), ``quit``.
 """
 
 from __future__ import annotations
@@ -126,6 +126,7 @@ class _EdsNodes:
             self.net.add_node(n)
             n.tpdo.read(from_od=True)
             self.nodes[s.name] = n
+        self.dead: set[str] = set()
         self.net.subscribe(0x80, self._on_sync)
         if boot:
             for name in self.nodes:
@@ -137,8 +138,8 @@ class _EdsNodes:
         n.nmt.send_command(0x80)  # PRE-OPERATIONAL: its heartbeat producer starts
 
     def _on_sync(self, can_id: int, data: bytearray, timestamp: float) -> None:
-        for n in self.nodes.values():
-            if n.nmt.state == "OPERATIONAL":
+        for name, n in self.nodes.items():
+            if n.nmt.state == "OPERATIONAL" and name not in self.dead:
                 for m in n.tpdo.map.values():
                     if m.enabled and m.cob_id:
                         m.transmit()
@@ -148,10 +149,12 @@ class _EdsNodes:
             self.boot(words[1])
         elif words[0] == "nmt":
             self.nodes[words[2]].nmt.send_command(int(words[1], 0))
-        elif words[0] == "kill":
+        elif words[0] == "kill":  # silent from now on: no heartbeat, PDO, SDO or NMT
             n = self.nodes[words[1]]
             n.nmt.stop_heartbeat()
-            self.net.unsubscribe(0x80, self._on_sync)
+            self.dead.add(words[1])
+            self.net.unsubscribe(n.sdo.rx_cobid, n.sdo.on_request)
+            self.net.unsubscribe(0, n.nmt.on_command)
         else:
             raise KeyError(words[0])
 
