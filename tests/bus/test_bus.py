@@ -85,9 +85,13 @@ def test_profile_covers_the_process_image_once(cfg, layout: str) -> None:
     assert len(set(ids)) == len(ids) and all(1 <= i <= 127 for i in ids)
     sent = [s.channel for n in nodes for p in n.pdos if p.direction == "tpdo" for s in p.signals
             if s.kind in ("ai", "di")]  # fmt: skip
-    assert sorted(sent) == sorted(m.ai + m.di)
+    # the pump inverter's statusword (CiA 402) carries pump.running and pump.fault
+    assert sorted([*sent, "pump.running", "pump.fault"]) == sorted(m.ai + m.di)
+    words = [s.channel for n in nodes for p in n.pdos for s in p.signals if "word" in s.channel]
+    assert words.count("pump.statusword") == words.count("pump.controlword") == 1
     recv = {s.channel for n in nodes for p in n.pdos if p.direction == "rpdo" for s in p.signals}
-    assert recv == set(m.ao + m.do)
+    # ... and its controlword is formed from pump.run
+    assert recv - {"pump.controlword"} | {"pump.run"} == set(m.ao + m.do)
     for n in nodes:
         for p in n.pdos:
             assert p.struct.size <= 8, (n.name, p.number)

@@ -54,6 +54,7 @@ import can
 import canopen
 from canopen.sdo.exceptions import SdoError
 
+from jumboctl.bus._drive import CW_DISABLE_VOLTAGE, DriveMaster
 from jumboctl.bus._nodes import EMCY_NONE, NMT_OPERATIONAL, SimulatedNodes
 from jumboctl.bus._profile import (
     HEARTBEAT_PERIOD,
@@ -193,6 +194,7 @@ class BusMaster:
         self._by_id = {s.node_id: self.status[s.name] for s in self.specs}
         self._tpdo: dict[int, tuple[NodeStatus, Pdo]] = {}
         self._rpdo: list[tuple[NodeStatus, Pdo]] = []
+        self.drive = DriveMaster()  # the pump inverter's CiA 402 state machine
         known = {0x000, 0x080, 0x700 + MASTER_ID}
         for s in self.specs:
             st = self.status[s.name]
@@ -472,6 +474,7 @@ class BusMaster:
         if outputs is not None:
             vals = dict(zip(self.iomap.ao, outputs.ao.tolist(), strict=True))
             vals.update(zip(self.iomap.do, outputs.do.tolist(), strict=True))
+            vals["pump.controlword"] = float(self.drive.controlword(vals["pump.run"] >= 0.5))
             self._send_rpdos(vals)
         with self._cond:
             self._got = {}
@@ -494,6 +497,11 @@ class BusMaster:
         for cob, data in got.items():
             _, p = self._tpdo[cob]
             for ch, v in p.decode(data).items():
+                if ch == "pump.statusword":  # CiA 402: running and fault from the statusword
+                    self.drive.status = int(v)
+                    di[idx[("di", "pump.running")]] = float(self.drive.running)
+                    di[idx[("di", "pump.fault")]] = float(self.drive.fault)
+                    continue
                 k = idx.get(("ai", ch))
                 if k is not None:
                     ai[k] = v
@@ -598,6 +606,7 @@ class BusMaster:
                         st.started = False  # their STOPPED heartbeats are no fault now
                 safe = dict.fromkeys(self.iomap.ao + self.iomap.do, 0.0)
                 safe["pump.unload"] = 1.0
+                safe["pump.controlword"] = float(CW_DISABLE_VOLTAGE)
                 self._send_rpdos(safe)
                 self.net.send_message(0x080, b"")
                 self.net.send_message(0x000, bytes([_NMT_STOP, 0]))

@@ -62,10 +62,12 @@ import canopen
 from canopen.sdo import SdoAbortedError
 
 from jumboctl import sensors as _s
+from jumboctl.bus._drive import ENABLED, FAULT, SOD, Drive
 from jumboctl.bus._profile import (
     ERROR_HISTORY,
     HEARTBEAT_PERIOD,
     MASTER_ID,
+    PROFILE_DRIVE,
     PROFILE_ENCODER,
     PROFILE_VALVE,
     NodeSpec,
@@ -123,6 +125,7 @@ class _Node:
         for p in spec.pdos:
             for idx, sub, fmt, sigs in p.fields():
                 self.fields.setdefault((idx, sub), (fmt, list(sigs)))
+        self.drive = Drive() if spec.profile == PROFILE_DRIVE else None  # CiA 402
         self.rpdos: dict[int, Pdo] = {}  # active RPDOs by COB-ID
         self.tpdos: list[tuple[int, Pdo, int]] = []  # active TPDOs: (COB-ID, PDO, every n SYNC)
 
@@ -207,7 +210,12 @@ class SimulatedNodes:
                         continue
                     if sg.channel.startswith("valve."):
                         self._valve_node[sg.channel[6:]] = n
-                    self._out_map.append((sg.kind, m.index(sg.kind, sg.channel), sg.channel, n))
+                    if sg.kind in ("ao", "do"):
+                        self._out_map.append(
+                            (sg.kind, m.index(sg.kind, sg.channel), sg.channel, n)
+                        )
+            if n.drive is not None:  # the motor runs in OPERATION ENABLED only
+                self._out_map.append(("do", m.index("do", "pump.run"), "pump.run", n))
         self._fault_band = {}
         for j, ch in enumerate(self.sim.sen_ch):
             p = self.sim.sp[j]
@@ -300,6 +308,8 @@ class SimulatedNodes:
         if state != NMT_OPERATIONAL:
             n.held.clear()
             n.pending.clear()
+            if n.drive is not None and n.drive.state != FAULT:  # CiA 402 0x6007: off
+                n.drive.state = SOD
         n.state = state
         n.local.nmt._state = state  # canopen's view (local.nmt.state) follows
 
@@ -431,6 +441,9 @@ class SimulatedNodes:
             value = int.from_bytes(data, "little")
             if 0x1400 <= index < 0x1C00:
                 self._check_write(n, index, subindex, value)
+            elif index == 0x6060 and n.drive is not None:
+                if value != 3:  # profile velocity mode only
+                    raise SdoAbortedError(ABORT_VALUE)
             elif index == 0x1003:
                 if value != 0:
                     raise SdoAbortedError(ABORT_VALUE)
@@ -456,11 +469,13 @@ class SimulatedNodes:
 
     def _read_hook(self, n: _Node) -> Any:
         def hook(index: int, subindex: int, od: Any) -> int | None:
+            if index == 0x6061 and n.drive is not None:
+                return n.u(0x6060, 0)
             f = n.fields.get((index, subindex))
             if f is None:
                 return None
             fmt, sigs = f
-            if sigs[0].kind in ("ao", "do"):
+            if sigs[0].kind in ("ao", "do") or sigs[0].channel == "pump.controlword":
                 return _field_raw(fmt, sigs, n.held)
             with self.lock:
                 return _field_raw(fmt, sigs, self._sample(n))
@@ -514,11 +529,14 @@ class SimulatedNodes:
             if self.clock == "wall":
                 self._advance_wall()
             self.syncs += 1
+            fault = self.sim.inputs.get("pump.fault") >= 0.5
             for n in self.nodes.values():
                 if n.alive and n.state == NMT_OPERATIONAL:
                     for cob, raw in n.pending.items():
                         n.held.update(n.rpdos[cob].decode(raw))
                     n.pending.clear()
+                    if n.drive is not None:
+                        n.drive.command(int(n.held.get("pump.controlword", 0.0)), fault)
             self._form_outputs()
             for n in self.nodes.values():
                 if not n.alive or n.state not in (NMT_PREOP, NMT_OPERATIONAL):
@@ -539,6 +557,8 @@ class SimulatedNodes:
         for kind, k, ch, n in self._out_map:
             if self._operational(n):
                 val = n.held.get(ch, 0.0)
+                if n.drive is not None and ch == "pump.run":
+                    val = float(n.drive.state == ENABLED)
             else:
                 val = 1.0 if ch == "pump.unload" else 0.0  # de-energised unloading valve: open
             if kind == "ao":
@@ -559,6 +579,8 @@ class SimulatedNodes:
                 if s.kind in ("ai", "di"):
                     v[s.channel] = inp.get(s.channel)
         prof = n.spec.profile
+        if n.drive is not None:
+            v["pump.statusword"] = float(n.drive.statusword)
         if prof == PROFILE_VALVE:
             a = n.spec.actuators[0]
             i = self.sim.names.index(a)

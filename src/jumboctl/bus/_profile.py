@@ -13,9 +13,9 @@ pos.<a>        21..    TPDO1 position INT32 (0x6004) in uA / uV /   CiA 406-like
                        counts, speed INT32 per s (0x6030)           (draw-wire) encoder
 enc.<j>        41..    TPDO1 as pos.<a> (joint encoder counts)      CiA 406-like encoder
 press.<a>      61..    TPDO1 pa, pb INT32 uA (0x9130.1/.2)          CiA 404-like AI
-pump           100     RPDO1 frequency set mHz INT32 (0x60FF),      CiA 402-like inverter
-                       control word (0x6040); TPDO1 frequency mHz
-                       (0x606C), status word (0x6041)
+pump           100     RPDO1 frequency set mHz INT32 (0x60FF),      CiA 402 inverter
+                       controlword (0x6040); TPDO1 frequency mHz    (profile velocity
+                       (0x606C), statusword (0x6041)                mode 0x6060 = 3)
 hpu            101     TPDO1 supply pressure, oil temperature uA    CiA 404-like AI +
                        (0x9130.1/.2); TPDO2 oil level 1e-4          CiA 401 DO
                        (0x9130.3); RPDO1 unload bit (0x6200.1)
@@ -34,6 +34,10 @@ give them): the encoders' position 0x6004 is INTEGER32, not UNSIGNED32, and thei
 INTEGER32, not INTEGER16 (signed positions, the NaN marker below, draw-wire speeds in counts/s
 beyond 16 bits); the AI process values use CiA 404's 32-bit integer object 0x9130 (scaled
 integers) rather than the REAL32 0x6130; everything else is typed as the profiles type it.
+
+The pump inverter follows CiA 402's state machine: the master forms its controlword from the
+program's ``pump.run`` (shutdown, switch on, enable operation; fault reset) and derives
+``pump.running`` (operation enabled) and ``pump.fault`` from its statusword (jumboctl.bus._drive).
 
 Values travel as scaled integers: raw = round(value·scale); a NaN (no valid value: an encoder's
 line break) travels as the type's minimum and decodes to NaN. Safety-relevant nodes (pump, hpu,
@@ -332,7 +336,7 @@ def _device_nodes(cfg: RigConfig) -> list[NodeSpec]:
                 Signal(
                     "pump.frequency_set", "ao", 0x60FF, 0, INT32, 1000.0, name="target frequency"
                 ),
-                Signal("pump.run", "do", 0x6040, 0, UINT16, bit=0, name="control word"),
+                Signal("pump.controlword", "x", 0x6040, 0, UINT16, name="controlword"),
             ),
         ),
         Pdo(
@@ -340,8 +344,7 @@ def _device_nodes(cfg: RigConfig) -> list[NodeSpec]:
             1,
             (
                 Signal("pump.frequency", "ai", 0x606C, 0, INT32, 1000.0, name="actual frequency"),
-                Signal("pump.running", "di", 0x6041, 0, UINT16, bit=0, name="status word"),
-                Signal("pump.fault", "di", 0x6041, 0, UINT16, bit=3, name="status word"),
+                Signal("pump.statusword", "x", 0x6041, 0, UINT16, name="statusword"),
             ),
         ),
     )
@@ -541,6 +544,9 @@ def object_dictionary(
             nm = (s.name or s.channel) if s is not None else f"unused {sub}"
             arr.add_member(_var(nm, idx, sub, _OD_TYPE[fmt0], 0, acc, True))
         d.add_object(arr)
+    if node.profile == PROFILE_DRIVE:  # CiA 402 modes of operation: profile velocity (3) only
+        d.add_object(_var("Modes of operation", 0x6060, 0, dt.INTEGER8, 3, "rw", True))
+        d.add_object(_var("Modes of operation display", 0x6061, 0, dt.INTEGER8, 3, "ro", True))
     rec = od.ODRecord("Manufacturer parameters", 0x2000)
     params = node.params or {"reserved": (1, 0)}
     top = max(s for s, _ in params.values())
