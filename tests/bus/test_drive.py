@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 
 import pytest
+from canopen.sdo.exceptions import SdoAbortedError
 
 from jumboctl.bus import open_bus_rig
 from jumboctl.bus._drive import (
@@ -94,8 +95,9 @@ def test_inverter_fault_over_the_bus() -> None:
         assert pg.pump_start().accepted
         assert rt.run_until(lambda r: pg.state == "active", 10.0)
         assert pump.drive.state == ENABLED
-        with pytest.raises(Exception, match="0x06090030|Invalid value"):
+        with pytest.raises(SdoAbortedError) as e:
             m.write_param("pump", 0x6060, 0, 1, size=1)  # profile position: not supported
+        assert e.value.code == 0x06090030
     finally:
         m.close()
         m.nodes.close()
