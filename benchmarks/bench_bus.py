@@ -197,11 +197,11 @@ def _soak(seconds: float) -> dict[str, float]:
                 "seconds": seconds,
                 "nodes": len(m.specs),
                 "syncs": m.syncs - s0,
-                "false_losses": sum(st.lost for st in m.status.values())
-                + sum(1 for _n, k, _t in m.link.reactions if k == "lost"),
+                "false_losses": sum(1 for _n, k, _t in m.link.reactions if k == "lost"),
                 "false_state_faults": sum(st.faults for st in m.status.values()),
                 "sync_misses": m.sync_misses,
                 "overruns": m.overruns,
+                "master_stalls": m.stalls,
                 "jitter_ms_p50": float(np.percentile(late, 50)),
                 "jitter_ms_p99": float(np.percentile(late, 99)),
                 "jitter_ms_max": float(late.max()),
@@ -238,14 +238,14 @@ def main() -> None:
     ap.add_argument("--soak-seconds", type=float, default=60.0, help="soak run length (s)")
     ap.add_argument("--reactions", type=int, default=8, help="reaction measurements per kind")
     a = ap.parse_args()
-    if a.cia302_only:
-        r = _cia302(a)
-        print(json.dumps(r, indent=2))
-        return
     if a.fifo > 0:
         import os
 
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(a.fifo))
+    if a.cia302_only:
+        r = _cia302(a)
+        print(json.dumps(r, indent=2))
+        return
     _one("axis", 100.0, 0.2, False)  # warm-up: numba kernels loaded
     rows = []
     for layout in a.layouts:

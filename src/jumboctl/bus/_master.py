@@ -248,6 +248,8 @@ class BusMaster:
         self._hb_thread: threading.Thread | None = None
         self._hb_stop = threading.Event()
         self._last_cycle = 0.0
+        self._prev_cycle = 0.0
+        self.stalls = 0  # wall-clock cycles after a stall of the master itself (no loss judged)
 
     def now(self) -> float:
         """The master's supervision clock (s): the wall clock when paced, else rig time."""
@@ -348,7 +350,7 @@ class BusMaster:
                                                daemon=True)  # fmt: skip
             self._hb_thread.start()
         self._sync_t = self.t
-        now = self.now()
+        now = self._prev_cycle = self.now()
         for st in self.status.values():
             st.last_hb = now
         self._exchange(None)
@@ -511,6 +513,13 @@ class BusMaster:
                     di[k] = v
         self.syncs += 1
         now = self.now()
+        # wall clock: a master that did not run for half a consumer time (its process starved)
+        # cannot tell silent nodes from heartbeats still queued for its own receive thread;
+        # it judges them at the next cycle
+        stalled = self.realtime and now - self._prev_cycle > 0.5 * self.miss_time
+        self._prev_cycle = now
+        if stalled:
+            self.stalls += 1
         for st in self.status.values():
             if st.started and not st.confirmed and now - st.t_started > self.miss_time + 1e-9:
                 with self._cond:  # started, but no heartbeat has shown OPERATIONAL since
@@ -521,6 +530,8 @@ class BusMaster:
                     st.faults += 1
                     st.need_reset = True
                 log.error("node %s did not enter OPERATIONAL", st.spec.name)
+            if stalled:
+                continue
             if not st.lost and st.last_hb >= 0 and now - st.last_hb > self.miss_time + 1e-9:
                 st.lost = True
                 st.started = False

@@ -211,9 +211,7 @@ class SimulatedNodes:
                     if sg.channel.startswith("valve."):
                         self._valve_node[sg.channel[6:]] = n
                     if sg.kind in ("ao", "do"):
-                        self._out_map.append(
-                            (sg.kind, m.index(sg.kind, sg.channel), sg.channel, n)
-                        )
+                        self._out_map.append((sg.kind, m.index(sg.kind, sg.channel), sg.channel, n))
             if n.drive is not None:  # the motor runs in OPERATION ENABLED only
                 self._out_map.append(("do", m.index("do", "pump.run"), "pump.run", n))
         self._fault_band = {}
