@@ -237,6 +237,7 @@ def test_loss_of_a_valve_node_stops_its_joint_within_three_heartbeats(cfg, q_sho
         al = _alarm(pg, "BUS_NODE_MISSING", "valve.tilt")
         assert al is not None and al.state != AlarmState.NORMAL
         assert pg.moves[-1].state == "aborted"
+        assert pg.moves[-1].reason == "bus node valve.tilt lost"  # not "tilt: none fault"
         assert pg.state == "active"  # a joint's node: that joint stops, not the rig
         others = [int(pg.cs[k, mo.CS_MODE]) for k in range(len(pg.names)) if k != i]
         assert mo.MODE_FAULT not in others
