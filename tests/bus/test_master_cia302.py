@@ -21,6 +21,9 @@ from jumboctl.rig import RigConfig, RigProgram, load_rig
 from jumboctl.rig import _motion as mo
 
 _ch = itertools.count()
+#: heartbeat period of the wall-clock tests: short, but with 300 ms consumer times so that a
+#: busy shared test machine does not starve a process past them (the benchmark measures 50 ms)
+WALL_HB = 0.1
 
 
 @pytest.fixture(scope="module")
@@ -140,9 +143,9 @@ def test_close_leaves_safe_outputs_and_every_node_stopped(cfg) -> None:
 # ---- against canopen's LocalNodes in another process -------------------------------------------
 @pytest.fixture(scope="module")
 def peers():
-    """30 canopen LocalNodes from our EDS files (50 ms heartbeats, wall clock), booted when
-    their process starts: before any master of these tests exists."""
-    with NodeProcess("eds", heartbeat_ms=50) as p:
+    """30 canopen LocalNodes from our EDS files (heartbeats every WALL_HB, wall clock), booted
+    when their process starts: before any master of these tests exists."""
+    with NodeProcess("eds", heartbeat_ms=round(WALL_HB * 1000)) as p:
         yield p
 
 
@@ -151,7 +154,7 @@ def test_master_starts_canopen_nodes_that_booted_before_it(cfg, peers) -> None:
     communication with no boot-up message, only its heartbeat (state 0): the master finds them
     by it, checks them, writes their PDO parameters and starts them; paced by the wall clock,
     no node is lost over 1 s."""
-    _pg, rt, m = open_bus_rig(cfg, bus=peers.bus, simulate_nodes=False)
+    _pg, rt, m = open_bus_rig(cfg, bus=peers.bus, simulate_nodes=False, heartbeat_period=WALL_HB)
     try:
         assert m.realtime and m.configure_pdos
         assert all(st.started for st in m.status.values())
@@ -177,7 +180,7 @@ def test_third_party_stop_and_reboot_of_canopen_nodes(cfg, peers) -> None:
     """D1, D3 against canopen's slaves: a third party's NMT stop of the tilt valve, then the
     swing valve rebooting by itself (boot-up, PRE-OPERATIONAL); each is an alarm and a joint
     fault, and the master brings each node back to OPERATIONAL."""
-    pg, rt, m = open_bus_rig(cfg, bus=peers.bus, simulate_nodes=False)
+    pg, rt, m = open_bus_rig(cfg, bus=peers.bus, simulate_nodes=False, heartbeat_period=WALL_HB)
     tool = canopen.Network()
     tool.connect(**peers.bus)
     try:
@@ -197,3 +200,24 @@ def test_third_party_stop_and_reboot_of_canopen_nodes(cfg, peers) -> None:
     finally:
         tool.disconnect()
         m.close()
+
+
+def test_the_rig_over_a_bus_shared_between_processes(cfg) -> None:
+    """D2, deliverable 1: our simulated nodes in a process of their own on the wall clock, the
+    master in this one, paced: the rig starts (the pump through CiA 402), holds without a loss,
+    and a node that goes silent there is lost here."""
+    with NodeProcess("sim", heartbeat_ms=round(WALL_HB * 1000)) as p:
+        pg, rt, m = open_bus_rig(cfg, bus=p.bus, simulate_nodes=False, heartbeat_period=WALL_HB)
+        try:
+            assert m.realtime
+            assert rt.start_up(10.0), (pg.state, pg.state_reason)
+            rt.run(0.5)
+            assert pg.state == "active" and not any(st.lost for st in m.status.values())
+            assert m.drive.running
+            p.command("kill valve.tilt")
+            assert rt.run_until(lambda r: m.status["valve.tilt"].lost, 2.0)
+            i = pg.names.index("tilt")
+            assert rt.run_until(lambda r: int(pg.cs[i, mo.CS_MODE]) == mo.MODE_FAULT, 0.1)
+            assert _alarm(pg, "BUS_NODE_MISSING", "valve.tilt") is not None
+        finally:
+            m.close()

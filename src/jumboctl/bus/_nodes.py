@@ -233,13 +233,13 @@ class SimulatedNodes:
         return self.t if self.clock == "rig" else time.monotonic() - self._wall0
 
     def _timer(self) -> None:
+        # not under self.lock: a heartbeat must not wait for a SYNC's physics (it reads the
+        # states as they are; a state change meanwhile shows in the next heartbeat)
         while not self._stop.is_set():
-            with self.lock:
-                now = self.now()
-                if now >= self._due:
-                    self._tick(now)
-                wait = min(0.005, max(0.0005, self._due - now))
-            self._stop.wait(wait)
+            now = self.now()
+            if now >= self._due:
+                self._tick(now)
+            self._stop.wait(min(0.005, max(0.0005, self._due - now)))
 
     def _tick(self, now: float) -> None:
         """Heartbeats due and the consumer check of every live node at clock time ``now``."""
@@ -363,11 +363,11 @@ class SimulatedNodes:
 
     def _advance_wall(self) -> None:
         """Wall clock: the physics catches up with the wall time since the last SYNC (at most
-        0.2 s, in fast periods)."""
+        50 ms, in fast periods: after a longer pause of the SYNCs the model's time lags)."""
         now = time.monotonic()
         if self._wall_sync is not None:
             dt = self.cfg.timing.fast_period
-            n = min(round((now - self._wall_sync) / dt), round(0.2 / dt))
+            n = min(round((now - self._wall_sync) / dt), round(0.05 / dt))
             for _ in range(n):
                 self._step_physics()
         self._wall_sync = now
