@@ -85,9 +85,13 @@ def test_profile_covers_the_process_image_once(cfg, layout: str) -> None:
     assert len(set(ids)) == len(ids) and all(1 <= i <= 127 for i in ids)
     sent = [s.channel for n in nodes for p in n.pdos if p.direction == "tpdo" for s in p.signals
             if s.kind in ("ai", "di")]  # fmt: skip
-    assert sorted(sent) == sorted(m.ai + m.di)
+    # the pump inverter's statusword (CiA 402) carries pump.running and pump.fault
+    assert sorted([*sent, "pump.running", "pump.fault"]) == sorted(m.ai + m.di)
+    words = [s.channel for n in nodes for p in n.pdos for s in p.signals if "word" in s.channel]
+    assert words.count("pump.statusword") == words.count("pump.controlword") == 1
     recv = {s.channel for n in nodes for p in n.pdos if p.direction == "rpdo" for s in p.signals}
-    assert recv == set(m.ao + m.do)
+    # ... and its controlword is formed from pump.run
+    assert recv - {"pump.controlword"} | {"pump.run"} == set(m.ao + m.do)
     for n in nodes:
         for p in n.pdos:
             assert p.struct.size <= 8, (n.name, p.number)
@@ -129,7 +133,13 @@ def test_boot_up_with_a_wrong_device_type_is_refused(cfg) -> None:
     try:
         with pytest.raises(BootUpError, match=r"valve\.tilt.*device type.*0x00000191.*0x00000198"):
             master.start_up()
-        assert nodes.node("valve.tilt").local.nmt.state == "PRE-OPERATIONAL"
+        # identity is checked before any node is started, and a refusal stops them all
+        import time
+
+        t_end = time.monotonic() + 2.0
+        while time.monotonic() < t_end and any(n.state != 4 for n in nodes.nodes.values()):
+            time.sleep(0.01)
+        assert {n.local.nmt.state for n in nodes.nodes.values()} == {"STOPPED"}
     finally:
         _close(master)
 
@@ -137,7 +147,7 @@ def test_boot_up_with_a_wrong_device_type_is_refused(cfg) -> None:
 def test_boot_up_without_nodes_names_the_missing(cfg) -> None:
     master = BusMaster(cfg, None, bus=_bus())
     try:
-        with pytest.raises(BootUpError, match=r"no boot-up message from node.*valve"):
+        with pytest.raises(BootUpError, match=r"no boot-up message or heartbeat from node.*valve"):
             master.start_up(timeout=0.2)
     finally:
         master.close()
@@ -227,6 +237,7 @@ def test_loss_of_a_valve_node_stops_its_joint_within_three_heartbeats(cfg, q_sho
         al = _alarm(pg, "BUS_NODE_MISSING", "valve.tilt")
         assert al is not None and al.state != AlarmState.NORMAL
         assert pg.moves[-1].state == "aborted"
+        assert pg.moves[-1].reason == "bus node valve.tilt lost"  # not "tilt: none fault"
         assert pg.state == "active"  # a joint's node: that joint stops, not the rig
         others = [int(pg.cs[k, mo.CS_MODE]) for k in range(len(pg.names)) if k != i]
         assert mo.MODE_FAULT not in others
