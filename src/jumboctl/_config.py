@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from jumboctl._io import read_text_capped
+from jumboctl._io import check_depth, check_nesting, read_text_capped
 from jumboctl.errors import ConfigFormatError, ParameterError
 
 M = TypeVar("M", bound=BaseModel)
@@ -23,12 +23,17 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML file; a syntax error raises ConfigFormatError with file and line.
 
     The read is capped (jumboctl._io.read_text_capped: $JUMBOCTL_MAX_INPUT_BYTES, default 64 MiB),
-    so /dev/zero or a huge file is refused with the limit instead of filling memory.
+    so /dev/zero or a huge file is refused with the limit instead of filling memory; brackets
+    and tables nested deeper than jumboctl._io.MAX_NESTING are refused before and after parsing
+    (tomllib recurses); a leading byte-order mark is dropped.
     """
     p = Path(path)
     text = read_text_capped(p)
+    check_nesting(text, p)
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise ConfigFormatError(p, None, "nested too deeply; refused") from None
     except tomllib.TOMLDecodeError as exc:
         line = getattr(exc, "lineno", None)
         msg = getattr(exc, "msg", str(exc))
@@ -37,6 +42,8 @@ def load_toml(path: str | Path) -> dict[str, Any]:
             line = int(m.group(1))
             msg = str(exc)[: m.start()].strip()
         raise ConfigFormatError(p, line, f"TOML syntax error: {msg}") from exc
+    check_depth(data, p)
+    return data
 
 
 def text_line_of_offset(data: bytes, offset: int) -> int:

@@ -6,36 +6,58 @@ Every file reader goes through `read_bytes_capped` / `read_text_capped`: at most
 bytes are read (streams such as /dev/zero stop there), and a larger input raises
 ConfigFormatError naming the file and the limit. The default limit is `DEFAULT_MAX_BYTES`
 (64 MiB); the environment variable ``JUMBOCTL_MAX_INPUT_BYTES`` overrides it for every reader,
-and a reader's own ``limit`` argument overrides both.
+and a reader's own ``limit`` argument overrides both. `read_text_capped` drops a leading UTF-8
+byte-order mark (spreadsheet programs write one).
+
+Before a text is parsed, `check_nesting` refuses brackets nested deeper than `MAX_NESTING`
+(JSON, TOML: the parsers recurse), `check_count` a file with more records than a reader allows,
+and `check_sqlite_file` anything that is not an SQLite database file. `load_json` is the one
+JSON reader (all of the above, and NaN / Infinity / overflowing numbers refused);
+`finite_number` checks one number against its documented range. `READERS` lists every reader
+of the project with its format; tests/test_io.py feeds each the same hostile inputs.
 
 Writes
 ------
 Every output file is written by `atomic_write` (or its `_bytes` / `_text` forms): the content
 goes to a temporary file in the target's directory, is flushed to disk, and is renamed over the
 target (os.replace, atomic on POSIX). A failure removes only the temporary file: whatever stood
-at the target is untouched, and the raised OSError names the target path. A directory or a
-non-regular file (device, FIFO) at the target is refused before anything is written.
+at the target is untouched, and the raised OSError names the target path. A directory, a
+non-regular file (device, FIFO) or a symbolic link at the target is refused before anything is
+written (a link is never written through nor replaced). jumboctl._outputs.check_outputs adds
+the checks that need the command's inputs (an output that is an input, by inode).
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import json
+import math
 import os
+import re
 import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from jumboctl.errors import ConfigFormatError
 
 __all__ = [
     "DEFAULT_MAX_BYTES",
     "ENV_MAX_BYTES",
+    "MAX_NESTING",
+    "READERS",
     "atomic_write",
     "atomic_write_bytes",
     "atomic_write_text",
+    "check_count",
+    "check_depth",
+    "check_nesting",
+    "check_sqlite_file",
+    "finite_number",
     "input_limit",
+    "load_json",
     "read_bytes_capped",
     "read_text_capped",
 ]
@@ -43,6 +65,26 @@ __all__ = [
 DEFAULT_MAX_BYTES = 64 * 1024 * 1024
 ENV_MAX_BYTES = "JUMBOCTL_MAX_INPUT_BYTES"
 _CHUNK = 1 << 20
+#: Deepest nesting of brackets (JSON arrays / objects, TOML arrays / inline tables) or tables.
+MAX_NESTING = 32
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+#: Every file reader of the project: (module, function, format). tests/test_io.py imports each
+#: and checks that it refuses oversized, deeply nested and malformed input with one line.
+READERS: tuple[tuple[str, str, str], ...] = (
+    ("jumboctl._config", "load_toml", "toml"),
+    ("jumboctl._io", "load_json", "json"),
+    ("jumboctl.plan._forms", "read_json_plan", "json"),
+    ("jumboctl.plan._forms", "read_csv_plan", "csv"),
+    ("jumboctl.plan._iredes", "read_iredes", "xml"),
+    ("jumboctl.fuzzy._fisfile", "read_fis", "fis"),
+    ("jumboctl.sim._result", "SimResult.from_csv", "csv"),
+    ("jumboctl.sim._result", "SimResult.from_parquet", "parquet"),
+    ("jumboctl.tune._montecarlo", "read_store", "parquet"),
+    ("jumboctl.rig._memory", "MemoryReader", "sqlite"),
+    ("jumboctl.hmi._auth", "TokenStore.from_file", "toml"),
+    ("jumboctl.cli.fis", "read_input_csv", "csv"),
+)
 
 
 def input_limit(limit: int | None = None) -> int:
@@ -89,22 +131,148 @@ def read_bytes_capped(path: str | Path, limit: int | None = None) -> bytes:
 
 
 def read_text_capped(path: str | Path, limit: int | None = None) -> str:
-    """UTF-8 text of ``path`` (capped as `read_bytes_capped`); a decode error names the line."""
+    """UTF-8 text of ``path`` (capped as `read_bytes_capped`, a leading byte-order mark
+    dropped); a decode error names the line."""
     data = read_bytes_capped(path, limit)
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
         raise ConfigFormatError(path, line, f"not UTF-8 text (byte {exc.start})") from exc
 
 
-def _check_target(p: Path) -> None:
+# TOML/JSON tokens that matter for nesting: strings (basic, literal, multi-line), comments,
+# brackets, newlines
+_NEST_TOKEN = re.compile(r'"""|\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}]')
+
+
+def check_nesting(text: str, path: str | Path, limit: int = MAX_NESTING) -> None:
+    """Refuse, before parsing, brackets nested deeper than ``limit`` (ConfigFormatError with
+    the file and line). Strings and comments are skipped; a JSON or TOML text is scanned once
+    and the scan stops at the first bracket over the limit."""
+    if text.count("[") + text.count("{") <= limit:
+        return
+    depth = 0
+    in_multi: str | None = None
+    for m in _NEST_TOKEN.finditer(text):
+        tok = m.group()
+        if in_multi is not None:
+            if tok == in_multi:
+                in_multi = None
+            continue
+        if tok in ('"""', "'''"):
+            in_multi = tok
+        elif tok in ("[", "{"):
+            depth += 1
+            if depth > limit:
+                line = text.count("\n", 0, m.start()) + 1
+                raise ConfigFormatError(
+                    path, line, f"nested deeper than {limit} levels (brackets); refused"
+                )
+        elif tok in ("]", "}"):
+            depth = max(0, depth - 1)
+
+
+def check_depth(obj: Any, path: str | Path, limit: int = MAX_NESTING) -> None:
+    """Refuse a parsed value (dicts and lists) nested deeper than ``limit``; no recursion."""
+    stack: list[tuple[Any, int]] = [(obj, 0)]
+    while stack:
+        v, d = stack.pop()
+        if d > limit:
+            raise ConfigFormatError(path, None, f"nested deeper than {limit} levels; refused")
+        if isinstance(v, dict):
+            stack.extend((x, d + 1) for x in v.values())
+        elif isinstance(v, list | tuple):
+            stack.extend((x, d + 1) for x in v)
+
+
+def check_count(n: int, limit: int, what: str, path: str | Path) -> None:
+    """Refuse, before parsing them, more than ``limit`` records (e.g. CSV rows, XML holes)."""
+    if n > limit:
+        raise ConfigFormatError(path, None, f"{n} {what}; at most {limit} are read (refused)")
+
+
+def _parse_float(s: str) -> float:
+    v = float(s)
+    if not math.isfinite(v):
+        raise ValueError(f"number {s[:40]} overflows a double")
+    return v
+
+
+def _parse_constant(name: str) -> float:
+    raise ValueError(f"non-finite number {name} in the file")
+
+
+def load_json(path: str | Path, limit: int | None = None) -> Any:
+    """Parse a JSON file under the input policy: capped size, BOM accepted, nesting at most
+    `MAX_NESTING`, NaN / Infinity / numbers that overflow a double refused; errors are one
+    ConfigFormatError naming the file and the line."""
+    return json_from_text(read_text_capped(path, limit), path)
+
+
+def json_from_text(text: str, path: str | Path) -> Any:
+    """`load_json` on text already read (``path`` names it in errors)."""
+    check_nesting(text, path)
+    try:
+        return json.loads(text, parse_constant=_parse_constant, parse_float=_parse_float)
+    except json.JSONDecodeError as exc:
+        raise ConfigFormatError(path, exc.lineno, f"invalid JSON: {exc.msg}") from None
+    except (ValueError, RecursionError) as exc:  # big integers, overflow, constants
+        raise ConfigFormatError(path, None, f"invalid JSON: {exc}") from None
+
+
+def finite_number(
+    value: Any, key: str, lo: float = -math.inf, hi: float = math.inf, unit: str = ""
+) -> float:
+    """``value`` as a float that is finite and within [lo, hi]; ParameterError otherwise."""
+    from jumboctl.errors import ParameterError
+
+    rng = f"a finite number in {lo:g} .. {hi:g}{' ' + unit if unit else ''}"
+    if isinstance(value, bool):
+        raise ParameterError(key, value, rng)
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(key, value, rng) from None
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ParameterError(key, value, rng)
+    return v
+
+
+def check_sqlite_file(path: str | Path) -> Path:
+    """Refuse, before SQLite opens it, a path that is not a regular SQLite 3 database file
+    (ConfigFormatError naming the file); a missing file is an OSError. An empty file passes
+    (SQLite creates a database in it)."""
+    p = Path(path)
     try:
         st = p.stat()
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror or "cannot access", str(p)) from exc
+    if stat.S_ISDIR(st.st_mode):
+        raise OSError(errno.EISDIR, "is a directory (give a file name)", str(p))
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigFormatError(p, None, "not a regular file (a database file is expected)")
+    if st.st_size == 0:
+        return p
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(len(_SQLITE_MAGIC))
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror or "cannot read", str(p)) from exc
+    if head != _SQLITE_MAGIC:
+        raise ConfigFormatError(p, None, "not an SQLite database (no 'SQLite format 3' header)")
+    return p
+
+
+def _check_target(p: Path) -> None:
+    try:
+        st = p.lstat()
     except FileNotFoundError:
         return
     except OSError as exc:
         raise OSError(exc.errno, exc.strerror, str(p)) from exc
+    if stat.S_ISLNK(st.st_mode):
+        raise OSError(errno.ELOOP, "is a symbolic link (refusing to write through it)", str(p))
     if stat.S_ISDIR(st.st_mode):
         raise OSError(errno.EISDIR, "is a directory (give a file name)", str(p))
     if not stat.S_ISREG(st.st_mode):

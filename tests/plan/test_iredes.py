@@ -315,7 +315,7 @@ _coord = st.floats(-20.0, 20.0, allow_nan=False, allow_infinity=False)
 @given(
     holes=st.lists(
         st.tuples(
-            _coord,
+            st.floats(-1.0, 20.0),  # collar x: not behind the face (FACE_TOLERANCE)
             _coord,
             _coord,
             st.floats(0.2, 6.0),

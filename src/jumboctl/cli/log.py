@@ -220,6 +220,9 @@ def export(
         else:
             assert parquet_path is not None
             out, fmt = parquet_path, "parquet"
+        from jumboctl._outputs import check_outputs
+
+        check_outputs({f"--{fmt}": out}, inputs=[db], kinds={f"--{fmt}": fmt})
         with MemoryReader(db) as reader:
             n = reader.export(name, out, fmt="csv" if fmt == "csv" else "parquet", **filters)
     if json_out:

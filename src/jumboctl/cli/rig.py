@@ -241,12 +241,16 @@ def move(
                 raise ParameterError(name, list(vals), "finite numbers with |v| < 1e6")
         if travel is not None and not (math.isfinite(travel) and 0.0 <= travel <= 10.0):
             raise ParameterError("--travel", travel, "0 <= travel <= 10 m")
-        from jumboctl._outputs import check_output_target, ensure_parent
+        from jumboctl._io import check_sqlite_file
+        from jumboctl._outputs import check_outputs, ensure_parent
 
-        for target in (plot, csv_out, parquet_out):
-            if target is not None:
-                check_output_target(target)
-        check_output_target(db)
+        check_outputs(
+            {"--plot": plot, "--csv": csv_out, "--parquet": parquet_out, "--db": db},
+            inputs=[rig] if rig is not None and Path(str(rig)).exists() else [],
+            kinds={"--plot": "figure", "--csv": "csv", "--parquet": "parquet"},
+        )
+        if Path(db).exists():
+            check_sqlite_file(db)
         cfg = _load(rig)
         if controller is not None:
             from jumboctl.rig import with_controller

@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from pathlib import Path
 from typing import Any
 
-from jumboctl._io import atomic_write_text, read_text_capped
+from jumboctl._io import atomic_write_text, check_count, json_from_text, read_text_capped
 from jumboctl.errors import ConfigFormatError, ParameterError, PlanFormatError
-from jumboctl.plan._model import DrillPlan, Hole
+from jumboctl.plan._model import _ID, MAX_HOLES, DrillPlan, Hole
 from jumboctl.plan._profile import TunnelProfile
 
 CSV_COLUMNS = (
@@ -148,16 +147,10 @@ def read_json_plan(path: str | Path) -> DrillPlan:
     p = Path(path)
     text = _read_text(p)
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise PlanFormatError(p, exc.lineno, f"invalid JSON: {exc.msg}") from exc
-    except ValueError as exc:
-        raise PlanFormatError(p, None, str(exc)) from exc
+        data = json_from_text(text, p)  # the input policy: nesting, overflow, NaN
+    except ConfigFormatError as exc:
+        raise PlanFormatError(p, exc.line, exc.problem) from exc
     return plan_from_dict(data, p)
-
-
-def _reject_constant(name: str) -> None:
-    raise ValueError(f"non-finite number {name} in the file")
 
 
 def plan_json_text(plan: DrillPlan) -> str:
@@ -174,6 +167,10 @@ def read_csv_plan(path: str | Path) -> DrillPlan:
     """Read a plan in the CSV form (module docstring); errors name the line."""
     p = Path(path)
     text = _read_text(p)
+    try:  # before any row is parsed: a 64 MiB plan would otherwise fill memory with holes
+        check_count(text.count("\n"), MAX_HOLES + 64, "lines (holes)", p)
+    except ConfigFormatError as exc:
+        raise PlanFormatError(p, None, exc.problem) from exc
     lines = text.splitlines()
     meta: dict[str, str] = {}
     k = 0
@@ -253,7 +250,7 @@ def read_csv_plan(path: str | Path) -> DrillPlan:
     try:
         return DrillPlan(
             holes=tuple(holes),
-            plan_id=meta.get("plan_id", p.stem),
+            plan_id=meta.get("plan_id", p.stem if _ID.fullmatch(p.stem) else "PLAN"),
             name=meta.get("name", ""),
             round_length=_num(meta.get("round_length_m", "4.5"), "round_length_m", p, None),
             profile=prof,

@@ -13,8 +13,19 @@ itself was not available, so this is the documented subset, not a validated sche
 
 Axes in the file (the §2.3 convention): PointX = right, PointY = up, PointZ = into the rock;
 in the plan frame (jumboctl.plan._model) that is x_plan = PointZ, y_plan = −PointX,
-z_plan = PointY. IR:TMatrix: four IR:Col, each four numbers (column-major 4×4, parent→child);
-its first column is the reference-line direction and its last the reference point (file axes).
+z_plan = PointY. IR:TMatrix: four IR:Col (column-major 4×4, iredes.org/irdocs/tmatrix.html),
+each either four numbers as text or the children IR:x, IR:y, IR:z, IR:w (the form public
+writers such as Kirra's IREDESWriter use). The matrix is a rigid transform: its columns 0..2 are
+the plan's file axes (right, up, into the rock) in the parent frame, so its third column is the
+reference-line direction and its fourth the reference point; the identity is a reference line
+along the tunnel axis through the origin. (Files written by jumboctl before 2026-12-16 held the
+direction in the first column, a reflection with det < 0; that layout is still read.)
+
+As other tools write DRPPlan, the reader also accepts: CRLF line ends and a byte-order mark; any
+namespace prefix (elements are matched by namespace URI); the general IR elements written in the
+DrillRig namespace or in none, and EquipmentData with xmlns=""; a DrillPosPlan with its own
+GenHead and PlanId, PositionData with PlanIdRef and Bearing; TypeOfHole as "Undefined", an
+integer 1-15 or a word; IR:ChkSum in decimal or hexadecimal (with or without 0x), or blank.
 The jumboctl extras (hole class, order, look-out; the profile and the round length) are written
 in the vendor hook-up points HoleOptions and EquipmentData/IR:OptionData under the namespace
 `JC_NS`; TypeOfHole is written as "Undefined" (Kirra's recommendation, jumbo_domain.md §2.2).
@@ -39,9 +50,9 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from jumboctl._io import read_bytes_capped
+from jumboctl._io import check_count, read_bytes_capped
 from jumboctl.errors import ConfigFormatError, ParameterError, PlanFormatError
-from jumboctl.plan._model import HOLE_TYPES, DrillPlan, Hole
+from jumboctl.plan._model import HOLE_TYPES, MAX_HOLES, DrillPlan, Hole
 from jumboctl.plan._profile import TunnelProfile
 
 DR_NS = "http://www.iredes.org/xml/DrillRig"
@@ -98,7 +109,7 @@ class _Reader:
         return PlanFormatError(self.path, el.sourceline, problem, element=_label(el))
 
     def child(self, el: etree._Element, ns: str, tag: str, required: bool = True):  # type: ignore[no-untyped-def]
-        found = el.findall(_q(ns, tag))
+        found = _children(el, tag)
         if len(found) > 1:
             raise self.fail(found[1], f"more than one {tag} in {_label(el)}")
         if not found:
@@ -134,9 +145,29 @@ class _Reader:
         y = self.number(el, IR_NS, "PointY")
         z = self.number(el, IR_NS, "PointZ")
         for c in el:
-            if c.tag not in {_q(IR_NS, "PointX"), _q(IR_NS, "PointY"), _q(IR_NS, "PointZ")}:
+            if not any(_is(c, t) for t in ("PointX", "PointY", "PointZ")):
                 self.warnings.append(f"line {c.sourceline}: ignored {_label(c)} in {_label(el)}")
         return file_to_plan(np.array([x, y, z]))
+
+
+_ANY_NS = (DR_NS, IR_NS, "")
+
+
+def _children(el: etree._Element, tag: str) -> list[etree._Element]:
+    """Children named ``tag`` in the DrillRig, the IR or no namespace (writers differ)."""
+    out = []
+    for c in el:
+        if not isinstance(c.tag, str):
+            continue
+        qn = etree.QName(c)
+        if qn.localname == tag and (qn.namespace or "") in _ANY_NS:
+            out.append(c)
+    return out
+
+
+def _is(el: etree._Element, tag: str) -> bool:
+    qn = etree.QName(el)
+    return qn.localname == tag and (qn.namespace or "") in _ANY_NS
 
 
 def file_to_plan(p: np.ndarray) -> np.ndarray:
@@ -196,28 +227,29 @@ def iredes_from_bytes(data: bytes, path: str | Path = "<bytes>") -> DrillPlan:
         raise PlanFormatError(
             p, line, "DOCTYPE / entity declarations are not allowed in a drill plan (refused)"
         )
+    try:  # before parsing: every element starts with '<', a plan has ~20 per hole
+        check_count(data.count(b"<"), 40 * MAX_HOLES + 1000, "XML tags", p)
+    except ConfigFormatError as exc:
+        raise PlanFormatError(p, None, exc.problem) from exc
     root = _parse(data, p)
     rd = _Reader(p)
     qn = etree.QName(root)
-    if qn.localname != "DRPPlan" or qn.namespace != DR_NS:
+    if qn.localname != "DRPPlan" or (qn.namespace or "") not in (DR_NS, ""):
         raise rd.fail(
             root,
             f"root element is {{{qn.namespace}}}{qn.localname}; expected DRPPlan in {DR_NS}",
         )
     _check_crc(data, rd)
-    for c in root:
-        if (etree.QName(c).namespace, etree.QName(c).localname) not in _KNOWN_TOP:
-            rd.warnings.append(f"line {c.sourceline}: kept unknown element {_label(c)}")
-    extensions = tuple(
-        etree.tostring(c, encoding="unicode").strip()
-        for c in root
-        if (etree.QName(c).namespace, etree.QName(c).localname) not in _KNOWN_TOP
-    )
+    known_top = {t for _ns, t in _KNOWN_TOP}
+    unknown = [c for c in root if not any(_is(c, t) for t in known_top)]
+    for c in unknown:
+        rd.warnings.append(f"line {c.sourceline}: kept unknown element {_label(c)}")
+    extensions = tuple(etree.tostring(c, encoding="unicode").strip() for c in unknown)
     plan_el = rd.child(root, DR_NS, "DrillPlan")
     ref_point, ref_dir = _read_position(root, rd)
     profile, round_length = _read_equipment(plan_el, rd)
     holes = []
-    hole_els = plan_el.findall(_q(DR_NS, "Hole"))
+    hole_els = _children(plan_el, "Hole")
     if not hole_els:
         raise rd.fail(plan_el, "no Hole elements")
     n_decl = rd.child(plan_el, DR_NS, "NumberOfHoles", required=False)
@@ -233,6 +265,8 @@ def iredes_from_bytes(data: bytes, path: str | Path = "<bytes>") -> DrillPlan:
     for k, hel in enumerate(hole_els):
         holes.append(_read_hole(hel, k, rd))
     for c in plan_el:
+        if not isinstance(c.tag, str):
+            continue
         if etree.QName(c).localname not in {"Hole", "NumberOfHoles", "EquipmentData"}:
             rd.warnings.append(f"line {c.sourceline}: ignored {_label(c)} in DrillPlan")
     if round_length is None:
@@ -263,14 +297,16 @@ def _check_crc(data: bytes, rd: _Reader) -> None:
     s = m.group(2).strip().decode("ascii", "replace")
     if s in ("", "0"):
         return
-    try:
-        want = int(s, 16) if s.lower().startswith("0x") else int(s)
-    except ValueError:
+    readings: set[int] = set()  # decimal (Epiroc, jumboctl) or hexadecimal (Kirra's option)
+    for base, text in ((10, s), (16, s[2:] if s.lower().startswith("0x") else s)):
+        with contextlib.suppress(ValueError):
+            readings.add(int(text, base))
+    if not readings:
         rd.warnings.append(f"IR:ChkSum {s!r} is not a number (not checked)")
         return
     got = zlib.crc32(data[: m.start(2)] + b"0" + data[m.end(2) :]) & 0xFFFFFFFF
-    if got != want:
-        rd.warnings.append(f"IR:ChkSum {want} does not match the CRC-32 {got} of the file")
+    if got not in readings:
+        rd.warnings.append(f"IR:ChkSum {s} does not match the CRC-32 {got} of the file")
 
 
 def _read_position(root: etree._Element, rd: _Reader) -> tuple[np.ndarray, np.ndarray]:
@@ -283,24 +319,41 @@ def _read_position(root: etree._Element, rd: _Reader) -> tuple[np.ndarray, np.nd
     tm = None if cs is None else rd.child(cs, IR_NS, "TMatrix", required=False)
     if tm is None:
         return ident
-    cols = tm.findall(_q(IR_NS, "Col"))
+    cols = _children(tm, "Col")
     if len(cols) != 4:
         raise rd.fail(tm, f"{len(cols)} IR:Col elements; 4 expected")
     T = np.zeros((4, 4))
     for j, c in enumerate(cols):
-        parts = (c.text or "").split()
-        if len(parts) != 4:
-            raise rd.fail(c, f"{len(parts)} numbers; 4 expected")
-        try:
-            T[:, j] = [float(v) for v in parts]
-        except ValueError:
-            raise rd.fail(c, f"{c.text!r} is not 4 numbers") from None
-        if not np.all(np.isfinite(T[:, j])):
-            raise rd.fail(c, f"{c.text!r} holds a non-finite number")
-    d = file_to_plan(T[:3, 0])
+        T[:, j] = _tmatrix_col(c, rd)
+    if abs(T[3, 3]) < 1e-12 or np.any(np.abs(T[:3, :3]) > 1.0 + 1e-6):
+        raise rd.fail(tm, "not a rigid transform (rotation entries within ±1, w = 1 expected)")
+    R = T[:3, :3]
+    legacy = float(np.linalg.det(R)) < 0  # jumboctl's first layout: direction in column 0
+    d = file_to_plan(T[:3, 0] if legacy else T[:3, 2])
     if np.linalg.norm(d) < 1e-9:
-        raise rd.fail(tm, "the first column (reference direction) is zero")
-    return file_to_plan(T[:3, 3]), d / np.linalg.norm(d)
+        raise rd.fail(tm, "the reference direction (third column) is zero")
+    return file_to_plan(T[:3, 3] / T[3, 3]), d / np.linalg.norm(d)
+
+
+def _tmatrix_col(c: etree._Element, rd: _Reader) -> np.ndarray:
+    """One IR:Col: four numbers as text, or the children IR:x, IR:y, IR:z, IR:w."""
+    kids = [k for k in c if isinstance(k.tag, str)]
+    if kids:
+        vals = [rd.number(c, IR_NS, t) for t in ("x", "y", "z", "w")]
+        extra = [k for k in kids if not any(_is(k, t) for t in ("x", "y", "z", "w"))]
+        if extra:
+            raise rd.fail(extra[0], "unexpected element in IR:Col (IR:x, IR:y, IR:z, IR:w)")
+        return np.array(vals)
+    parts = (c.text or "").split()
+    if len(parts) != 4:
+        raise rd.fail(c, f"{len(parts)} numbers; 4 expected (or IR:x, IR:y, IR:z, IR:w)")
+    try:
+        v = np.array([float(x) for x in parts])
+    except ValueError:
+        raise rd.fail(c, f"{c.text!r} is not 4 numbers") from None
+    if not np.all(np.isfinite(v)):
+        raise rd.fail(c, f"{c.text!r} holds a non-finite number")
+    return v
 
 
 def _jc_options(el: etree._Element | None) -> dict[str, str]:
@@ -358,7 +411,7 @@ def _read_hole(hel: etree._Element, k: int, rd: _Reader) -> Hole:
     if htype is None:
         if toh.lower() in HOLE_TYPES:
             htype = toh.lower()
-        else:
+        else:  # "Undefined", an integer code 1-15 or a vendor word: the name decides
             htype = _NAME_PREFIX.get(name[:3].upper(), "stoping")
     if htype not in HOLE_TYPES:
         raise rd.fail(opts_el, f"jc:HoleClass {htype!r}; allowed: {', '.join(HOLE_TYPES)}")
@@ -377,7 +430,7 @@ def _read_hole(hel: etree._Element, k: int, rd: _Reader) -> Hole:
             ) from None
     ext = []
     for c in hel:
-        if etree.QName(c).namespace != DR_NS or etree.QName(c).localname not in _KNOWN_HOLE:
+        if not any(_is(c, t) for t in _KNOWN_HOLE):
             rd.warnings.append(
                 f"line {c.sourceline}: kept unknown element {_label(c)} in Hole {hid}"
             )
@@ -447,8 +500,8 @@ def iredes_bytes(plan: DrillPlan, created: datetime | None = None) -> bytes:
     side = np.cross(up, d)
     side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-9 else np.array([1.0, 0, 0])
     up2 = np.cross(d, side)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2] = d, up2, side
+    T = np.eye(4)  # columns: the plan's right, up, into-the-rock axes, then the point
+    T[:3, 0], T[:3, 1], T[:3, 2] = side, up2, d
     T[:3, 3] = plan_to_file(plan.reference_point)
     for j in range(4):
         _sub(tm, IR_NS, "Col", " ".join(_fmt(v) for v in T[:, j]))

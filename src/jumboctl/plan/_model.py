@@ -6,11 +6,22 @@ rock, 0 at the face (navigation plane); y to the left of the centreline; z up, 0
 direction = (toe − collar)/|toe − collar| and length = |toe − collar| (jumbo_domain.md §2.2).
 The reference line is the tunnel (laser) line the rig is positioned against: a point on it and
 its direction, in the plan frame. SI inside: m, rad; mm and degrees only in the file forms.
+
+Limits (checked on construction, so every reader and every path -- CLI, HMI upload, API --
+applies the same ones): coordinates finite and within ±`MAX_COORD` m (nothing overflows a
+double later); collars not behind the face by more than `FACE_TOLERANCE`; hole length at most
+`MAX_LENGTH`; the reference direction within 60° of the tunnel axis and pointing into the rock
+(+x), as the laser positioning requires; at most `MAX_HOLES` holes. Text fields: ids are 1-64
+characters of letters, digits, space and ``_ - . : / + # ( )`` (they become CSV cells, C / ST
+comments, XML text and Markdown table cells); names and project fields have no control
+characters and at most 256 characters; comments may hold newlines (XML and JSON escape them;
+the CSV form does not carry them), no other control characters, at most 4096 characters.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -24,16 +35,46 @@ HOLE_TYPES: tuple[str, ...] = ("cut", "stoping", "contour", "lifter", "relief")
 # drilling precedence rank for "cut first, contour last" (relief holes belong to the cut)
 TYPE_RANK: dict[str, int] = {"relief": 0, "cut": 0, "stoping": 1, "lifter": 1, "contour": 2}
 MIN_LENGTH = 0.1  # m
+MAX_LENGTH = 40.0  # m, longer than any face round (round_length <= 30 m)
 DIAMETER_RANGE = (0.02, 0.3)  # m
+MAX_COORD = 1.0e5  # m, |coordinate| in the plan frame
+FACE_TOLERANCE = 1.0  # m, how far a collar may stand behind the face plane x = 0
+MAX_HOLES = 5000
+_ID = re.compile(r"[A-Za-z0-9 _.:/+#()-]{1,64}")
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+_CONTROL_BUT_NEWLINE = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u2028\u2029]")
 
 
 def _vec3(v: object, key: str) -> np.ndarray:
-    a = np.asarray(v, dtype=float).ravel()
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ParameterError(key, v, "3 finite numbers (m)")
+    try:
+        a = np.asarray(v, dtype=float).ravel()
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(key, v, "3 finite numbers (m)") from None
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(np.abs(a) > MAX_COORD):
+        raise ParameterError(key, v, f"3 finite numbers within ±{MAX_COORD:g} m")
     a = a.copy()
     a.setflags(write=False)
     return a
+
+
+def check_id(value: object, key: str) -> str:
+    """An id (plan or hole): 1-64 of letters, digits, space and _ - . : / + # ( )."""
+    if not isinstance(value, str) or not _ID.fullmatch(value) or value != value.strip():
+        raise ParameterError(
+            key, value, "1-64 letters, digits, spaces and _ - . : / + # ( ) (no leading or "
+            "trailing space)",
+        )  # fmt: skip
+    return value
+
+
+def check_text(value: object, key: str, max_len: int = 256, newlines: bool = False) -> str:
+    """A free-text field: no control characters (newlines only if allowed), at most max_len."""
+    bad = _CONTROL_BUT_NEWLINE if newlines else _CONTROL
+    if not isinstance(value, str) or len(value) > max_len or bad.search(value):
+        allowed = f"text of at most {max_len} characters without control characters"
+        raise ParameterError(key, value if not isinstance(value, str) else value[:80],
+                             allowed + (" (newlines allowed)" if newlines else ""))  # fmt: skip
+    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,9 +97,9 @@ class Hole:
     extensions: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        check_id(self.hole_id, "hole_id")
         key = f"hole[{self.hole_id}]"
-        if not self.hole_id or not isinstance(self.hole_id, str):
-            raise ParameterError("hole_id", self.hole_id, "a non-empty string")
+        check_text(self.name, f"{key}.name")
         if self.hole_type not in HOLE_TYPES:
             raise ParameterError(f"{key}.type", self.hole_type, " | ".join(HOLE_TYPES))
         object.__setattr__(self, "collar", _vec3(self.collar, f"{key}.collar"))
@@ -67,8 +108,16 @@ class Hole:
         lo, hi = DIAMETER_RANGE
         if not (isinstance(d, int | float) and math.isfinite(d) and lo <= d <= hi):
             raise ParameterError(f"{key}.diameter", d, f"{lo * 1000:g} .. {hi * 1000:g} mm")
-        if self.length < MIN_LENGTH:
-            raise ParameterError(f"{key}.length", self.length, f">= {MIN_LENGTH} m (toe != collar)")
+        if not MIN_LENGTH <= self.length <= MAX_LENGTH:
+            raise ParameterError(
+                f"{key}.length", self.length, f"{MIN_LENGTH} .. {MAX_LENGTH:g} m (toe != collar)"
+            )
+        if self.collar[0] < -FACE_TOLERANCE:
+            raise ParameterError(
+                f"{key}.collar.x", float(self.collar[0]),
+                f">= -{FACE_TOLERANCE:g} m (the face is at x = 0; a collar further back is behind "
+                "the face)",
+            )  # fmt: skip
         if self.direction[0] <= 0.5:
             raise ParameterError(
                 f"{key}.direction", self.direction.tolist(),
@@ -141,6 +190,12 @@ class DrillPlan:
         object.__setattr__(self, "holes", tuple(self.holes))
         if not self.holes:
             raise ParameterError("holes", 0, "at least one hole")
+        if len(self.holes) > MAX_HOLES:
+            raise ParameterError("holes", len(self.holes), f"at most {MAX_HOLES} holes")
+        check_id(self.plan_id, "plan_id")
+        for k in ("name", "project", "work_order"):
+            check_text(getattr(self, k), k)
+        check_text(self.comment, "comment", 4096, newlines=True)
         ids = [h.hole_id for h in self.holes]
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
@@ -153,6 +208,12 @@ class DrillPlan:
         n = float(np.linalg.norm(d))
         if n < 1e-9:
             raise ParameterError("reference_direction", d.tolist(), "a non-zero vector")
+        if d[0] / n < 0.5:
+            raise ParameterError(
+                "reference_direction", d.tolist(),
+                "pointing into the rock (+x) within 60 deg of the tunnel axis (the laser line "
+                "the rig is positioned against)",
+            )  # fmt: skip
         object.__setattr__(self, "reference_direction", _vec3(d / n, "reference_direction"))
 
     @property

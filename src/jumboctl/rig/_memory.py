@@ -75,7 +75,7 @@ from pathlib import Path
 from types import MappingProxyType, TracebackType
 from typing import Any, Literal
 
-from jumboctl._io import atomic_write, atomic_write_text
+from jumboctl._io import atomic_write, atomic_write_text, check_sqlite_file
 from jumboctl._json import dump_json
 from jumboctl.errors import ConfigFormatError, ParameterError
 from jumboctl.rig._alarms import AlarmTransition
@@ -620,8 +620,7 @@ class MemoryReader:
         self.path = p
         if not p.exists():
             raise OSError(errno.ENOENT, "no such file", str(p))
-        if p.is_dir():
-            raise OSError(errno.EISDIR, "is a directory (give a file name)", str(p))
+        check_sqlite_file(p)  # the input policy (jumboctl._io) before SQLite looks at it
         try:
             self._conn = sqlite3.connect(f"{p.resolve().as_uri()}?mode=ro", uri=True)
         except sqlite3.Error as exc:
