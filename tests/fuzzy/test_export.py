@@ -6,6 +6,8 @@ Python engine; generated Structured Text parses with an independent IEC 61131-3 
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -141,7 +143,7 @@ def test_c_paper_fis_exact_and_lookup_forms(tmp_path: Path) -> None:
     assert ", ".join(f"{e:.3g}" for e in table.max_error) in text
 
 
-def test_exact_export_refuses_gbellmf_and_st_refuses_exact() -> None:
+def test_exact_export_refuses_gbellmf_and_st_refuses_exact_sugeno() -> None:
     fis = read_fis(DATA / "tipper.fis")
     bell = dataclasses.replace(
         fis,
@@ -155,8 +157,9 @@ def test_exact_export_refuses_gbellmf_and_st_refuses_exact() -> None:
     )
     with pytest.raises(ParameterError, match="gbellmf"):
         fis_files(bell, "c", "exact")
-    with pytest.raises(ParameterError, match="exact form is C only"):
-        fis_files(fis, "st", "exact")
+    with pytest.raises(ParameterError, match="Sugeno"):
+        fis_files(read_fis(DATA / "tippersg.fis"), "st", "exact")
+    assert "FUNCTION_BLOCK FB_" in fis_files(fis, "st", "exact")["tipper.st"]  # Mamdani: exact
     with pytest.raises(ParameterError, match="format"):
         fis_files(fis, "vhdl")
 
@@ -261,25 +264,154 @@ def test_st_literals_are_iec_reals() -> None:
     assert float(st_num(0.1).replace("E", "e")) == 0.1
 
 
-def test_structured_text_parses_with_blark() -> None:
-    blark = pytest.importorskip("blark")
-    params = _params(use_lookup_table=True, lut_points=3)
-    st = controller_files(params, paper_fuzzy_pid(), "st", "ctl")["ctl.st"]
-    result = blark.parse_source_code(st)
-    assert result.exception is None, result.exception
-    names = [str(t.children[2]) for t in result.tree.children]
-    assert names == ["FB_ctl_fis", "FB_ctl"]
+_BLARK_CHILD = """
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (1024**3, 1024**3))  # the 1 GB the export promises
+import blark
+r = blark.parse_source_code(open(sys.argv[1]).read())
+if r.exception is not None:
+    sys.exit(f"blark: {r.exception}")
+for c in r.tree.children:
+    print(c.data, c.children[1] if c.data == "function_declaration" else c.children[2])
+"""
+
+
+def test_default_structured_text_export_parses_with_blark(tmp_path: Path) -> None:
+    """The DEFAULT ST export (exact inference, as `sim export-controller` writes it) parses
+    with blark in a child process under a 1 GiB address-space limit (the time it takes is
+    measured by benchmarks/bench_st_parse.py, not here)."""
+    pytest.importorskip("blark")
+    from jumboctl.sim import load_scenario
+    from jumboctl.sim._run import build_run, rule_base
+
+    sc = load_scenario("paper")  # what `jumboctl sim export-controller paper` writes
+    params = build_run(sc, "fuzzy").fuzzy
+    assert params.use_lookup_table and params.lut_points == 61  # the scenario's 61 x 61 table
+    st = controller_files(params, rule_base(sc.controller.fuzzy_error), "st", "ctl")["ctl.st"]
+    assert "61 x 61 lookup table" in st and "ARRAY[0..11162]" not in st
+    src = tmp_path / "ctl.st"
+    src.write_text(st)
+    proc = subprocess.run([sys.executable, "-c", _BLARK_CHILD, str(src)], capture_output=True,
+                          text=True, timeout=600, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == [
+        "function_declaration", "FB_ctl_fis_MF", "function_block_type_declaration",
+        "FB_ctl_fis", "function_block_type_declaration", "FB_ctl",
+    ]  # fmt: skip
     # A syntax error is caught: the parser is not accepting anything.
-    fis_fb = st[: st.index("END_FUNCTION_BLOCK") + len("END_FUNCTION_BLOCK")]
-    broken = blark.parse_source_code(fis_fb.replace(" THEN\n", "\n", 1))  # IF without THEN
-    assert broken.exception is not None
+    blark = pytest.importorskip("blark")
+    fn = st[: st.index("END_FUNCTION\n") + len("END_FUNCTION\n")]
+    assert blark.parse_source_code(fn).exception is None
+    assert blark.parse_source_code(fn.replace(" THEN\n", "\n", 1)).exception is not None
+
+
+def test_exact_structured_text_computes_what_the_engine_computes() -> None:
+    """The exported FB, run by a small ST interpreter, equals the Python engine (MATLAB
+    evalfis semantics) to rounding, including out-of-range inputs and the STATUS bits."""
+    from _st_interp import Machine
+
+    fis = paper_fuzzy_pid()
+    st = controller_files(_params(), fis, "st", "ctl")["ctl.st"]
+    m = Machine(st)
+    fb = m.instance("FB_CTL_FIS")
+    X = np.array([[0.0, 0.0], [0.37, -1.21], [-2.5, 2.9], [3.0, -3.0], [1.7, 0.45],
+                  [-0.8, -2.2], [3.4, 0.1], [-9.0, 9.0]])  # fmt: skip
+    got = []
+    for x0, x1 in X:
+        m.call(fb, X0=float(x0), X1=float(x1))
+        got.append([*fb["Y"]["data"], fb["STATUS"]])
+    got_a = np.array(got)
+    want = fis.evaluate(X, num_sample_points=101, out_of_range="none")
+    np.testing.assert_allclose(got_a[:, :3], want, rtol=0, atol=1e-13)
+    outside = (np.abs(X) > 3).any(axis=1)
+    np.testing.assert_array_equal(got_a[:, 3], np.where(outside, 1, 0))
+    assert np.ptp(got_a[:, 0]) > 1.0  # real outputs, not a constant
+
+
+def test_exact_structured_text_other_methods_and_negation() -> None:
+    """prod / probor / sum aggregation, NOT clauses, OR rules, weights and bisector: the
+    exported FB equals the engine as well."""
+    from _st_interp import Machine
+
+    base = read_fis(DATA / "tipper.fis")
+    rules = (Rule((1, -2), (1,), 0.5, 2), Rule((-3, 1), (-2,), 1.0, 1), Rule((2, 0), (3,), 0.8, 1))
+    for methods in ({"and_method": "prod", "or_method": "probor", "imp_method": "prod",
+                     "agg_method": "sum", "defuzz_method": "bisector"},
+                    {"agg_method": "probor", "defuzz_method": "mom"},
+                    {"defuzz_method": "lom"}, {"defuzz_method": "som"}):  # fmt: skip
+        fis = dataclasses.replace(base, rules=rules, **methods)
+        st = fis_files(fis, "st", "exact")["tipper.st"]
+        m = Machine(st)
+        fb = m.instance("FB_TIPPER")
+        X = np.array([[1.0, 2.0], [5.0, 8.0], [9.5, 0.5]])
+        got = []
+        for x in X:
+            m.call(fb, X0=float(x[0]), X1=float(x[1]))
+            got.append(list(fb["Y"]["data"]))
+        want = fis.evaluate(X, num_sample_points=101, out_of_range="none")
+        np.testing.assert_allclose(np.array(got), want, rtol=0, atol=1e-12, err_msg=str(methods))
+
+
+def test_plcopen_xml_of_the_default_export_holds_the_mf_function() -> None:
+    xml = controller_files(_params(), paper_fuzzy_pid(), "plcopen", "ctl")["ctl.xml"]
+    root = ET.fromstring(xml)
+    pous = {p.get("name"): p.get("pouType") for p in root.iter(f"{{{NS}}}pou")}
+    assert pous == {"FB_ctl_fis_MF": "function", "FB_ctl_fis": "functionBlock",
+                    "FB_ctl": "functionBlock"}  # fmt: skip
+    fn = next(p for p in root.iter(f"{{{NS}}}pou") if p.get("name") == "FB_ctl_fis_MF")
+    assert fn.find(f"{{{NS}}}interface/{{{NS}}}returnType/{{{NS}}}LREAL") is not None
+
+
+class _STFuzzyPID:
+    """The exported FB_<name> run by the ST interpreter, with the controller API of _drive."""
+
+    def __init__(self, st: str, name: str) -> None:
+        from _st_interp import Machine
+
+        self.m = Machine(st)
+        self.fb = self.m.instance(f"FB_{name.upper()}")
+        self.manual, self.u_manual = False, 0.0
+
+    def set_manual(self, u: float) -> None:
+        self.manual, self.u_manual = True, u
+
+    def set_auto(self) -> None:
+        self.manual = False
+
+    def update(self, r: float, y: float) -> float:
+        self.m.call(self.fb, R=float(r), Y=float(y), MANUAL=self.manual, U_MANUAL=self.u_manual)
+        self.kp, self.ki, self.kd = self.fb["KP"], self.fb["KI"], self.fb["KD"]
+        return float(self.fb["U"])
+
+
+def test_structured_text_fuzzy_pid_equals_the_python_controller() -> None:
+    params = _params(use_lookup_table=True, lut_points=15, ec_filter_tau=0.01, e_deadband=0.3,
+                     kp_rate_max=200.0)  # fmt: skip
+    fis = paper_fuzzy_pid()
+    st = _lut_controller_st(params, fis)
+    got = _drive(_STFuzzyPID(st, "ctl"), n=400)
+    want = _drive(FuzzyPID(params, fis, backend="compiled"), n=400)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert np.ptp(got[:200, 1]) > 1.0  # the fuzzy correction really moved Kp
+
+
+def _lut_controller_st(params: FuzzyPIDParams, fis: FIS, name: str = "ctl") -> str:
+    """The ST of the fuzzy PID on the lookup-table FB (the form `fis export --form lut`
+    writes; controller_files writes exact inference for a Mamdani system)."""
+    from jumboctl.fuzzy.export import _st
+    from jumboctl.fuzzy.export._common import fis_block
+
+    block = fis_block(fis, "lut", params.lut_points, name=f"{name}_fis")
+    return _st.fis_st(block) + "\n" + _st.pid_st(name, _st.fis_fb_name(block), params, fis)
 
 
 def test_plcopen_xml_holds_both_function_blocks() -> None:
+    from jumboctl.fuzzy.export._plcopen import plcopen_xml
+
     params = _params(use_lookup_table=True, lut_points=5)
     fis = paper_fuzzy_pid()
-    st = controller_files(params, fis, "st", "ctl")["ctl.st"]
-    xml = controller_files(params, fis, "plcopen", "ctl")["ctl.xml"]
+    st = _lut_controller_st(params, fis)
+    xml = plcopen_xml(st, "ctl")
     root = ET.fromstring(xml)
     pous = {p.get("name"): p for p in root.iter(f"{{{NS}}}pou")}
     assert list(pous) == ["FB_ctl_fis", "FB_ctl"]
@@ -291,7 +423,7 @@ def test_plcopen_xml_holds_both_function_blocks() -> None:
     np.testing.assert_array_equal(values, to_lookup_table(fis, 5).packed.table.ravel())
     body = fb.find(f"{{{NS}}}body/{{{NS}}}ST/{{http://www.w3.org/1999/xhtml}}p").text
     assert body is not None and body.strip() in st
-    assert "tf := kd / (kp * C_N);" in pous["FB_ctl"].find(f"{{{NS}}}body")[0][0].text
+    assert "tf := g_kd / (g_kp * C_N);" in pous["FB_ctl"].find(f"{{{NS}}}body")[0][0].text
 
 
 @needs_cc

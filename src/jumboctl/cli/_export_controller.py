@@ -58,7 +58,8 @@ def export_controller(
     inference = (
         f"lookup table {p.lut_points} x {p.lut_points}"
         if p.use_lookup_table
-        else ("exact inference" if fmt == ControllerFormat.c else "lookup table 61 x 61")
+        else ("exact inference" if fmt == ControllerFormat.c or fis.type == "mamdani"
+              else "lookup table 61 x 61")
     )
     if json_out:
         doc = {

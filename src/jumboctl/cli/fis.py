@@ -502,7 +502,7 @@ class ExportFormat(StrEnum):
 
 
 class ExportForm(StrEnum):
-    """Form of the exported fuzzy system: lookup table (2 inputs) or exact inference (C)."""
+    """Form of the exported fuzzy system: lookup table (2 inputs) or exact inference."""
 
     lut = "lut"
     exact = "exact"
@@ -528,7 +528,8 @@ def export(
     form: Annotated[
         ExportForm,
         typer.Option(
-            "--form", help="lut (bilinear table, 2 inputs, stated error bound) or exact (C only)."
+            "--form", help="lut (bilinear table, 2 inputs, stated error bound) or exact (C; ST and "
+            "PLCopen for Mamdani systems)."
         ),
     ] = ExportForm.lut,
     lut_points: Annotated[

@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.table import Table
 
 from jumboctl._json import dump_json as _dump
+from jumboctl._outputs import check_outputs
 from jumboctl.cli._common import clean_errors
 
 app = typer.Typer(
@@ -30,6 +31,18 @@ OutOpt = Annotated[
     Path | None, typer.Option("--output", "-o", help="Write the plan (.xml, .json, .csv).")
 ]
 PlanArg = Annotated[str, typer.Argument(help="Plan file (.xml IREDES, .json, .csv) or 'example'.")]
+
+
+#: Boom pivot stand-off behind the face (m) that `--standoff` accepts: the boom's reach.
+STANDOFF_RANGE = (1.0, 20.0)
+
+
+def check_standoff(standoff: float) -> float:
+    """``--standoff`` within `STANDOFF_RANGE` (ParameterError otherwise)."""
+    from jumboctl._io import finite_number
+
+    lo, hi = STANDOFF_RANGE
+    return finite_number(standoff, "--standoff", lo, hi, "m (boom pivot behind the face)")
 
 
 def load(spec: str, fmt: str | None = None) -> Any:
@@ -95,6 +108,7 @@ def validate(
     with clean_errors():
         from jumboctl.plan import validate_plan
 
+        check_standoff(standoff)
         p = load(plan)
         findings = [f.to_dict() for f in validate_plan(p)]
         for w in p.warnings:
@@ -148,6 +162,8 @@ def design(
 
         prof = TunnelProfile(shape, width, height, arch_radius)  # type: ignore[arg-type]
         rules = DesignRules(diameter=diameter_mm / 1000.0, relief_diameter=relief_mm / 1000.0)
+        if output is not None:
+            check_outputs({"--output": output}, kinds={"--output": "plan"})
         res = design_plan(prof, round_length, rules, plan_id=plan_id)
         if output is not None:
             save_plan(res.plan, output)
@@ -181,6 +197,8 @@ def export(
     with clean_errors():
         from jumboctl.plan import save_plan
 
+        inputs = [] if plan == "example" else [Path(plan)]
+        check_outputs({"--output": output}, inputs, {} if fmt else {"--output": "plan"})
         p = load(plan)
         save_plan(p, output, fmt)
         if json_out:
@@ -202,6 +220,7 @@ def sequence_cmd(
         from jumboctl.plan import METHODS, MotionLimits, default_pose, plan_targets, sequence
         from jumboctl.plan._sequence import rig_envelope
 
+        check_standoff(standoff)
         p = load(plan)
         env = rig_envelope()
         pose, mount = default_pose(env.boom, standoff)

@@ -70,6 +70,18 @@ def round_cmd(
         if max_holes is not None and max_holes < 0:
             raise ParameterError("--max-holes", max_holes, ">= 0")
         faults = tuple(_parse_faults(inject_fault or []))
+        from jumboctl._io import check_sqlite_file
+        from jumboctl._outputs import check_outputs
+        from jumboctl.plan._report import OUTPUT_FILES
+
+        the_db = resume if resume is not None else db
+        plan_file = None if plan in (None, "example") else Path(str(plan))
+        check_outputs(  # the output policy: no report file is the db, the plan or the rig file
+            {"--db": the_db, **{f"--outdir {n}": outdir / n for n in OUTPUT_FILES}},
+            inputs=[x for x in (plan_file, rig) if x is not None and Path(x).exists()],
+        )
+        if Path(the_db).exists():
+            check_sqlite_file(the_db)
         prog = Progress(
             TextColumn("holes {task.completed:.0f}/{task.total:.0f}"), BarColumn(),
             TextColumn("{task.fields[t]:.0f} s simulated"), disable=as_json, transient=True,

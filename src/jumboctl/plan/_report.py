@@ -185,6 +185,22 @@ def _figures(res: RoundResult, outdir: Path) -> dict[str, str]:
     return out
 
 
+def md_text(text: str) -> str:
+    """``text`` as literal Markdown: one line, HTML and Markdown punctuation escaped."""
+    out = " ".join(str(text).split())
+    out = out.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    for ch in "\\`*_[]|#!":
+        out = out.replace(ch, "\\" + ch)
+    return out
+
+
+#: The files `write_outputs` writes into its directory (checked against the inputs first).
+OUTPUT_FILES = (
+    "face.png", "times.png", "collar_error.png", "as_drilled.csv", "as_drilled.parquet",
+    "mwd.parquet", "quality_log.xml", "summary.json", "report.md",
+)  # fmt: skip
+
+
 def write_outputs(res: RoundResult, outdir: str | Path) -> dict[str, str]:
     """Every output of a round into ``outdir``: report.md, PNGs, CSV, Parquet, quality log,
     summary.json. Returns {kind: path}."""
@@ -211,7 +227,8 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
     lines = [
         f"# Drilling round {res.round_id}",
         "",
-        f"Plan **{res.plan.plan_id}** ({res.plan.name}): {s['holes_planned']} holes; "
+        f"Plan **{md_text(res.plan.plan_id)}** ({md_text(res.plan.name)}): "
+        f"{s['holes_planned']} holes; "
         f"state **{s['state']}**; {s['holes_drilled']} drilled, {s['holes_skipped']} skipped; "
         f"controller {res.settings.controller}.",
         "",
@@ -263,7 +280,7 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
     if skipped:
         lines += ["", "## Holes with a remark", "", "| hole | status | reason |", "|---|---|---|"]
         for h in skipped:
-            lines.append(f"| {h.hole_id} | {h.status} | {h.reason[:160]} |")
+            lines.append(f"| {md_text(h.hole_id)} | {h.status} | {md_text(h.reason[:160])} |")
     lines += ["", f"Status memory: `{res.db}`; as-drilled log: as_drilled.csv / .parquet, "
               "MWD: mwd.parquet, quality log: quality_log.xml.", ""]  # fmt: skip
     return "\n".join(lines)

@@ -315,9 +315,17 @@ def resume_round(db: str | Path, progress: Progress | None = None) -> RoundResul
     mine = [row for row in rows if row["round_id"] == rid]
     if any(row["phase"] in ("done", "aborted") for row in mine):
         raise ConfigFormatError(p, None, f"round {rid} is already finished")
-    start = next(row for row in mine if row["phase"] == "start")
-    plan = plan_from_dict(start["data"]["plan"], p)
-    settings = RoundSettings.from_dict(start["data"]["settings"])
+    start = next((row for row in mine if row["phase"] == "start"), None)
+    data = None if start is None else start.get("data")
+    if not (isinstance(data, dict) and isinstance(data.get("plan"), dict)
+            and isinstance(data.get("settings"), dict) and isinstance(data.get("order"), list)):
+        why = f"round {rid} has no readable start record (plan, settings, order)"
+        raise ConfigFormatError(p, None, why + ": not a round this jumboctl wrote")
+    plan = plan_from_dict(data["plan"], p)
+    try:
+        settings = RoundSettings.from_dict(data["settings"])
+    except (TypeError, KeyError, ValueError) as exc:
+        raise ConfigFormatError(p, None, f"round {rid}: bad settings record ({exc})") from None
     # faults and e-stop belong to the interrupted run's clock: not replayed
     settings = RoundSettings(**{**settings.__dict__, "faults": (), "estop_at": None})
     done = {row["hole"]: row["data"] for row in mine if row["phase"] == "hole"}

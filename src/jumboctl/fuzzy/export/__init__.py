@@ -2,7 +2,8 @@
 
 Formats
 -------
-st        IEC 61131-3 Structured Text: FB_<fis> (lookup-table form, stated error bound) and,
+st        IEC 61131-3 Structured Text: FB_<fis> (exact Mamdani inference with loops over the
+          rule base, or the lookup-table form with its stated error bound) and,
           for the controller, FB_<controller> (fuzzy PID: quantisation factors, inference, gain
           limits, PID with anti-windup and output limits; call once per sample time)
 plcopen   the same function blocks in a PLCopen XML (TC6 v2.01) project file
@@ -25,7 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 from jumboctl.errors import ParameterError
-from jumboctl.fuzzy.export._common import FisBlock, Form, fis_block, identifier
+from jumboctl.fuzzy.export._common import FisBlock, Form, check_identifier, fis_block
 
 if TYPE_CHECKING:
     from jumboctl.control._fuzzy_pid import FuzzyPIDParams
@@ -55,6 +56,8 @@ def _block_files(block: FisBlock, fmt: str) -> dict[str, str]:
 
     if fmt == "c":
         return {f"{block.name}.h": _c.fis_header(block), f"{block.name}.c": _c.fis_source(block)}
+    if block.form == "exact":
+        return {f"{block.name}.st": _st.fis_st_exact(block)}
     return {f"{block.name}.st": _st.fis_st(block)}
 
 
@@ -80,8 +83,9 @@ def fis_export(
     from jumboctl.fuzzy.export._plcopen import plcopen_xml
 
     _check_format(fmt)
-    if fmt != "c" and form != "lut":
-        raise ParameterError("form", form, "'lut' for st and plcopen (the exact form is C only)")
+    if fmt != "c" and form == "exact" and fis.type != "mamdani":
+        raise ParameterError("form", form, "'lut' for a Sugeno system in st and plcopen "
+                             "(the exact Structured Text is Mamdani inference)")  # fmt: skip
     block = fis_block(fis, form, lut_points, num_sample_points)
     files = _block_files(block, fmt)
     if fmt == "plcopen":
@@ -94,21 +98,40 @@ def controller_files(
 ) -> dict[str, str]:
     """Files of the fuzzy PID block `name` and its inference block.
 
-    Inference form: the lookup table of `params` when params.use_lookup_table; otherwise the
-    exact form in C, and for st / plcopen a 61 x 61 table (with its stated error bound in the
-    FB's comment), because the Structured Text export has the lookup form only.
+    Inference form. C: the lookup table of `params` when params.use_lookup_table, otherwise
+    the exact form (jumboctl.fuzzy.export._c). st / plcopen: exact Mamdani inference with loops
+    over the rule base (jumboctl.fuzzy.export._st.fis_st_exact) whatever the table setting,
+    because a table written as an ST array initialiser is more than PLC tooling reads (blark
+    needs over 4 GB for a 61 x 61 table); the FB's comment states the table's error bound when
+    the simulated controller uses one. A Sugeno system in st / plcopen is exported as a table
+    (lut_points of `params` if it uses one, else 61).
     """
     from jumboctl.fuzzy.export import _c, _st
     from jumboctl.fuzzy.export._plcopen import plcopen_xml
 
     _check_format(fmt)
-    ident = identifier(name)
-    if params.use_lookup_table:
+    ident = check_identifier(name)
+    if fmt != "c" and fis.type == "mamdani":
+        form, n = "exact", params.lut_points
+    elif params.use_lookup_table:
         form, n = "lut", params.lut_points
     else:
         form, n = ("exact", params.lut_points) if fmt == "c" else ("lut", 61)
     block = fis_block(fis, form, n, params.num_sample_points, name=f"{ident}_fis")  # type: ignore[arg-type]
     files = _block_files(block, fmt)
+    if fmt != "c" and form == "exact" and params.use_lookup_table:
+        from jumboctl.fuzzy._lookup import to_lookup_table
+
+        bound = ", ".join(f"{e:.3g}" for e in to_lookup_table(fis, n).max_error)
+        note = _st._comment(
+            f"The simulated controller uses a {n} x {n} lookup table of this system; this "
+            f"block computes the exact inference the table approximates (stated table error "
+            f"per output: {bound})."
+        )
+        text = files[f"{block.name}.st"]
+        at = text.index(f"FUNCTION_BLOCK {_st.fis_fb_name(block)}\n")
+        at = text.index("\n", at) + 1
+        files[f"{block.name}.st"] = text[:at] + note + "\n" + text[at:]
     if fmt == "c":
         files[f"{ident}.h"] = _c.pid_header(ident, block.name)
         files[f"{ident}.c"] = _c.pid_source(ident, block.name, params, fis)

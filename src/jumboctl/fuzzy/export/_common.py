@@ -47,6 +47,32 @@ Form = Literal["lut", "exact"]
 BIG = 1.7976931348623157e308
 
 
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def comment_text(text: str, limit: int = 300) -> str:
+    """``text`` safe inside a C block comment or an ST (* *) comment: one line (control
+    characters become spaces), comment delimiters broken up, at most ``limit`` characters."""
+    s = _CONTROL.sub(" ", str(text))[:limit]
+    for a, b in (("*/", "* /"), ("/*", "/ *"), ("(*", "( *"), ("*)", "* )"), ("??", "? ?")):
+        while a in s:
+            s = s.replace(a, b)
+    return s
+
+
+def check_identifier(name: str, key: str = "--name") -> str:
+    """``name`` if it is already a C / IEC identifier (letter first, then letters, digits and
+    single underscores, at most 48); ParameterError otherwise (never renamed silently)."""
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z](?:_?[A-Za-z0-9])*", name) or (
+        len(name) > 48
+    ):
+        raise ParameterError(
+            key, name, "an identifier: a letter, then letters, digits and single underscores "
+            "(at most 48)"
+        )  # fmt: skip
+    return name
+
+
 def identifier(name: str, prefix: str = "") -> str:
     """A C / IEC identifier from `name`: letters, digits and single underscores only."""
     s = re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_") or "fis"

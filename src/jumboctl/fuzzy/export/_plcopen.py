@@ -23,11 +23,17 @@ _COMMENT = re.compile(r"\(\*.*?\*\)", re.S)
 _ARRAY = re.compile(r"ARRAY\s*\[\s*(-?\d+)\s*\.\.\s*(-?\d+)\s*\]\s*OF\s*(\w+)", re.I)
 
 
-def _split_fb(st: str) -> list[tuple[str, list[tuple[str, list[str]]], str]]:
-    """(name, [(section, [declarations])], body) per FUNCTION_BLOCK of the ST text."""
+def _split_fb(st: str) -> list[tuple[str, str | None, list[tuple[str, list[str]]], str]]:
+    """(name, return type or None, [(section, [declarations])], body) per FUNCTION_BLOCK and
+    FUNCTION of the ST text, in order."""
     blocks = []
-    for m in re.finditer(r"FUNCTION_BLOCK\s+(\w+)(.*?)END_FUNCTION_BLOCK", st, re.S):
-        name, inner = m.group(1), m.group(2)
+    pattern = (r"^FUNCTION_BLOCK\s+(\w+)()(.*?)^END_FUNCTION_BLOCK"
+               r"|^FUNCTION\s+(\w+)\s*:\s*(\w+)(.*?)^END_FUNCTION\b")  # fmt: skip
+    for m in re.finditer(pattern, st, re.S | re.M):
+        if m.group(1) is not None:
+            name, ret, inner = m.group(1), None, m.group(3)
+        else:
+            name, ret, inner = m.group(4), m.group(5), m.group(6)
         sections = []
         pos = 0
         for sm in re.finditer(r"^(VAR_INPUT|VAR_OUTPUT|VAR CONSTANT|VAR)\s*$(.*?)^END_VAR\s*$",
@@ -35,7 +41,7 @@ def _split_fb(st: str) -> list[tuple[str, list[tuple[str, list[str]]], str]]:
             decls = [d.strip() for d in _COMMENT.sub("", sm.group(2)).split(";") if d.strip()]
             sections.append((sm.group(1), decls))
             pos = sm.end()
-        blocks.append((name, sections, inner[pos:].strip("\n") + "\n"))
+        blocks.append((name, ret, sections, inner[pos:].strip("\n") + "\n"))
     return blocks
 
 
@@ -76,16 +82,17 @@ def _variables(decls: list[str]) -> str:
 
 
 def plcopen_xml(st: str, project: str) -> str:
-    """The PLCopen XML document holding every FUNCTION_BLOCK of `st`."""
+    """The PLCopen XML document holding every FUNCTION_BLOCK and FUNCTION of `st`."""
     pous = []
-    for name, sections, body in _split_fb(st):
-        iface = []
+    for name, ret, sections, body in _split_fb(st):
+        iface = [] if ret is None else [f"<returnType>{_type_xml(ret)}</returnType>"]
         for sec, decls in sections:
             tag, constant = _SECTIONS[sec]
             attr = ' constant="true"' if constant else ""
             iface.append(f"<{tag}{attr}>{_variables(decls)}</{tag}>")
         pous.append(
-            f'<pou name={quoteattr(name)} pouType="functionBlock"><interface>{"".join(iface)}'
+            f'<pou name={quoteattr(name)} pouType="{"function" if ret else "functionBlock"}">'
+            f'<interface>{"".join(iface)}'
             f"</interface><body><ST><xhtml:p>{escape(body)}</xhtml:p></ST></body></pou>"
         )
     return (

@@ -12,13 +12,15 @@ jumboctl.control._pid (module docstrings there), in the operation order of the C
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from jumboctl.errors import ParameterError
-from jumboctl.fuzzy.export._common import FisBlock, pid_constants, st_num
+from jumboctl.fuzzy._compiled import MF_CODES as MF_CODE
+from jumboctl.fuzzy.export._common import FisBlock, comment_text, pid_constants, st_num
 
 if TYPE_CHECKING:
     from jumboctl.control._fuzzy_pid import FuzzyPIDParams
@@ -32,8 +34,9 @@ def _arr(values: Iterable[float], per_line: int = 6) -> str:
 
 
 def _comment(text: str) -> str:
-    """An ST comment; '(*' and '*)' inside the text are defused."""
-    return "(* " + text.replace("(*", "( *").replace("*)", "* )") + " *)"
+    """An ST comment of one line; comment delimiters and control characters in the text are
+    defused (jumboctl.fuzzy.export._common.comment_text), so no name becomes code."""
+    return "(* " + comment_text(text, 2000) + " *)"
 
 
 def fis_fb_name(block: FisBlock) -> str:
@@ -311,4 +314,480 @@ END_IF;
 FAULT := s_fault <> 0.0;
 END_FUNCTION_BLOCK
 """
-    return text
+    # IEC identifiers are case-insensitive: the gains in use are g_kp.., the outputs KP..
+    return re.sub(r"\b(kp|ki|kd)\b", r"g_\1", text)
+
+
+# ------------------------------------------------------------------- exact form (Mamdani)
+
+#: MF evaluation in ST per MF_CODES code (jumboctl.fuzzy._compiled.mf_value, same branches):
+#: the function's inputs are A, B, C, D (the MF's parameters) and X.
+_MF_ST: dict[int, str] = {
+    0: """IF X = B THEN
+        m := 1.0;
+    ELSIF (A < X) AND (X < B) THEN
+        m := (X - A) / (B - A);
+    ELSIF (B < X) AND (X < C) THEN
+        m := (C - X) / (C - B);
+    ELSE
+        m := 0.0;
+    END_IF;""",
+    1: """IF X >= B THEN
+        t := 1.0;
+    ELSIF A <= X THEN
+        t := (X - A) / (B - A);
+    ELSE
+        t := 0.0;
+    END_IF;
+    IF X <= C THEN
+        u := 1.0;
+    ELSIF X <= D THEN
+        u := (D - X) / (D - C);
+    ELSE
+        u := 0.0;
+    END_IF;
+    m := MIN(t, u);""",
+    2: """t := X - B;
+    m := EXP(-(t * t) / (2.0 * (A * A)));""",
+    3: """t := 1.0;
+    u := 1.0;
+    IF X <= B THEN
+        t := EXP(-((X - B) * (X - B)) / (2.0 * (A * A)));
+    END_IF;
+    IF X >= D THEN
+        u := EXP(-((X - D) * (X - D)) / (2.0 * (C * C)));
+    END_IF;
+    m := t * u;""",
+    5: """m := 1.0 / (1.0 + EXP(-A * (X - B)));""",
+    6: """m := ABS(1.0 / (1.0 + EXP(-A * (X - B))) - 1.0 / (1.0 + EXP(-C * (X - D))));""",
+    7: """m := (1.0 / (1.0 + EXP(-A * (X - B)))) * (1.0 / (1.0 + EXP(-C * (X - D))));""",
+    11: """IF A = B THEN
+        IF X >= A THEN
+            m := 1.0;
+        ELSE
+            m := 0.0;
+        END_IF;
+    ELSE
+        m := MIN(MAX((X - A) / (B - A), 0.0), 1.0);
+    END_IF;""",
+    12: """IF A = B THEN
+        IF X < A THEN
+            m := 1.0;
+        ELSE
+            m := 0.0;
+        END_IF;
+    ELSE
+        m := MIN(MAX((B - X) / (B - A), 0.0), 1.0);
+    END_IF;""",
+}
+
+#: smf on (A, B) and zmf on (C, D) / (A, B): MATLAB's spline-based curves (fuzzy._mf).
+_SMF = """IF A >= B THEN
+        IF X >= 0.5 * (A + B) THEN
+            t := 1.0;
+        ELSE
+            t := 0.0;
+        END_IF;
+    ELSIF X <= A THEN
+        t := 0.0;
+    ELSIF X <= 0.5 * (A + B) THEN
+        t := 2.0 * ((X - A) / (B - A)) * ((X - A) / (B - A));
+    ELSIF X <= B THEN
+        t := 1.0 - 2.0 * ((B - X) / (B - A)) * ((B - X) / (B - A));
+    ELSE
+        t := 1.0;
+    END_IF;"""
+
+
+def _zmf(a: str, b: str) -> str:
+    return f"""IF {a} >= {b} THEN
+        IF X <= 0.5 * ({a} + {b}) THEN
+            u := 1.0;
+        ELSE
+            u := 0.0;
+        END_IF;
+    ELSIF X <= {a} THEN
+        u := 1.0;
+    ELSIF X <= 0.5 * ({a} + {b}) THEN
+        u := 1.0 - 2.0 * ((X - {a}) / ({b} - {a})) * ((X - {a}) / ({b} - {a}));
+    ELSIF X <= {b} THEN
+        u := 2.0 * (({b} - X) / ({b} - {a})) * (({b} - X) / ({b} - {a}));
+    ELSE
+        u := 0.0;
+    END_IF;"""
+
+
+_MF_ST[8] = _SMF + "\n    m := t;"
+_MF_ST[9] = _zmf("A", "B") + "\n    m := u;"
+_MF_ST[10] = _SMF + "\n    " + _zmf("C", "D") + "\n    m := t * u;"
+
+
+def mf_function_name(block: FisBlock) -> str:
+    """Name of the MF evaluation FUNCTION of an exact-form block."""
+    return f"{fis_fb_name(block)}_MF"
+
+
+def _mf_call(fn: str, code: int, params: Iterable[float], x: str) -> str:
+    p = [float(v) for v in params] + [0.0] * 4
+    return f"{fn}({code}, {', '.join(st_num(v) for v in p[:4])}, {x})"
+
+
+def _rule_codes(block: FisBlock) -> tuple[list[int], int, str]:
+    """Each rule packed into one integer: fields (antecedents, consequents, connection) in base
+    B = 2 K' + 1 with K' the most MFs of any variable, each field stored as index + K'."""
+    pk = block.packed
+    assert pk is not None
+    kk = int(max(pk.in_mf_type.shape[1], pk.n_out_mfs))
+    base = 2 * kk + 1
+    codes = []
+    for r in range(pk.antecedent.shape[0]):
+        fields = [*pk.antecedent[r].tolist(), *pk.consequent[r].tolist()]
+        v = int(pk.connection[r])  # most significant: 1 AND, 2 OR
+        for f in reversed(fields):
+            v = v * base + (int(f) + kk)
+        codes.append(v)
+    top = max(codes)
+    if top < 2**31:
+        typ = "DINT"
+    elif top < 2**63:
+        typ = "LINT"
+    else:
+        raise ParameterError("form", "exact", "a rule base whose packed rules fit in 63 bits")
+    return codes, base, typ
+
+
+def fis_st_exact(block: FisBlock) -> str:
+    """FUNCTION <FB>_MF and FUNCTION_BLOCK FB_<name>: exact Mamdani inference in ST.
+
+    MATLAB evalfis semantics as jumboctl.fuzzy._compiled.eval_packed: input MFs evaluated at
+    run time, rules fired with loops over the rule base (each rule packed into one integer,
+    decoded with / and MOD), implication and aggregation on the output grid of NP samples
+    (output MFs evaluated at the grid points), then defuzzification. Inputs X0..X{I-1};
+    outputs Y[0..O-1] and STATUS (bit 1: an input outside its range, not clipped; 2: no rule
+    fired for some output, 4: empty aggregated set; the output is then its range midpoint).
+    Written with statements and no large array initialisers, so a parser such as blark reads
+    it quickly; the table values are tested equal to the Python engine.
+    """
+    pk = block.packed
+    fis = block.fis
+    if pk is None or pk.is_sugeno:
+        raise ParameterError("form", block.form, "'exact' Structured Text is for Mamdani systems")
+    fb = fis_fb_name(block)
+    fn = mf_function_name(block)
+    n_in, n_out = block.n_in, block.n_out
+    n_rules = int(pk.antecedent.shape[0])
+    m = int(pk.in_mf_type.shape[1])
+    kmax = int(pk.n_out_mfs)
+    npts = int(pk.out_grid.shape[1])
+    codes, base, ityp = _rule_codes(block)
+    kk = (base - 1) // 2
+    used = sorted(
+        {int(c) for i in range(n_in) for c in pk.in_mf_type[i, : int(pk.in_mf_count[i])]}
+        | {MF_CODE[mf.type] for v in fis.outputs for mf in v.mfs}
+    )
+    cases = "\n".join(f"{c}:\n    {_MF_ST[c]}" for c in used)
+    func = f"""FUNCTION {fn} : LREAL
+{_comment("membership degree of MF type CODE (jumboctl MF_CODES) with parameters A..D at X")}
+VAR_INPUT
+    CODE : INT;
+    A : LREAL;
+    B : LREAL;
+    C : LREAL;
+    D : LREAL;
+    X : LREAL;
+END_VAR
+VAR
+    m, t, u : LREAL;
+END_VAR
+m := 0.0;
+CASE CODE OF
+{cases}
+END_CASE;
+{fn} := m;
+END_FUNCTION
+"""
+    names = ", ".join(v.name for v in fis.inputs)
+    outs = ", ".join(v.name for v in fis.outputs)
+    head = [
+        f"FUNCTION_BLOCK {fb}",
+        _comment(
+            f"Fuzzy system '{fis.name}' ({fis.type}, {n_rules} rules, and {fis.and_method}, "
+            f"or {fis.or_method}, implication {fis.imp_method}, aggregation {fis.agg_method}, "
+            f"defuzzification {fis.defuzz_method} on {npts} points), exact inference generated "
+            "by jumboctl (MATLAB evalfis semantics, jumboctl.fuzzy._compiled.eval_packed). "
+            f"Inputs X0..X{n_in - 1}: {names}; outputs Y: {outs}. STATUS bits: 1 input out of "
+            "range (not clipped), 2 no rule fired for an output, 4 empty aggregated set (the "
+            "output is then its range midpoint)."
+        ),
+        "VAR_INPUT",
+        *(f"    X{i} : LREAL;" for i in range(n_in)),
+        "END_VAR",
+        "VAR_OUTPUT",
+        f"    Y : ARRAY[0..{n_out - 1}] OF LREAL;",
+        "    STATUS : INT;",
+        "END_VAR",
+        "VAR CONSTANT",
+        f"    NI : DINT := {n_in};",
+        f"    NO : DINT := {n_out};",
+        f"    NR : DINT := {n_rules};",
+        f"    NM : DINT := {m};",
+        f"    NK : DINT := {kmax};",
+        f"    NP : DINT := {npts};",
+        f"    KB : {ityp} := {base};",
+        f"    KOFF : DINT := {kk};",
+        "END_VAR",
+        "VAR",
+        f"    MU : ARRAY[0..{n_in * m - 1}] OF LREAL;",
+        f"    W : ARRAY[0..{n_rules - 1}] OF LREAL;",
+        f"    WT : ARRAY[0..{n_rules - 1}] OF LREAL;",
+        f"    CQ : ARRAY[0..{n_rules * n_out - 1}] OF DINT;",
+        "    " + _comment(
+            "rule r packed: digits base KB, least significant first: antecedent index + KOFF "
+            "for inputs 0..NI-1, consequent index + KOFF for outputs 0..NO-1, then the "
+            "connection (1 AND, 2 OR); index 0 = not in the rule, negative = NOT"
+        ),
+        f"    RC : ARRAY[0..{n_rules - 1}] OF {ityp};",
+        f"    MS : ARRAY[0..{kmax - 1}] OF LREAL;",
+        f"    G : ARRAY[0..{2 * kmax - 1}] OF LREAL;",
+        f"    AG : ARRAY[0..{npts - 1}] OF LREAL;",
+        f"    YG : ARRAY[0..{npts - 1}] OF LREAL;",
+        "    ready : BOOL := FALSE;",
+        "    fired, found, st_range, st_fired, st_empty : BOOL;",
+        "    i, k, r, p, s, c, idx, conn : DINT;",
+        f"    code : {ityp};",
+        "    xg, mv, acc, q, lo, hi, dy, total, num, half, cum, mx, best, v : LREAL;",
+        "END_VAR",
+    ]
+    init = [f"    RC[{r}] := {c};" for r, c in enumerate(codes)]
+    if any(w != 1.0 for w in pk.weight):
+        init += [f"    WT[{r}] := {st_num(w)};" for r, w in enumerate(pk.weight)]
+        weight_init = ""
+    else:
+        weight_init = "    FOR r := 0 TO NR - 1 DO\n        WT[r] := 1.0;\n    END_FOR;\n"
+    body = ["st_range := FALSE;", "st_fired := FALSE;", "st_empty := FALSE;", "IF NOT ready THEN",
+            *init]
+    body.append(weight_init + "    ready := TRUE;\nEND_IF;")
+    # input memberships, one statement per MF
+    for i, var in enumerate(fis.inputs):
+        lo_i, hi_i = var.range
+        body.append(
+            f"IF (X{i} < {st_num(lo_i)}) OR (X{i} > {st_num(hi_i)}) THEN\n    st_range := TRUE;\n"
+            "END_IF;"
+        )
+        for j, mf in enumerate(var.mfs):
+            body.append(f"MU[{i * m + j}] := {_mf_call(fn, MF_CODE[mf.type], mf.params, f'X{i}')};")
+    and_op = "acc := MIN(acc, mv);" if pk.and_code == 0 else "acc := acc * mv;"
+    or_op = "acc := MAX(acc, mv);" if pk.or_code == 0 else "acc := acc + mv - acc * mv;"
+    body.append(f"""FOR r := 0 TO NR - 1 DO
+    code := RC[r];
+    acc := 0.0;
+    conn := 0;
+    FOR i := 0 TO NI + NO DO
+        idx := {"LINT_TO_DINT(code MOD KB)" if ityp == "LINT" else "code MOD KB"} - KOFF;
+        code := code / KB;
+        IF i = NI + NO THEN
+            conn := idx + KOFF;
+            IF conn = 1 THEN
+                acc := 1.0;
+            END_IF;
+        ELSIF i >= NI THEN
+            CQ[r * NO + i - NI] := idx;
+        END_IF;
+    END_FOR;
+    code := RC[r];
+    FOR i := 0 TO NI - 1 DO
+        idx := {"LINT_TO_DINT(code MOD KB)" if ityp == "LINT" else "code MOD KB"} - KOFF;
+        code := code / KB;
+        IF idx <> 0 THEN
+            IF idx > 0 THEN
+                mv := MU[i * NM + idx - 1];
+            ELSE
+                mv := 1.0 - MU[i * NM - idx - 1];
+            END_IF;
+            IF conn = 1 THEN
+                {and_op}
+            ELSE
+                {or_op}
+            END_IF;
+        END_IF;
+    END_FOR;
+    W[r] := WT[r] * acc;
+END_FOR;""")
+    imp = "MIN(G[s], MS[s])" if pk.imp_code == 0 else "G[s] * MS[s]"
+    imp_not = "MIN(G[s + NK], 1.0 - MS[s])" if pk.imp_code == 0 else "G[s + NK] * (1.0 - MS[s])"
+    if pk.agg_code == 0:
+        aggregate = f"""        AG[p] := 0.0;
+        FOR s := 0 TO NK - 1 DO
+            IF G[s] > 0.0 THEN
+                AG[p] := MAX(AG[p], {imp});
+            END_IF;
+            IF G[s + NK] > 0.0 THEN
+                AG[p] := MAX(AG[p], {imp_not});
+            END_IF;
+        END_FOR;"""
+        groups = """        FOR s := 0 TO 2 * NK - 1 DO
+            G[s] := 0.0;
+        END_FOR;
+        FOR r := 0 TO NR - 1 DO
+            c := CQ[r * NO + k];
+            IF c > 0 THEN
+                G[c - 1] := MAX(G[c - 1], W[r]);
+            ELSIF c < 0 THEN
+                G[NK - c - 1] := MAX(G[NK - c - 1], W[r]);
+            END_IF;
+        END_FOR;
+"""
+    else:
+        imp_r = "MIN(W[r], mv)" if pk.imp_code == 0 else "W[r] * mv"
+        comb = "AG[p] + q" if pk.agg_code == 1 else "AG[p] + q - AG[p] * q"
+        aggregate = f"""        AG[p] := 0.0;
+        FOR r := 0 TO NR - 1 DO
+            c := CQ[r * NO + k];
+            IF (c <> 0) AND (W[r] <> 0.0) THEN
+                IF c > 0 THEN
+                    mv := MS[c - 1];
+                ELSE
+                    mv := 1.0 - MS[-c - 1];
+                END_IF;
+                q := {imp_r};
+                AG[p] := {comb};
+            END_IF;
+        END_FOR;"""
+        groups = ""
+    lohi = _case_branches(
+        [f"lo := {st_num(v.range[0])};\nhi := {st_num(v.range[1])};" for v in fis.outputs], 4
+    )
+    ms_case = _case_branches(
+        ["\n".join([f"MS[{j}] := {_mf_call(fn, MF_CODE[mf.type], mf.params, 'xg')};"
+                    for j, mf in enumerate(v.mfs)]
+                   + [f"MS[{j}] := 0.0;" for j in range(len(v.mfs), kmax)])
+         for v in fis.outputs], 12,
+    )  # fmt: skip
+    body.append(f"""FOR k := 0 TO NO - 1 DO
+    fired := FALSE;
+    FOR r := 0 TO NR - 1 DO
+        IF (CQ[r * NO + k] <> 0) AND (W[r] > 0.0) THEN
+            fired := TRUE;
+        END_IF;
+    END_FOR;
+    CASE k OF
+{lohi}
+    END_CASE;
+    IF NOT fired THEN
+        Y[k] := 0.5 * (lo + hi);
+        st_fired := TRUE;
+    ELSE
+{groups}        dy := (hi - lo) / DINT_TO_LREAL(NP - 1);
+        FOR p := 0 TO NP - 1 DO
+            IF p = NP - 1 THEN
+                xg := hi;
+            ELSE
+                xg := DINT_TO_LREAL(p) * dy + lo;
+            END_IF;
+            YG[p] := xg;
+            CASE k OF
+{ms_case}
+            END_CASE;
+{_indent(aggregate, 4)}
+        END_FOR;
+{_indent(_DEFUZZ_ST[int(pk.defuzz_code)], 8)}
+        IF found THEN
+            Y[k] := v;
+        ELSE
+            Y[k] := 0.5 * (lo + hi);
+            st_empty := TRUE;
+        END_IF;
+    END_IF;
+END_FOR;
+STATUS := 0;
+IF st_range THEN
+    STATUS := STATUS + 1;
+END_IF;
+IF st_fired THEN
+    STATUS := STATUS + 2;
+END_IF;
+IF st_empty THEN
+    STATUS := STATUS + 4;
+END_IF;
+END_FUNCTION_BLOCK
+""")
+    return func + "\n" + "\n".join(head) + "\n" + "\n".join(body)
+
+
+def _case_branches(bodies: list[str], n: int) -> str:
+    """CASE branches (k = 0, 1, ...) with identical bodies merged into one 'a, b:' label."""
+    groups: dict[str, list[int]] = {}
+    for k, b in enumerate(bodies):
+        groups.setdefault(b, []).append(k)
+    pad = " " * n
+    return "\n".join(
+        f"{pad}{', '.join(map(str, ks))}:\n{_indent(b, n + 4)}" for b, ks in groups.items()
+    )
+
+
+def _indent(text: str, n: int) -> str:
+    pad = " " * n
+    return "\n".join(pad + ln if ln.strip() else ln for ln in text.splitlines())
+
+
+#: Defuzzification of AG on YG into v (found = FALSE for an empty set), per DEFUZZ_CODES.
+_DEFUZZ_ST: dict[int, str] = {
+    0: """total := 0.0;
+num := 0.0;
+FOR p := 0 TO NP - 1 DO
+    total := total + AG[p];
+    num := num + AG[p] * YG[p];
+END_FOR;
+found := total <> 0.0;
+IF found THEN
+    v := num / total;
+END_IF;""",
+    1: """total := 0.0;
+FOR p := 0 TO NP - 1 DO
+    total := total + AG[p];
+END_FOR;
+found := total <> 0.0;
+half := 0.5 * total;
+cum := 0.0;
+v := YG[NP - 1];
+FOR p := 0 TO NP - 1 DO
+    cum := cum + AG[p];
+    IF cum >= half THEN
+        v := YG[p];
+        EXIT;
+    END_IF;
+END_FOR;""",
+    2: """mx := 0.0;
+FOR p := 0 TO NP - 1 DO
+    mx := MAX(mx, AG[p]);
+END_FOR;
+found := mx <> 0.0;
+total := 0.0;
+num := 0.0;
+FOR p := 0 TO NP - 1 DO
+    IF found AND (AG[p] = mx) THEN
+        num := num + YG[p];
+        total := total + 1.0;
+    END_IF;
+END_FOR;
+IF found THEN
+    v := num / total;
+END_IF;""",
+    3: """mx := 0.0;
+FOR p := 0 TO NP - 1 DO
+    mx := MAX(mx, AG[p]);
+END_FOR;
+found := mx <> 0.0;
+best := 0.0;
+c := 0;
+FOR p := 0 TO NP - 1 DO
+    IF found AND (AG[p] = mx) THEN
+        IF (c = 0) OR (ABS(YG[p]) > ABS(best)) THEN
+            best := YG[p];
+        END_IF;
+        c := 1;
+    END_IF;
+END_FOR;
+v := best;""",
+}
+_DEFUZZ_ST[4] = _DEFUZZ_ST[3].replace("ABS(YG[p]) > ABS(best)", "ABS(YG[p]) < ABS(best)")
