@@ -22,3 +22,16 @@ def clean_errors() -> Iterator[None]:
     except (JumboctlError, ValueError) as exc:
         typer.echo(f"error: {' '.join(str(exc).split())}", err=True)
         raise typer.Exit(2) from None
+
+
+#: Largest seed a command accepts: it is stored in SQLite and Parquet as a signed 64-bit integer.
+MAX_SEED = 2**63 - 1
+
+
+def check_seed(seed: int | None, flag: str = "--seed") -> int | None:
+    """``seed`` if 0 <= seed <= MAX_SEED (None passes); ParameterError naming the flag."""
+    from jumboctl.errors import ParameterError
+
+    if seed is not None and not 0 <= seed <= MAX_SEED:
+        raise ParameterError(flag, seed, f"an integer in 0 .. 2**63 - 1 ({MAX_SEED})")
+    return seed

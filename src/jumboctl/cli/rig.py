@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.table import Table
 
 from jumboctl._json import dump_json as _dump
-from jumboctl.cli._common import clean_errors
+from jumboctl.cli._common import check_seed, clean_errors
 from jumboctl.errors import ParameterError
 
 app = typer.Typer(
@@ -234,6 +234,7 @@ def move(
         if mode not in ("sync", "sequenced"):
             raise ParameterError("--mode", mode, "sync | sequenced")
         faults = _parse_faults(inject_fault or [])
+        check_seed(seed)
         if estop_at is not None and not (math.isfinite(estop_at) and 0 <= estop_at <= MAX_DURATION):
             raise ParameterError("--estop-at", estop_at, f"0 <= T <= {MAX_DURATION:g} s")
         for name, vals in (("--collar", collar), ("--direction", direction), ("--to", to)):

@@ -14,7 +14,7 @@ from typing import Annotated, Any
 import typer
 
 from jumboctl._json import dump_json as _dump
-from jumboctl.cli._common import clean_errors
+from jumboctl.cli._common import check_seed, clean_errors
 from jumboctl.cli.plan import load
 from jumboctl.errors import ParameterError
 
@@ -70,6 +70,7 @@ def round_cmd(
         if max_holes is not None and max_holes < 0:
             raise ParameterError("--max-holes", max_holes, ">= 0")
         faults = tuple(_parse_faults(inject_fault or []))
+        check_seed(seed)
         from jumboctl._io import check_sqlite_file
         from jumboctl._outputs import check_outputs
         from jumboctl.plan._report import OUTPUT_FILES

@@ -13,6 +13,9 @@ from typing import Annotated, Any
 
 import typer
 
+from jumboctl._outputs import check_outputs
+from jumboctl.cli._common import check_seed
+
 EXECUTOR_HELP = "local (process pool) | process | dask | thread | serial"
 
 
@@ -83,7 +86,6 @@ def tune_cmd(
 ) -> None:
     """Tune the fuzzy PID's factors and base gains over a set of operating conditions."""
     from jumboctl._json import dump_json
-    from jumboctl._outputs import check_output_target
     from jumboctl.errors import ParameterError
     from jumboctl.tune._executor import open_executor
     from jumboctl.tune._objective import parse_robust
@@ -115,9 +117,11 @@ def tune_cmd(
         upd["conditions"] = cfg.conditions.model_copy(update={"n": conditions})
     if upd:
         cfg = TuneConfig(**{**cfg.model_dump(), **{k: v.model_dump() for k, v in upd.items()}})
-    for p in (output, runs_out, plot):
-        if p is not None:
-            check_output_target(p)
+    check_outputs(  # the output policy: not an input, not a link, suffix = type
+        {"--output": output, "--runs": runs_out, "--plot": plot},
+        inputs=[x for x in (config, scenario, joint) if x is not None and Path(str(x)).is_file()],
+        kinds={"--output": "toml", "--runs": "parquet", "--plot": "figure"},
+    )
     prog, _ = _progress(not json_out and sys.stderr.isatty())
     tasks: dict[str, Any] = {}
 
@@ -228,6 +232,14 @@ def montecarlo_cmd(
     if resume and output is None:
         raise ParameterError("--resume", True, "only with --output")
     dists = dict(parse_vary(v) for v in vary)
+    check_seed(seed)
+    check_outputs(
+        {"--output": output, "--plot": None if plot is None else plot / "histograms.png"},
+        inputs=[scenario] if Path(scenario).is_file() else [],
+        kinds={"--output": "parquet"},
+    )
+    if plot is not None and plot.exists() and not plot.is_dir():
+        raise OSError(20, "not a directory (--plot takes a directory for the figures)", str(plot))
     sc = load_scenario(scenario)
     prog, _ = _progress(progress and not json_out and sys.stderr.isatty())
     cb = None

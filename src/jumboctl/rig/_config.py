@@ -250,4 +250,31 @@ def load_rig(name_or_path: str | Path = "default") -> tuple[RigConfig, Path]:
     data = load_toml(p)
     if not isinstance(data, dict) or "actuators" not in data:
         raise ConfigFormatError(p, None, "missing the [[actuators]] tables")
-    return validate(RigConfig, data, source=p), p
+    cfg = validate(RigConfig, data, source=p)
+    check_rig_semantics(cfg, p)
+    return cfg, p
+
+
+def check_rig_semantics(cfg: RigConfig, source: str | Path | None = None) -> None:
+    """Checks across tables that the field ranges cannot express (ParameterError naming the
+    key): the park pose within the boom's joint limits, and enough oil in the tank for the
+    pump controller to start (pump.oil_level above pump.control.oil_level_min)."""
+    from jumboctl.boom import load_boom
+
+    try:
+        boom = load_boom(None if cfg.boom == "default" else cfg.boom)
+    except (OSError, ConfigFormatError) as exc:
+        raise ParameterError("boom", cfg.boom, f"'default' or a boom TOML path ({exc})",
+                             source) from None  # fmt: skip
+    try:
+        boom.check_q(cfg.motion.q_park, "motion.q_park")
+    except ParameterError as exc:
+        raise ParameterError(exc.key, exc.value, f"within the boom's joint limits: {exc.allowed}",
+                             source) from None  # fmt: skip
+    level, low = cfg.pump.oil_level, cfg.pump.control.oil_level_min
+    if level <= low:
+        raise ParameterError(
+            "pump.oil_level", level,
+            f"above pump.control.oil_level_min = {low:g} (the pump would not start: the tank "
+            "is below its low-level trip)", source,
+        )  # fmt: skip

@@ -248,11 +248,23 @@ def montecarlo(
 
     if controller not in ("fuzzy", "pid"):
         raise ParameterError("controller", controller, "'fuzzy' or 'pid'")
+    for key, v, low in (("chunk", chunk, 1), ("workers", workers, 1), ("checkpoint", checkpoint, 1),
+                        ("runs", n, 1)):  # fmt: skip
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < low):
+            raise ParameterError(key, v, f"an integer >= {low}")
     dists = dict(parse_vary(v) for v in vary) if not isinstance(vary, Mapping) else dict(vary)
     _, joint = configure(scenario, {})
-    for key in dists:
-        if key != "t_oil":
-            configure(scenario, {key: _probe_value(dists[key])})  # names a bad key early
+    for key, d in dists.items():
+        # names a bad key early, and a distribution whose median is outside the variable's
+        # range (physically meaningless: most runs would fail); draws partly outside it run
+        # and are kept as failed runs with the reason
+        v = _probe_value(d)
+        if key == "t_oil":
+            if not 200.0 < v < 450.0:
+                why = "oil temperatures around 200 .. 450 K (SI: kelvin; median outside)"
+                raise ParameterError(f"vary.{key}", f"{d.name}{d.args}", why)
+        else:
+            configure(scenario, {key: v})
     samples = sample_inputs(dists, n, seed, sampler)
     sid = study_id(scenario, dists, n, seed, sampler, controller)
     path = Path(store) if store is not None else None
@@ -316,3 +328,4 @@ def _temperature(joint: Any, t_oil: float) -> dict[str, float]:
 
 def _probe_value(d: Dist) -> float:
     return float(d.ppf(np.array([0.5]))[0])
+

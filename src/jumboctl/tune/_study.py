@@ -17,14 +17,16 @@ conditions, which the tuner never saw.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from jumboctl._config import StrictModel, load_toml, validate
+from jumboctl.errors import ParameterError
 from jumboctl.tune._conditions import ConditionSpec, draw_conditions
 from jumboctl.tune._objective import ObjectiveSpec
 from jumboctl.tune._space import VARIABLES, design_space
@@ -63,6 +65,35 @@ class TuneConfig(StrictModel):
     conditions: ConditionSpec = DEFAULT_CONDITIONS
     holdout: ConditionSpec | None = None
     objective: ObjectiveSpec = ObjectiveSpec()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> TuneConfig:
+        """Contradictions the field ranges cannot catch (ParameterError naming the key)."""
+        if self.scenarios and self.scenario != "paper" and self.scenario not in self.scenarios:
+            why = f"one of scenarios {list(self.scenarios)} (or leave it out)"
+            raise ParameterError("scenario", self.scenario, why)
+        for key, seq in (("variables", self.variables), ("methods", self.methods),
+                         ("scenarios", self.scenarios)):  # fmt: skip
+            dup = sorted({v for v in seq if seq.count(v) > 1})
+            if dup:
+                raise ParameterError(key, dup, "each entry once")
+        if not self.variables:
+            raise ParameterError("variables", [], f"at least one of {', '.join(VARIABLES)}")
+        if not self.methods:
+            raise ParameterError("methods", [], "at least one of cma, de")
+        for key, (lo, hi) in self.bounds.items():
+            if key not in self.variables:
+                why = f"bounds of a tuned variable: {', '.join(self.variables)}"
+                raise ParameterError(f"bounds.{key}", [lo, hi], why)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi):
+                raise ParameterError(f"bounds.{key}", [lo, hi], "0 <= lo < hi, finite")
+        if "de" in self.methods and self.budget < self.popsize:
+            raise ParameterError("budget", self.budget,
+                                 f">= popsize = {self.popsize} (one generation)")  # fmt: skip
+        if self.holdout is not None and self.holdout == self.conditions:
+            why = "other conditions than the tuning ones (another seed)"
+            raise ParameterError("holdout", "the same as conditions", why)
+        return self
 
 
 def load_tune_config(path: str | Path, overrides: Mapping[str, Any] | None = None) -> TuneConfig:
