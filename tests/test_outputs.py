@@ -69,3 +69,55 @@ def test_check_output_target(tmp_path: Path) -> None:
     with pytest.raises(OSError) as ei:
         ensure_parent(blocker / "x.csv")
     assert ei.value.filename == str(blocker / "x.csv")
+
+
+# --------------------------------------------------------------------- the output policy
+
+import os  # noqa: E402
+
+from jumboctl._io import atomic_write_text  # noqa: E402
+from jumboctl._outputs import check_outputs, check_suffix  # noqa: E402
+
+
+def test_an_output_that_is_an_input_is_refused_by_inode(tmp_path: Path) -> None:
+    src = tmp_path / "in.db"
+    src.write_bytes(b"data")
+    alias = tmp_path / "alias.db"
+    os.link(src, alias)  # a hard link: another name, the same inode
+    for out in (src, alias, tmp_path / "sub" / ".." / "in.db"):
+        (tmp_path / "sub").mkdir(exist_ok=True)
+        with pytest.raises(OSError, match="input file") as info:
+            check_outputs({"--csv": out}, inputs=[src])
+        assert info.value.filename == str(out)
+    assert src.read_bytes() == b"data"
+    check_outputs({"--csv": tmp_path / "other.csv"}, inputs=[src])  # a new file is fine
+    with pytest.raises(OSError, match="--csv and --plot are the same file"):
+        check_outputs({"--csv": tmp_path / "a.csv", "--plot": tmp_path / "a.csv"})
+
+
+def test_symbolic_links_are_never_written_through(tmp_path: Path) -> None:
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep")
+    link = tmp_path / "out.csv"
+    link.symlink_to(victim)
+    with pytest.raises(OSError, match="symbolic link") as info:
+        check_outputs({"--csv": link})
+    assert info.value.filename == str(link)
+    with pytest.raises(OSError, match="symbolic link"):
+        atomic_write_text(link, "new")  # the writer refuses as well
+    assert victim.read_text() == "keep" and link.is_symlink()
+    dangling = tmp_path / "dangling.csv"
+    dangling.symlink_to(tmp_path / "nowhere.csv")
+    with pytest.raises(OSError, match="symbolic link"):
+        atomic_write_text(dangling, "x")
+    assert not (tmp_path / "nowhere.csv").exists()
+
+
+def test_the_suffix_must_match_the_file_type(tmp_path: Path) -> None:
+    for path, kind in (("x.txt", "csv"), ("x.csv", "parquet"), ("x.csv", "figure"),
+                       ("x.yaml", "plan")):  # fmt: skip
+        with pytest.raises(OSError, match="does not match the file type"):
+            check_suffix(tmp_path / path, kind, "--out")
+    for path, kind in (("x.CSV", "csv"), ("x.pq", "parquet"), ("x", "figure"), ("x.svg", "figure"),
+                       ("x.json", "plan")):  # fmt: skip
+        check_suffix(tmp_path / path, kind)

@@ -84,6 +84,7 @@ READERS: tuple[tuple[str, str, str], ...] = (
     ("jumboctl.rig._memory", "MemoryReader", "sqlite"),
     ("jumboctl.hmi._auth", "TokenStore.from_file", "toml"),
     ("jumboctl.cli.fis", "read_input_csv", "csv"),
+    ("jumboctl.bus._log", "decode_log", "candump"),
 )
 
 

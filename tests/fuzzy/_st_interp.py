@@ -36,7 +36,7 @@ def tokenize(text: str) -> list[str]:
     while pos < len(text):
         m = _TOKEN.match(text, pos)
         if m is None:
-            raise SyntaxError(f"unexpected {text[pos:pos + 20]!r}")
+            raise SyntaxError(f"unexpected {text[pos : pos + 20]!r}")
         pos = m.end()
         tok = m.group("num") or m.group("id") or m.group("op")
         if tok:

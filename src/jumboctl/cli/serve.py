@@ -24,7 +24,7 @@ def register(app: typer.Typer) -> None:
 
 
 def _add_token(spec: str, path: Path | None, as_json: bool) -> None:
-    from jumboctl._io import atomic_write
+    from jumboctl._io import atomic_write, read_text_capped
     from jumboctl.hmi import TokenStore, new_token, token_digest
 
     name, _, role = spec.partition(":")
@@ -32,7 +32,7 @@ def _add_token(spec: str, path: Path | None, as_json: bool) -> None:
         raise ParameterError("--new-token", spec, "NAME:viewer or NAME:operator")
     if path is None:
         raise ParameterError("--tokens", None, "the token file to add the holder to")
-    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    old = read_text_capped(path) if path.exists() else ""  # the input policy (jumboctl._io)
     tok = new_token()
     text = (old.rstrip("\n") + "\n\n" if old.strip() else "") + (
         f'[[token]]\nname = "{name}"\nrole = "{role}"\nsha256 = "{token_digest(tok)}"\n'

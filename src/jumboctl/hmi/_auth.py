@@ -30,6 +30,7 @@ from enum import StrEnum
 from pathlib import Path
 
 from jumboctl._config import load_toml
+from jumboctl._io import read_text_capped
 from jumboctl.errors import ConfigFormatError, ParameterError
 
 
@@ -91,8 +92,11 @@ class TokenStore:
     def from_file(cls, path: str | Path) -> TokenStore:
         """Read a token file (module docstring); errors name the file, line and holder."""
         p = Path(path)
-        data = load_toml(p)
-        text = p.read_text(encoding="utf-8", errors="replace").splitlines()
+        data = load_toml(p)  # the input policy: size cap, nesting, BOM (jumboctl._io)
+        try:
+            text = read_text_capped(p).splitlines()
+        except ConfigFormatError:  # read once already; only the line numbers come from here
+            text = []
         entries = data.get("token")
         extra = sorted(set(data) - {"token"})
         if extra:

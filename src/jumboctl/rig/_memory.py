@@ -335,6 +335,8 @@ class StatusMemory:
         p = self.path
         if p.is_dir():
             raise OSError(errno.EISDIR, "is a directory (give a file name)", str(p))
+        if p.exists():
+            check_sqlite_file(p)  # the input policy (jumboctl._io) before SQLite looks at it
         try:
             # used by this thread until the writer thread starts, then only by the writer
             conn = sqlite3.connect(p, isolation_level=None, check_same_thread=False)
