@@ -24,7 +24,13 @@ def dump_json(obj: Any, indent: int | None = None) -> str:
 
 
 def os_error_text(exc: OSError) -> str:
-    """'PATH: cannot access file: REASON' for a file-system error (no errno noise)."""
+    """'PATH: cannot access file: REASON' for a file-system error (no errno noise);
+    'PATH: refused: REASON' for the output policy's refusals (an input as output, a symbolic
+    link, a device or a suffix that does not match: EEXIST, ELOOP, EINVAL)."""
+    import errno
+
     if exc.filename is None:
         return str(exc)
+    if exc.errno in (errno.EEXIST, errno.ELOOP, errno.EINVAL) and exc.strerror:
+        return f"{exc.filename}: refused: {exc.strerror}"
     return f"{exc.filename}: cannot access file: {exc.strerror or exc}"

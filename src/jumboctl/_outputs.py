@@ -116,10 +116,7 @@ def check_outputs(
     """
     outs = [(f, Path(p)) for f, p in outputs.items() if p is not None]
     ins = [Path(p) for p in inputs if p is not None]
-    for flag, p in outs:
-        check_output_target(p)
-        if kinds and flag in kinds:
-            check_suffix(p, kinds[flag], flag)
+    for flag, p in outs:  # collisions first: they are what would destroy data
         for q in ins:
             if _same(p, q):
                 why = f"{flag} is the input file {q} (refusing to overwrite an input)"
@@ -128,6 +125,10 @@ def check_outputs(
         for fb, b in outs[i + 1 :]:
             if _same(a, b):
                 raise OSError(errno.EEXIST, f"{fa} and {fb} are the same file", str(a))
+    for flag, p in outs:
+        check_output_target(p)
+        if kinds and flag in kinds:
+            check_suffix(p, kinds[flag], flag)
 
 
 def ensure_parent(path: str | Path) -> None:

@@ -108,3 +108,48 @@ def error_line(res: Invoked) -> str:
     assert len(lines) == 1, where
     assert lines[0].startswith("error: "), where
     return lines[0]
+
+
+_BATCH_CHILD = r"""
+import contextlib, io, json, sys, traceback
+from jumboctl.cli.main import run
+rows = json.load(sys.stdin)
+out = []
+for args in rows:
+    o, e = io.StringIO(), io.StringIO()
+    exc = None
+    with contextlib.redirect_stdout(o), contextlib.redirect_stderr(e):
+        try:
+            code = run(list(args))
+        except BaseException as x:  # an escaped exception is a failure of the row
+            code, exc = 1, "".join(traceback.format_exception(x))
+    out.append({"code": code, "stdout": o.getvalue(), "stderr": e.getvalue(), "exc": exc})
+json.dump(out, sys.stdout)
+"""
+
+
+def run_rows(rows: Sequence[Sequence[str]], timeout: float = 600.0) -> list[Invoked]:
+    """Run many command lines in ONE child process (one interpreter start-up for all) under
+    the same address-space limit as `run_cli` and one overall timeout; each row's exit code,
+    stdout and stderr are captured separately (jumboctl.cli.main.run, as the console script)."""
+    import json
+
+    child_env = dict(os.environ)
+    child_env.setdefault("MPLBACKEND", "Agg")
+    child_env["COLUMNS"] = "200"
+    proc = subprocess.run(
+        [sys.executable, "-c", _BATCH_CHILD],
+        input=json.dumps([list(r) for r in rows]),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=child_env,
+        preexec_fn=_limit_memory,
+        check=False,
+    )
+    assert proc.returncode == 0, f"the corpus child died: {proc.stderr[-3000:]}"
+    return [
+        Invoked(r["code"], r["stdout"], r["stderr"], None if r["exc"] is None else
+                RuntimeError(r["exc"]))
+        for r in json.loads(proc.stdout)
+    ]  # fmt: skip
