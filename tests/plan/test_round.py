@@ -40,13 +40,28 @@ def test_round_completes_within_tolerance(tmp_path: Path) -> None:
         assert h.direction_error is not None and np.degrees(h.direction_error) < 1.0
         assert h.depth == pytest.approx(plan.hole(h.hole_id).length)
         assert h.t_position > 0 and h.t_drill > 0
+    # 'done' and the report agree: the rig's tolerance is met on the collar the rig measures
+    # (a hole accepted within accept_tolerance says so in its reason), and the true collar
+    # error is bounded by the measured one plus the stated measurement error
+    tol = s["collar_tolerance_m"]
+    for h in res.holes:
+        assert h.collar_error_measured is not None and h.measurement_error is not None
+        assert h.collar_error_measured <= tol + 1e-6 or "not met in time" in h.reason
+        assert h.collar_error <= h.collar_error_measured + h.measurement_error + 1e-12
+        assert 0.0 < h.measurement_error < 0.03  # laser positioning + joint sensors, mm-scale
+    assert s["within_tolerance_plus_measurement"] == plan.n_holes
+    assert s["within_tolerance_measured"] == sum(
+        h.collar_error_measured <= tol + 1e-9 for h in res.holes
+    )
     # cut first, contour last in the drilling order
     kinds = [h.hole_type for h in res.holes]
     assert kinds.index("contour") > max(i for i, k in enumerate(kinds) if k in ("cut", "relief"))
     recs = hole_records(tmp_path / "r.db")
     assert sorted(r["hole"] for r in recs) == sorted(h.hole_id for h in plan.holes)
     files = write_outputs(res, tmp_path / "out")
-    assert Path(files["report"]).read_text().startswith("# Drilling round")
+    report = Path(files["report"]).read_text()
+    assert report.startswith("# Drilling round")
+    assert "judged on the collar as the rig measures it" in report and "measurement error" in report
     for k in ("face", "times", "collar_error"):
         assert Path(files[k]).read_bytes()[:4] == b"\x89PNG"
     t = pq.read_table(files["parquet"])

@@ -185,6 +185,25 @@ def _figures(res: RoundResult, outdir: Path) -> dict[str, str]:
     return out
 
 
+def _tolerance_lines(s: dict[str, Any]) -> list[str]:
+    """The error budget: the tolerance judged on the measured collar, plus the measurement
+    error, bounds the true collar error (so 'done' and the report agree)."""
+    cm, me = s.get("collar_error_measured_m"), s.get("measurement_error_m")
+    if not cm or not me:
+        return []
+    tol = s["collar_tolerance_m"] * 1000
+    return [
+        f"- the rig's {tol:.0f} mm tolerance is judged on the collar as the rig measures it "
+        f"(its joint sensors through its laser-estimated pose): {s['within_tolerance_measured']} "
+        f"of {s['holes_drilled']} within (max {cm['max'] * 1000:.1f} mm; a hole that was not "
+        "is drilled only within the accept tolerance, with the miss as its reason)",
+        f"- measurement error (true vs measured collar: laser positioning and joint sensors): "
+        f"mean {me['mean'] * 1000:.1f} mm, max {me['max'] * 1000:.1f} mm; the true collar error "
+        f"is at most the measured one plus it: {s['within_tolerance_plus_measurement']} of "
+        f"{s['holes_drilled']} within {tol:.0f} + {me['max'] * 1000:.1f} mm",
+    ]
+
+
 def md_text(text: str) -> str:
     """``text`` as literal Markdown: one line, HTML and Markdown punctuation escaped."""
     out = " ".join(str(text).split())
@@ -254,6 +273,7 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
         f"{ce.get('max', math.nan) * 1000:.1f} mm; {s['within_tolerance']} of "
         f"{s['holes_drilled']} within the rig's {s['collar_tolerance_m'] * 1000:.0f} mm "
         "(jumbo_domain.md §1.6 quotes ≤ 10 mm for a simulated RL hole-seeker; no OEM figure)",
+        *_tolerance_lines(s),
         f"- direction error: mean {de.get('mean', math.nan):.2f}°, max "
         f"{de.get('max', math.nan):.2f}°",
         "",

@@ -111,7 +111,12 @@ class HoleLog:
     planned_toe: list[float] = field(default_factory=list)
     actual_collar: list[float] | None = None
     actual_toe: list[float] | None = None
-    collar_error: float | None = None
+    collar_error: float | None = None  # m, TRUE collar vs plan, in the face plane
+    # m, the collar as the rig measures it (measured joints, estimated pose) vs plan: what the
+    # move's tolerance judged ('done'); and |true - measured| collar: the laser-positioning and
+    # joint-sensor error. collar_error <= collar_error_measured + measurement_error always.
+    collar_error_measured: float | None = None
+    measurement_error: float | None = None
     toe_error: float | None = None
     direction_error: float | None = None
     t_position: float = 0.0
@@ -152,6 +157,9 @@ class RoundResult:
         drilled = [h for h in self.holes if h.status == "drilled"]
         ce = np.array([h.collar_error for h in drilled if h.collar_error is not None])
         de = np.array([h.direction_error for h in drilled if h.direction_error is not None])
+        cm = np.array([h.collar_error_measured for h in drilled
+                       if h.collar_error_measured is not None])  # fmt: skip
+        me = np.array([h.measurement_error for h in drilled if h.measurement_error is not None])
         return {
             "round_id": self.round_id,
             "plan_id": self.plan.plan_id,
@@ -177,6 +185,14 @@ class RoundResult:
             "direction_error_deg": _stats(np.degrees(de)) if len(de) else None,
             "collar_tolerance_m": collar_tolerance,
             "within_tolerance": int((ce <= collar_tolerance).sum()) if len(ce) else 0,
+            # the tolerance is the rig's, judged on what it measures; the true collar adds the
+            # measurement error (laser positioning + joint sensors), stated here per round
+            "collar_error_measured_m": _stats(cm),
+            "measurement_error_m": _stats(me),
+            "within_tolerance_measured": int((cm <= collar_tolerance + 1e-9).sum()),
+            "within_tolerance_plus_measurement": int(
+                (ce <= collar_tolerance + (me.max() if len(me) else 0.0) + 1e-9).sum()
+            ),
             "pauses": len(self.pauses),
             "alarms": len(self.alarms),
             "true_pose": self.true_pose.__dict__,

@@ -588,7 +588,11 @@ class RoundRunner:
         dev = self.rng.normal(0.0, self.drill.deviation * res.depth, 3)
         dev -= dev.dot(u) * u
         toe = c + res.depth * u + dev
-        self._pending = (c, u, res, toe)
+        # what the rig itself sees: its measured joints through its estimated pose ('done')
+        assert self.estimated_pose is not None
+        c_meas = transform_points(base_in_tunnel(self.estimated_pose, self.mount),
+                                  fk(self.boom, self.pg.q_meas).collar)  # fmt: skip
+        self._pending = (c, u, res, toe, c_meas)
         self._hole_state[self.current] = "drilling"
         if not self.drill_in_rig_time:
             self._drill_end()
@@ -614,7 +618,7 @@ class RoundRunner:
 
     def _drill_end(self) -> None:
         assert self._pending is not None and self._log is not None and self.current is not None
-        c, u, res, toe = self._pending
+        c, u, res, toe, c_meas = self._pending
         self._pending = None
         h = self.plan.hole(self.current)
         log = self._log
@@ -623,6 +627,8 @@ class RoundRunner:
         log.actual_toe = toe.tolist()
         # collar error in the face plane (the plan's collar is on the face)
         log.collar_error = float(np.linalg.norm((c - h.collar)[1:]))
+        log.collar_error_measured = float(np.linalg.norm((c_meas - h.collar)[1:]))
+        log.measurement_error = float(np.linalg.norm((c - c_meas)[1:]))
         log.toe_error = float(np.linalg.norm(toe - h.toe))
         log.direction_error = float(math.acos(min(1.0, float(u @ h.direction))))
         log.t_collar, log.t_drill, log.t_retract = res.t_collar, res.t_drill, res.t_retract
