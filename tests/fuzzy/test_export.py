@@ -458,3 +458,21 @@ def test_generated_c_calls_no_library_function_but_exp_and_fabs(tmp_path: Path) 
              "__gmon_start__", "__stack_chk_fail"}
     assert used <= {"exp", "fabs"}, used  # no malloc, no pow, no printf
     assert "exp" in used
+
+
+def test_names_from_a_fis_never_become_code() -> None:
+    """A name or comment that closes a C or ST comment, or holds a newline, stays inside the
+    comment it is printed in (issue 21: a .fis comment reached the generated C as code)."""
+    base = read_fis(DATA / "tipper.fis")
+    evil = "x */ int evil = 1; /* \n#include <stdio.h>\n *) Y[0] := 99.0; (*"
+    fis = dataclasses.replace(
+        base, name=evil, inputs=(dataclasses.replace(base.inputs[0], name=evil), base.inputs[1])
+    )
+    for fmt, form in (("c", "exact"), ("c", "lut"), ("st", "exact"), ("st", "lut")):
+        for text in fis_files(fis, fmt, form, lut_points=5).values():
+            assert "int evil = 1; /*" not in text.replace("* /", "").split("*/")[-1]
+            assert "\n#include <stdio.h>" not in text
+            assert "*/ int evil" not in text and "*) Y[0] := 99.0" not in text
+            opened = text.count("/*") if fmt == "c" else text.count("(*")
+            closed = text.count("*/") if fmt == "c" else text.count("*)")
+            assert opened == closed  # every comment closes exactly once

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -83,3 +84,46 @@ def test_bad_json(tmp_path: Path, text: str, words: str) -> None:
 def test_unknown_suffix(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="xml"):
         load_plan(tmp_path / "plan.txt")
+
+
+def test_the_same_semantic_checks_on_every_form_and_path(tmp_path: Path) -> None:
+    """A backwards reference line, a collar behind the face and a newline in an id are refused
+    by the model, so every form (JSON, CSV, IREDES) and every path that loads plans (the CLI,
+    the HMI upload through load_plan, the API) refuses them alike."""
+    import dataclasses
+
+    from jumboctl.errors import ParameterError, PlanFormatError
+    from jumboctl.plan import example_plan, iredes_bytes, load_plan
+    from jumboctl.plan._forms import plan_csv_text
+
+    good = example_plan()
+    bad_dir = good.to_dict()
+    bad_dir["reference_direction"] = [-1.0, 0.2, 0.0]
+    p = tmp_path / "dir.json"
+    p.write_text(json.dumps(bad_dir))
+    with pytest.raises(PlanFormatError, match="reference_direction"):
+        load_plan(p)
+    with pytest.raises(ParameterError, match="reference_direction"):
+        dataclasses.replace(good, reference_direction=[-1.0, 0.0, 0.0])
+    h0 = good.holes[0]
+    d = good.to_dict()
+    d["holes"][0]["collar_m"][0] = -2.5
+    q = tmp_path / "behind.json"
+    q.write_text(json.dumps(d))
+    lines = plan_csv_text(good).splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith(h0.hole_id + ","))
+    cells = lines[k].split(",")
+    cells[2] = "-2.5"  # collar_x_m
+    lines[k] = ",".join(cells)
+    c = tmp_path / "behind.csv"
+    c.write_text("\n".join(lines) + "\n")
+    for q_ in (q, c):
+        with pytest.raises(PlanFormatError, match="behind the face"):
+            load_plan(q_)
+    x = tmp_path / "behind.xml"
+    x.write_bytes(iredes_bytes(good).replace(b"<IR:PointZ>0.0</IR:PointZ>", b"<IR:PointZ>-2.5"
+                                             b"</IR:PointZ>", 1))  # fmt: skip
+    with pytest.raises(PlanFormatError, match="behind the face"):
+        load_plan(x)
+    with pytest.raises(ParameterError, match="hole_id"):
+        dataclasses.replace(h0, hole_id="A\nB")
