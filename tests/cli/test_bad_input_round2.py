@@ -50,6 +50,8 @@ def _files(d: Path) -> None:
     (d / "newline_id.json").write_text(_plan_json(holes=[{**h0, "id": "A\nB,x"}]))
     (d / "deep.json").write_text(DEEP)
     (d / "deep.toml").write_text(f"a = {DEEP}\n")
+    ns = 'xmlns="http://www.iredes.org/xml/DrillRig"'
+    (d / "deep.xml").write_text(f"<DRPPlan {ns}>" + "<a>" * 5000 + "</a>" * 5000 + "</DRPPlan>")
     rig = RIG.read_text()
     (d / "park.toml").write_text(rig.replace("q_park = [0.0,", "q_park = [3.0,", 1))
     (d / "tank.toml").write_text(rig.replace("oil_level = 0.8", "oil_level = 0.0", 1))
@@ -60,6 +62,13 @@ def _files(d: Path) -> None:
     with sqlite3.connect(other) as conn:
         conn.execute("CREATE TABLE t (x)")
     conn.close()
+    (d / "empty.db").write_bytes(b"")
+    from jumboctl.rig import StatusMemory
+
+    mem = StatusMemory(d / "norounds.db", rig="test")  # a status memory without a round
+    mem.close()
+    for extra in ("norounds.db-wal", "norounds.db-shm"):
+        (d / extra).unlink(missing_ok=True)
     rows = ["id,type,collar_x_m,collar_y_m,collar_z_m,toe_x_m,toe_y_m,toe_z_m,diameter_mm"]
     rows += [f"H{k},stoping,0,{k * 0.001},1,4,{k * 0.001},1,45" for k in range(6000)]
     (d / "big.csv").write_text("\n".join(rows) + "\n")
@@ -124,11 +133,14 @@ CORPUS: list[tuple[str, list[str], str]] = [
     # --- tracebacks
     ("traceback", ["plan", "show", "{d}/deep.json"], "nested deeper than 32"),
     ("traceback", ["rig", "info", "--rig", "{d}/deep.toml"], "nested deeper than 32"),
+    ("traceback", ["plan", "show", "{d}/deep.xml"], "Excessive depth"),
     ("traceback", ["tune", "--config", "{d}/deep.toml"], "nested deeper than 32"),
     ("traceback", ["serve", "--tokens", "{d}/deep.toml", "--port", "0"], "nested deeper"),
     ("traceback", ["round", "example", "--seed", str(2**70)], "--seed"),
     ("traceback", ["round", "--resume", "{d}/notadb.txt"], "not an SQLite database"),
     ("traceback", ["round", "--resume", "{d}/other.db"], "other.db"),
+    ("traceback", ["round", "--resume", "{d}/empty.db"], "empty database"),
+    ("traceback", ["round", "--resume", "{d}/norounds.db"], "no drilling round"),
     ("traceback", ["rig", "info", "--rig", "{d}/tank.toml"], "oil_level"),
     ("traceback", ["montecarlo", "paper", "--runs", "2", "--output", "/dev/null/x.parquet",
                    "--vary", "joint.load.mass=uniform(100,200)"], "/dev/null"),
