@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.table import Table
 
 from jumboctl._json import dump_json as _dump
-from jumboctl.cli._common import clean_errors
+from jumboctl.cli._common import check_seed, clean_errors
 from jumboctl.errors import ParameterError
 
 app = typer.Typer(
@@ -234,6 +234,7 @@ def move(
         if mode not in ("sync", "sequenced"):
             raise ParameterError("--mode", mode, "sync | sequenced")
         faults = _parse_faults(inject_fault or [])
+        check_seed(seed)
         if estop_at is not None and not (math.isfinite(estop_at) and 0 <= estop_at <= MAX_DURATION):
             raise ParameterError("--estop-at", estop_at, f"0 <= T <= {MAX_DURATION:g} s")
         for name, vals in (("--collar", collar), ("--direction", direction), ("--to", to)):
@@ -241,12 +242,16 @@ def move(
                 raise ParameterError(name, list(vals), "finite numbers with |v| < 1e6")
         if travel is not None and not (math.isfinite(travel) and 0.0 <= travel <= 10.0):
             raise ParameterError("--travel", travel, "0 <= travel <= 10 m")
-        from jumboctl._outputs import check_output_target, ensure_parent
+        from jumboctl._io import check_sqlite_file
+        from jumboctl._outputs import check_outputs, ensure_parent
 
-        for target in (plot, csv_out, parquet_out):
-            if target is not None:
-                check_output_target(target)
-        check_output_target(db)
+        check_outputs(
+            {"--plot": plot, "--csv": csv_out, "--parquet": parquet_out, "--db": db},
+            inputs=[rig] if rig is not None and Path(str(rig)).exists() else [],
+            kinds={"--plot": "figure", "--csv": "csv", "--parquet": "parquet"},
+        )
+        if Path(db).exists():
+            check_sqlite_file(db)
         cfg = _load(rig)
         if controller is not None:
             from jumboctl.rig import with_controller

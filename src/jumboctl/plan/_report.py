@@ -185,6 +185,41 @@ def _figures(res: RoundResult, outdir: Path) -> dict[str, str]:
     return out
 
 
+def _tolerance_lines(s: dict[str, Any]) -> list[str]:
+    """The error budget: the tolerance judged on the measured collar, plus the measurement
+    error, bounds the true collar error (so 'done' and the report agree)."""
+    cm, me = s.get("collar_error_measured_m"), s.get("measurement_error_m")
+    if not cm or not me:
+        return []
+    tol = s["collar_tolerance_m"] * 1000
+    return [
+        f"- the rig's {tol:.0f} mm tolerance is judged on the collar as the rig measures it "
+        f"(its joint sensors through its laser-estimated pose): {s['within_tolerance_measured']} "
+        f"of {s['holes_drilled']} within (max {cm['max'] * 1000:.1f} mm; a hole that was not "
+        "is drilled only within the accept tolerance, with the miss as its reason)",
+        f"- measurement error (true vs measured collar: laser positioning and joint sensors): "
+        f"mean {me['mean'] * 1000:.1f} mm, max {me['max'] * 1000:.1f} mm; the true collar error "
+        f"is at most the measured one plus it: {s['within_tolerance_plus_measurement']} of "
+        f"{s['holes_drilled']} within {tol:.0f} + {me['max'] * 1000:.1f} mm",
+    ]
+
+
+def md_text(text: str) -> str:
+    """``text`` as literal Markdown: one line, HTML and Markdown punctuation escaped."""
+    out = " ".join(str(text).split())
+    out = out.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    for ch in "\\`*_[]|#!":
+        out = out.replace(ch, "\\" + ch)
+    return out
+
+
+#: The files `write_outputs` writes into its directory (checked against the inputs first).
+OUTPUT_FILES = (
+    "face.png", "times.png", "collar_error.png", "as_drilled.csv", "as_drilled.parquet",
+    "mwd.parquet", "quality_log.xml", "summary.json", "report.md",
+)  # fmt: skip
+
+
 def write_outputs(res: RoundResult, outdir: str | Path) -> dict[str, str]:
     """Every output of a round into ``outdir``: report.md, PNGs, CSV, Parquet, quality log,
     summary.json. Returns {kind: path}."""
@@ -211,7 +246,8 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
     lines = [
         f"# Drilling round {res.round_id}",
         "",
-        f"Plan **{res.plan.plan_id}** ({res.plan.name}): {s['holes_planned']} holes; "
+        f"Plan **{md_text(res.plan.plan_id)}** ({md_text(res.plan.name)}): "
+        f"{s['holes_planned']} holes; "
         f"state **{s['state']}**; {s['holes_drilled']} drilled, {s['holes_skipped']} skipped; "
         f"controller {res.settings.controller}.",
         "",
@@ -237,6 +273,7 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
         f"{ce.get('max', math.nan) * 1000:.1f} mm; {s['within_tolerance']} of "
         f"{s['holes_drilled']} within the rig's {s['collar_tolerance_m'] * 1000:.0f} mm "
         "(jumbo_domain.md §1.6 quotes ≤ 10 mm for a simulated RL hole-seeker; no OEM figure)",
+        *_tolerance_lines(s),
         f"- direction error: mean {de.get('mean', math.nan):.2f}°, max "
         f"{de.get('max', math.nan):.2f}°",
         "",
@@ -263,7 +300,7 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
     if skipped:
         lines += ["", "## Holes with a remark", "", "| hole | status | reason |", "|---|---|---|"]
         for h in skipped:
-            lines.append(f"| {h.hole_id} | {h.status} | {h.reason[:160]} |")
+            lines.append(f"| {md_text(h.hole_id)} | {h.status} | {md_text(h.reason[:160])} |")
     lines += ["", f"Status memory: `{res.db}`; as-drilled log: as_drilled.csv / .parquet, "
               "MWD: mwd.parquet, quality log: quality_log.xml.", ""]  # fmt: skip
     return "\n".join(lines)
