@@ -120,14 +120,17 @@ NONLINEAR: list[Param] = [
 
 LINEAR: list[Param] = [
     Param("plant.linear.velocity_gain", 1.0e-5, 0.1, "plant.linear", "velocity_gain"),
-    Param("plant.linear.omega_h", 5.0, 300.0, "plant.linear", "omega_h"),
-    Param("plant.linear.zeta_h", 0.05, 2.0, "plant.linear", "zeta_h"),
-    Param("plant.linear.leak_pole", 0.03, 10.0, "plant.linear", "leak_pole"),
+    # a boom joint: omega_h 10-40 rad/s (hydraulics_anchors.md, "a real jumbo boom joint ...
+    # omega_h ~ 10-40 rad/s"), well damped: zeta_h >= 0.15 (issue 25; the recommended jumbo lift
+    # joint P7 has 0.22)
+    Param("plant.linear.omega_h", 10.0, 40.0, "plant.linear", "omega_h"),
+    Param("plant.linear.zeta_h", 0.15, 1.0, "plant.linear", "zeta_h"),
+    Param("plant.linear.leak_pole", 0.01, 10.0, "plant.linear", "leak_pole"),
     Param("plant.linear.compliance", 1.0e-9, 1.0e-4, "plant.linear", "compliance"),
     Param("plant.linear.mass", 1.0, 1.0e5, "plant.linear", "mass"),
-    Param("controller.pid.kp", 1.0, 100.0, "controller.pid", "kp"),
-    Param("controller.pid.ki", 0.1, 300.0, "controller.pid", "ki"),
-    Param("controller.pid.kd", 1.0e-3, 3.0, "controller.pid", "kd"),
+    Param("controller.pid.kp", 0.1, 1000.0, "controller.pid", "kp"),
+    Param("controller.pid.ki", 0.01, 1000.0, "controller.pid", "ki"),
+    Param("controller.pid.kd", 1.0e-5, 3.0, "controller.pid", "kd"),
     Param("controller.fuzzy.signal_scale", 10.0, 1000.0, "controller.fuzzy", "signal_scale"),
 ]
 
@@ -135,6 +138,9 @@ SPECS: dict[str, list[Param]] = {"paper": NONLINEAR, "paper_linear": LINEAR}
 
 RIPPLE_MAX = 0.003  # normalised output: the largest ripple before the objective penalises it
 RIPPLE_WEIGHT = 1.0
+RING_LIMIT = 0.005  # sustained ringing (peak-to-peak after 1.5 s, / step) allowed (issue 25)
+RING_SOFT = 0.6  # fraction of RING_LIMIT above which the objective starts to penalise it
+RING_WEIGHT = 10.0
 INNER = 0.6  # fraction of a band that is almost free (the objective pulls harder outside it)
 ORDER_MARGIN = {"overshoot_pct": 0.5}  # %: the gap the objective prefers (the check is a < b)
 ORDER_SCALE = {
@@ -145,6 +151,78 @@ ORDER_SCALE = {
     "settling_time": 0.3,
     "steady_state_error": 0.005,
 }
+
+
+def with_inference(sc: Any, inference: str) -> Any:
+    """The scenario with its fuzzy inference set: 'file' (as written), 'exact', or 'table:N'
+    (an N x N lookup table; 201 is within ~1e-3 s of the exact run on the recovery)."""
+    if inference == "file":
+        return sc
+    if inference == "exact":
+        return sc.with_updates({"controller.fuzzy.use_lookup_table": False})
+    if inference.startswith("table:"):
+        n = int(inference.split(":", 1)[1])
+        return sc.with_updates(
+            {"controller.fuzzy.use_lookup_table": True, "controller.fuzzy.lut_points": n}
+        )
+    raise ValueError(f"inference {inference!r}: 'file', 'exact' or 'table:N'")
+
+
+def robustness(
+    problem: Problem, values: dict[str, float], step: float = 0.05
+) -> tuple[int, int, list[str]]:
+    """(kept, tried, broken): single +-step changes of each fitted value that keep every band.
+
+    The same changes as the report's sensitivity table (jumboctl.sim.reproduce.sensitivity),
+    on problem.base (its inference); broken lists 'name +' / 'name -' with the failing checks.
+    """
+    from jumboctl.sim._analysis import check_bands
+
+    kept, tried, broken = 0, 0, []
+    saved = problem.controllers
+    problem.controllers = tuple(problem.base.controllers)
+    try:
+        for p in problem.params:
+            for sign in (-1.0, 1.0):
+                vals = dict(values)
+                vals[p.name] = values[p.name] * (1.0 + sign * step)
+                tried += 1
+                try:
+                    sc, _, metrics = problem.run(vals)
+                except Exception as exc:  # a changed value outside its valid range
+                    broken.append(f"{p.name} {'+' if sign > 0 else '-'}: {exc}")
+                    continue
+                failed = [c["text"] for c in check_bands(metrics, sc) if not c["passed"]]
+                if failed:
+                    broken.append(f"{p.name} {'+' if sign > 0 else '-'}: {'; '.join(failed)}")
+                else:
+                    kept += 1
+    finally:
+        problem.controllers = saved
+    return kept, tried, broken
+
+
+def robust_objective(
+    problem: Problem, values: dict[str, float], weight: float, step: float = 0.05
+) -> float:
+    """evaluate() at values + weight x the mean of evaluate() (with inner 0.8) over the single
+    +-step changes of every fitted value: prefers a point whose neighbours keep the bands."""
+    base = problem.evaluate(values)[0]
+    inner = problem.inner
+    problem.inner = 0.8
+    try:
+        around = []
+        for p in problem.params:
+            for sign in (-1.0, 1.0):
+                vals = dict(values)
+                vals[p.name] = values[p.name] * (1.0 + sign * step)
+                try:
+                    around.append(problem.evaluate(vals)[0])
+                except Exception:
+                    around.append(1e3)
+    finally:
+        problem.inner = inner
+    return base + weight * float(np.mean(around))
 
 
 def scenario_file(name: str) -> Path:
@@ -170,18 +248,22 @@ def bounds(params: list[Param]) -> list[tuple[float, float]]:
 class Problem:
     """One scenario's calibration problem: configure, simulate, score."""
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, inference: str = "file") -> None:
         from jumboctl.sim import load_scenario
 
         self.name = name
         self.params = list(SPECS[name])
         self.ripple_weight = RIPPLE_WEIGHT
+        self.ring_weight = 0.0  # sustained-ringing penalty (--ring-weight)
         self.inner = INNER
         self.path = scenario_file(name)
-        self.base = load_scenario(self.path)
+        self.file_scenario = load_scenario(self.path)
+        self.base = with_inference(self.file_scenario, inference)
+        self.controllers: tuple[str, ...] = tuple(self.base.controllers)
+        self.skip: set[str] = set()  # metrics whose bands are left out (the staged search)
 
     def run(self, values: dict[str, float]) -> tuple[Any, dict[str, Any], dict[str, Any]]:
-        """(scenario, results, metrics) of both controllers for one parameter vector.
+        """(scenario, results, metrics) of the controllers for one parameter vector.
 
         The values are applied by jumboctl.sim.reproduce.apply_fitted (the same function the
         report's sensitivity table uses).
@@ -191,12 +273,15 @@ class Problem:
         from jumboctl.sim.reproduce import apply_fitted
 
         sc, joint = apply_fitted(self.base, values)
-        results = {c: run_compiled(build_run(sc, c, joint=joint)) for c in sc.controllers}
+        results = {c: run_compiled(build_run(sc, c, joint=joint)) for c in self.controllers}
         metrics = {c: compute_metrics(r, sc) for c, r in results.items()}
         return sc, results, metrics
 
     def evaluate(self, values: dict[str, float]) -> tuple[float, dict[str, dict[str, float]]]:
-        """Objective value and the metrics of both controllers (see the module docstring)."""
+        """Objective value and the metrics of the controllers (see the module docstring).
+
+        Only the bands of self.controllers count, and the orderings when both run.
+        """
         sc, results, metrics = self.run(values)
 
         def value(ctrl: str, key: str) -> float:
@@ -207,6 +292,8 @@ class Problem:
 
         cost = 0.0
         for c in sc.checks:
+            if c.controller not in metrics or c.metric in self.skip:
+                continue
             v = value(c.controller, c.metric)
             if not math.isfinite(v):
                 cost += NAN_PENALTY
@@ -218,6 +305,8 @@ class Problem:
                 + (FAIL_PENALTY if d > 1.0 else 0.0)
             )
         for o in sc.orderings:
+            if o.smaller not in metrics or o.larger not in metrics or o.metric in self.skip:
+                continue
             a, b = value(o.smaller, o.metric), value(o.larger, o.metric)
             if not (math.isfinite(a) and math.isfinite(b)):
                 cost += NAN_PENALTY
@@ -228,6 +317,15 @@ class Problem:
                 cost += max(0.0, 1.0 - (b - a) / margin) ** 2  # soft: prefer a visible gap
         for res in results.values():
             cost += self.ripple_weight * max(0.0, ripple(res) / RIPPLE_MAX - 1.0) ** 2
+        if self.ring_weight > 0.0:
+            for m in metrics.values():
+                for key in ("ripple_step_pp", "ripple_impact_pp"):
+                    if key == "ripple_impact_pp" and "disturbance_peak" in self.skip:
+                        continue
+                    r = m.get(key, 0.0)
+                    r = 10.0 * RING_LIMIT if not math.isfinite(r) else r
+                    cost += self.ring_weight * max(0.0, r / (RING_SOFT * RING_LIMIT) - 1.0) ** 2
+                    cost += FAIL_PENALTY if r >= RING_LIMIT else 0.0
         return cost, metrics
 
     def objective(self, z: np.ndarray) -> float:
@@ -349,6 +447,146 @@ def _surrogate(res: Any, sc: Any, key: str) -> float:
     return base + 2.0 * dev / band if math.isfinite(dev) else 1e3
 
 
+IMPACT_KEYS = ("plant.linear.compliance", "plant.linear.mass")
+IMPACT_METRICS = ("disturbance_peak", "disturbance_settling_time")
+
+
+def staged_search(
+    problem: Problem, args: Any, log: Callable[[str], None]
+) -> tuple[dict[str, float], int, list[str]]:
+    """The staged search of the module docstring (paper_linear only); (values, nfev, method).
+
+    1. The step alone (the run cut at the impact, both controllers): differential evolution
+       on every fitted value but the load compliance and the mass (they act on the impact
+       only), on the step bands of both controllers, the overshoot ordering and the
+       ringing penalty.
+    2. The impact: Nelder-Mead on the compliance and the mass (log10), whole objective, from
+       the --stage2-members best distinct stage-1 members (the file's compliance and mass
+       as the start).
+    3. Nelder-Mead on every fitted value with the whole objective, from the best of stage 2.
+    """
+    from scipy.optimize import differential_evolution, minimize
+
+    if problem.name != "paper_linear":
+        raise SystemExit("--staged applies to --scenario paper_linear")
+    start = (
+        json.loads(read_text_capped(args.start_json))
+        if args.start_json is not None
+        else problem.current_values()
+    )
+    start = {p.name: min(max(start[p.name], p.lo), p.hi) for p in problem.params}
+    names = [p.name for p in problem.params]
+    free = [p for p in problem.params if p.name not in IMPACT_KEYS]
+    method: list[str] = []
+    nfev = 0
+    t0 = time.perf_counter()
+
+    # ---- stage 1: the step alone
+    full = problem.base
+    t_d = full.t_dist if full.t_dist is not None else full.duration
+    problem.base = full.with_updates({"duration": t_d, "disturbance.kind": "none"})
+    problem.skip = set(IMPACT_METRICS)
+    members: list[tuple[float, np.ndarray]] = []
+
+    def obj1(z: np.ndarray) -> float:
+        vals = dict(start)
+        vals.update(decode(free, z))
+        try:
+            cost = problem.evaluate(vals)[0]
+        except Exception:
+            cost = 1e4
+        members.append((cost, np.array(z)))
+        return cost
+
+    res = differential_evolution(
+        obj1,
+        bounds(free),
+        seed=args.seed,
+        maxiter=args.maxiter,
+        popsize=args.popsize,
+        tol=1e-8,
+        polish=False,
+        workers=1,
+        updating="immediate",
+        init="sobol",
+        x0=encode(free, start) if args.start_from_file else None,
+        callback=lambda xk, convergence=0.0: time.perf_counter() - t0 > args.stage1_time,
+    )
+    problem.base = full
+    problem.skip = set()
+    nfev += int(res.nfev)
+    log(f"stage 1: {res.nfev} step-only evaluations, best {res.fun:.4g}")
+    method.append(
+        f"stage 1, the step alone (run cut at the impact): scipy differential_evolution "
+        f"(log10 bounds, seed {args.seed}, popsize {args.popsize}, sobol, <= "
+        f"{args.stage1_time:g} s, {res.nfev} evaluations) on "
+        f"{', '.join(p.name for p in free)}; objective the step bands of both controllers, "
+        "the overshoot ordering and the ringing penalty"
+    )
+    members.sort(key=lambda cz: cz[0])
+    picked: list[np.ndarray] = []
+    for _cost, z in members:
+        if len(picked) >= args.stage2_members:
+            break
+        if all(np.max(np.abs(z - q)) > 0.05 for q in picked):  # distinct (log10 units)
+            picked.append(z)
+
+    # ---- stage 2: the impact (compliance, mass)
+    imp = [p for p in problem.params if p.name in IMPACT_KEYS]
+    best2: tuple[float, dict[str, float]] = (math.inf, start)
+    n2 = 0
+    for z in picked:
+        base = dict(start)
+        base.update(decode(free, z))
+
+        def obj2(w: np.ndarray, base: dict[str, float] = base) -> float:
+            vals = dict(base)
+            vals.update(decode(imp, w))
+            try:
+                return problem.evaluate(vals)[0]
+            except Exception:
+                return 1e4
+
+        r2 = minimize(
+            obj2,
+            encode(imp, base),
+            method="Nelder-Mead",
+            options={"maxfev": args.stage2_polish, "xatol": 1e-4, "fatol": 1e-5},
+        )
+        n2 += int(r2.nfev)
+        vals = dict(base)
+        vals.update(decode(imp, r2.x))
+        log(f"stage 2 member: {r2.fun:.4g}")
+        if r2.fun < best2[0]:
+            best2 = (float(r2.fun), vals)
+    nfev += n2
+    method.append(
+        f"stage 2, the impact: for the {len(picked)} best distinct stage-1 members, "
+        f"Nelder-Mead on {', '.join(IMPACT_KEYS)} ({args.stage2_polish} evaluations each, "
+        f"whole objective; {n2} evaluations)"
+    )
+    log(f"stage 2: best {best2[0]:.4g}")
+
+    # ---- stage 3: everything together
+    params = problem.params
+    lo = np.array([b[0] for b in bounds(params)])
+    hi = np.array([b[1] for b in bounds(params)])
+    r3 = minimize(
+        lambda z: problem.objective(np.clip(z, lo, hi)),
+        encode(params, best2[1]),
+        method="Nelder-Mead",
+        options={"maxfev": args.polish, "xatol": 1e-5, "fatol": 1e-6, "adaptive": True},
+    )
+    nfev += int(r3.nfev)
+    values = decode(params, np.clip(r3.x, lo, hi))
+    log(f"stage 3: {r3.nfev} evaluations, objective {r3.fun:.4g}")
+    method.append(
+        f"stage 3: Nelder-Mead (adaptive) on all {len(names)} fitted values, whole objective, "
+        f"{r3.nfev} evaluations"
+    )
+    return values, nfev, method
+
+
 def _fmt(v: float) -> str:
     return repr(float(v))  # full precision: the files reproduce the fitted point exactly
 
@@ -464,13 +702,53 @@ def main(argv: list[str] | None = None) -> None:
         "--box",
         type=float,
         default=0.0,
-        help="search only within the file values times/divided by BOX (> 1; within the bounds)",
+        help="search only within the file (or --start-json) values times/divided by BOX (> 1; "
+        "within the bounds)",
     )
     ap.add_argument("--start-from-file", action="store_true")
+    ap.add_argument(
+        "--start-json",
+        type=Path,
+        default=None,
+        help="start from the values in this checkpoint JSON (implies --start-from-file)",
+    )
     ap.add_argument(
         "--warm-start-from-linear",
         action="store_true",
         help="paper only: start from the joint matched to paper_linear (implies --start-from-file)",
+    )
+    ap.add_argument(
+        "--staged",
+        action="store_true",
+        help="paper_linear: the staged search (staged_search), then --exact-polish",
+    )
+    ap.add_argument(
+        "--inference",
+        default="file",
+        help="fuzzy inference during the search: 'file' (as the scenario says), 'exact', or "
+        "'table:N' (an N x N lookup table)",
+    )
+    ap.add_argument("--ring-weight", type=float, default=0.0, help="sustained-ringing penalty")
+    ap.add_argument("--stage1-time", type=float, default=240.0, help="s of stage 1 (--staged)")
+    ap.add_argument("--stage2-members", type=int, default=4)
+    ap.add_argument("--stage2-polish", type=int, default=150)
+    ap.add_argument(
+        "--robust-polish",
+        type=int,
+        default=0,
+        help="Nelder-Mead evaluations of robust_objective after the search (search inference)",
+    )
+    ap.add_argument("--robust-weight", type=float, default=1.0)
+    ap.add_argument(
+        "--exact-polish",
+        type=int,
+        default=0,
+        help="Nelder-Mead evaluations with EXACT inference after the search (0 = none)",
+    )
+    ap.add_argument(
+        "--robustness",
+        action="store_true",
+        help="count the single +-5 %% changes that keep every band (exact inference); recorded",
     )
     ap.add_argument("--dry-run", action="store_true", help="fit and print, write nothing")
     ap.add_argument("--checkpoint", type=Path, default=None, help="write the best vector here")
@@ -487,6 +765,8 @@ def main(argv: list[str] | None = None) -> None:
         help="with --write-from: the objective evaluations that produced the checkpoint",
     )
     args = ap.parse_args(argv)
+    if args.start_json is not None:
+        args.start_from_file = True
     if args.warm_start_from_linear:
         if args.scenario != "paper":
             ap.error("--warm-start-from-linear applies to --scenario paper")
@@ -494,8 +774,9 @@ def main(argv: list[str] | None = None) -> None:
     command = "scripts/calibrate_paper.py " + " ".join(
         shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
     )
-    problem = Problem(args.scenario)
+    problem = Problem(args.scenario, inference=args.inference)
     problem.ripple_weight = args.ripple_weight
+    problem.ring_weight = args.ring_weight
     if not 0.0 <= args.inner <= 1.0:
         ap.error(f"--inner {args.inner}: must be in [0, 1]")
     problem.inner = args.inner
@@ -509,7 +790,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.box:
         if args.box <= 1.0:
             ap.error("--box must be > 1")
-        now = problem.current_values()
+        now = (
+            json.loads(read_text_capped(args.start_json))
+            if args.start_json is not None
+            else problem.current_values()
+        )
         problem.params = [
             replace(p, lo=max(p.lo, now[p.name] / args.box), hi=min(p.hi, now[p.name] * args.box))
             for p in problem.params
@@ -522,8 +807,18 @@ def main(argv: list[str] | None = None) -> None:
         values = json.loads(read_text_capped(args.write_from))
         method.append(f"values from checkpoint {args.write_from.name} of: {args.fit_command}")
         nfev += max(0, args.fit_evaluations)
+    elif args.staged:
+        values, n, m = staged_search(problem, args, lambda msg: print(msg, flush=True))
+        nfev += n
+        method += [f"inference during stages 1-3: {args.inference}", *m]
+        if args.checkpoint is not None:
+            atomic_write_text(args.checkpoint, json.dumps(values, indent=1))
     else:
         current = problem.current_values()
+        if args.start_json is not None:
+            loaded = json.loads(read_text_capped(args.start_json))
+            current = {p.name: min(max(loaded[p.name], p.lo), p.hi) for p in params}
+            method.append(f"start: the values of {args.start_json.name}")
         if args.warm_start_from_linear:
             current = {
                 p.name: min(max(v, p.lo), p.hi)
@@ -574,7 +869,55 @@ def main(argv: list[str] | None = None) -> None:
         values = decode(params, x)
         if args.checkpoint is not None:
             atomic_write_text(args.checkpoint, json.dumps(values, indent=1))
-    cost, metrics = problem.evaluate(values)
+    if args.robust_polish > 0:
+        lo = np.array([b[0] for b in bounds(params)])
+        hi = np.array([b[1] for b in bounds(params)])
+        res = minimize(
+            lambda z: robust_objective(
+                problem, decode(params, np.clip(z, lo, hi)), args.robust_weight
+            ),
+            encode(params, values),
+            method="Nelder-Mead",
+            options={"maxfev": args.robust_polish, "xatol": 1e-5, "fatol": 1e-6, "adaptive": True},
+        )
+        values = decode(params, np.clip(res.x, lo, hi))
+        nfev += int(res.nfev) * (1 + 2 * len(params))
+        method.append(
+            f"Nelder-Mead (adaptive) on robust_objective (weight {args.robust_weight:g}, the "
+            f"mean objective over the 2 x {len(params)} single +-5 % changes), "
+            f"{int(res.nfev)} evaluations of it"
+        )
+        print(f"robust polish: {res.fun:.4g}", flush=True)
+        if args.checkpoint is not None:
+            atomic_write_text(args.checkpoint, json.dumps(values, indent=1))
+    exact = Problem(args.scenario, inference="exact")
+    exact.ripple_weight, exact.ring_weight, exact.inner = (
+        problem.ripple_weight,
+        problem.ring_weight,
+        problem.inner,
+    )
+    exact.params = problem.params
+    if args.exact_polish > 0:
+        lo = np.array([b[0] for b in bounds(params)])
+        hi = np.array([b[1] for b in bounds(params)])
+        res = minimize(
+            lambda z: exact.objective(np.clip(z, lo, hi)),
+            encode(params, values),
+            method="Nelder-Mead",
+            options={"maxfev": args.exact_polish, "xatol": 1e-5, "fatol": 1e-6, "adaptive": True},
+        )
+        values = decode(params, np.clip(res.x, lo, hi))
+        nfev += int(res.nfev)
+        method.append(f"Nelder-Mead (adaptive) with exact inference, {int(res.nfev)} evaluations")
+        if args.checkpoint is not None:
+            atomic_write_text(args.checkpoint, json.dumps(values, indent=1))
+    cost, metrics = exact.evaluate(values)  # the recorded objective: exact inference
+    robust: tuple[int, int, list[str]] | None = None
+    if args.robustness:
+        robust = robustness(exact, values)
+        print(f"robustness: {robust[0]} of {robust[1]} single +-5 % changes keep every band")
+        for line in robust[2]:
+            print("  breaks:", line)
     elapsed = time.perf_counter() - t0
     print(json.dumps({"cost": cost, "values": values, "metrics": metrics}, indent=1))
     print(f"{nfev} evaluations in {elapsed:.0f} s")
@@ -592,10 +935,14 @@ def main(argv: list[str] | None = None) -> None:
             "+ 5 if d > 1 "
             "with d = |m - target|/tol; per violated ordering 10*(1 + (a - b)/scale)^2; soft "
             "overshoot gap (1 - (b - a)/0.5 %)^2; ripple penalty w*(ripple/0.003 - 1)^2 "
-            f"with w = {args.ripple_weight:g} "
+            f"with w = {args.ripple_weight:g}; sustained-ringing penalty per controller and "
+            f"window wr*max(0, pp/(0.6*0.005) - 1)^2 + 5 if pp >= 0.005 with wr = "
+            f"{args.ring_weight:g} "
             "(Problem.evaluate in the script)"
         ),
         "objective_value": round(float(cost), 5),
+        "objective_inference": "exact",
+        "ring_weight": args.ring_weight,
         "ripple_weight": args.ripple_weight,
         "inner": args.inner,
         "fitted": [p.name for p in params]
@@ -605,7 +952,11 @@ def main(argv: list[str] | None = None) -> None:
         "date": datetime.now(UTC).strftime("%Y-%m-%d"),
         "code_commit": _git_head(),
     }
-    prev = problem.base.calibration
+    if robust is not None:
+        info["robustness"] = f"{robust[0]} of {robust[1]} single +-5 % changes keep every band"
+        info["robustness_broken"] = robust[2]
+    info["wall_s"] = round(elapsed)
+    prev = problem.file_scenario.calibration
     if prev.get("fitted_by") == "scripts/calibrate_paper.py" and (
         args.start_from_file or args.write_from is not None
     ):

@@ -359,3 +359,21 @@ def test_recommended_treatment_quiets_the_gains_on_jumbo_lift() -> None:
     # and the shipped scenario uses exactly the recommended values
     for k, v in RECOMMENDED_NOISE_TREATMENT.items():
         assert float(base.controller.fuzzy.get(k, 0.0)) == v
+
+
+def test_kp_floor_may_be_removed_but_ki_kd_floors_stay_non_negative() -> None:
+    # kp_min = -inf: eqs. 4-6 without a Kp floor (reproduce re-runs the paper scenarios so);
+    # a negative Kp then reaches the PID law, where the floor 0 would have clipped it
+    base = {"pid": {"ts": TS, "kp": 1.0}, "signal_scale": 82.0}
+    p = FuzzyPIDParams.from_mapping({**base, "kp_min": -math.inf})
+    assert p.kp_min == -math.inf
+    ctl = FuzzyPID(p)
+    ctl.update(1.0, 0.0)  # E = 0.82, EC = 0 (first sample): Table 2 lowers Kp by ~0.7 K1
+    assert ctl.kp < 0.0
+    floored = FuzzyPID(FuzzyPIDParams.from_mapping(base))
+    floored.update(1.0, 0.0)
+    assert floored.kp == 0.0
+    for key in ("ki_min", "kd_min"):
+        with pytest.raises(ParameterError) as info:
+            FuzzyPIDParams.from_mapping({"pid": {"ts": TS}, key: -1.0})
+        assert info.value.key == key

@@ -4,18 +4,23 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from jumboctl.sim import load_scenario
 from jumboctl.sim.reproduce import (
     ReproduceOutcome,
+    alternate_inference,
     apply_fitted,
+    assumption_sensitivity,
     fitted_names,
     fitted_values,
     mechanism,
     render_report,
     run_scenario,
     sensitivity,
+    substep_convergence,
+    uses_table,
 )
 
 # the paper scenarios whose [calibration] reached every band (see the report's summary table);
@@ -51,9 +56,99 @@ def test_paper_scenarios_carry_the_issue_15_bands(outcomes, name: str) -> None:
 def test_every_band_holds_on_the_calibrated_scenario(outcomes, name: str) -> None:
     o = outcomes[name]
     _check_bands_are_issue_15s(o)
+    # issue 25: the paper's Mamdani system evaluated exactly, not the lookup table
+    assert not uses_table(o.scenario)
+    assert o.scenario.controller.fuzzy["use_lookup_table"] is False
     failed = [c["text"] for c in o.checks if not c["passed"]]
     assert not failed, failed
     assert o.passed and ReproduceOutcome({name: o}).passed  # `jumboctl reproduce` exits 0
+
+
+@pytest.mark.parametrize("name", CALIBRATED)
+def test_calibrated_plant_is_a_well_damped_boom_joint_that_does_not_ring(outcomes, name) -> None:
+    # issue 25: zeta_h >= 0.15, omega_h in the documented boom range (10-40 rad/s), and no
+    # sustained ringing: peak-to-peak after 1.5 s below 0.5 % of the step, step and impact
+    o = outcomes[name]
+    lin = o.scenario.plant.linear
+    assert lin["zeta_h"] >= 0.15
+    assert 10.0 <= lin["omega_h"] <= 40.0
+    for c, m in o.metrics.items():
+        assert m["ripple_step_pp"] < 0.005, (c, m["ripple_step_pp"])
+        assert m["ripple_impact_pp"] < 0.005, (c, m["ripple_impact_pp"])
+    # the measure does see ringing: the same loop on a lightly damped plant rings
+    light = o.scenario.with_updates({"plant.linear.zeta_h": 0.03})
+    ringing = run_scenario(light)
+    assert max(m["ripple_step_pp"] for m in ringing.metrics.values()) > 0.005
+
+
+@pytest.mark.parametrize("name", CALIBRATED)
+def test_single_five_percent_changes_keep_every_band(outcomes, name: str) -> None:
+    # issue 25: at least 18 of the 20 single +-5 % changes of a fitted value keep every band
+    # (exact inference, the same runs as the report's sensitivity table)
+    o = outcomes[name]
+    rows = sensitivity(o)
+    assert len(rows) == 20
+    kept = [r for r in rows if "error" not in r and not r["failed"]]
+    broken = [(r["parameter"], r["change"], r.get("failed")) for r in rows if r not in kept]
+    assert len(kept) >= 18, broken
+
+
+@pytest.mark.parametrize("name", CALIBRATED)
+def test_exact_and_table_inference_compared(outcomes, name: str) -> None:
+    # the lookup table is an option; reproduce reports its effect on every figure beside the
+    # exact run. The table's gains differ from the exact ones by at most K x its error bound,
+    # so the metrics differ, but by less than the bands are wide
+    o = outcomes[name]
+    alt = alternate_inference(o)
+    assert alt is not None and alt["inference"].startswith("table")
+    exact_m, table_m = o.metrics["fuzzy"], alt["metrics"]
+    diffs = {m: abs(table_m[m] - exact_m[m]) for m in ("rise_time", "disturbance_settling_time")}
+    assert any(d > 0.0 for d in diffs.values())  # a different inference, really run
+    tol = {c.metric: c.tol for c in o.scenario.checks if c.controller == "fuzzy"}
+    for m, d in diffs.items():
+        assert d < tol[m], (m, d)
+    # the error bound stated for Kp is K1 x the table's Kp error (not the largest of any output)
+    assert alt["lut_error"][0] < max(alt["lut_error"])
+    o.alternate = alt
+    text = render_report(ReproduceOutcome({name: o}))
+    assert "fuzzy PID, table 61×61" in text
+    assert f"K1 × {alt['lut_error'][0]:.3g} = {60.0 * alt['lut_error'][0]:.3g} on Kp" in text
+
+
+@pytest.mark.parametrize("name", CALIBRATED)
+def test_named_assumptions_are_rerun_and_reported(outcomes, name: str) -> None:
+    # every assumption the result depends on is a named scenario value, re-run by reproduce
+    o = outcomes[name]
+    fz = o.scenario.controller.fuzzy
+    for key in ("kp_min", "ki_min", "kd_min", "signal_scale", "use_lookup_table"):
+        assert key in fz, key
+    named = set(o.scenario.assumption_values)
+    assert {"controller.fuzzy.kp_min", "controller.pid.u_max", "metrics.disturbance_band"} <= named
+    assert "controller.fuzzy.signal_scale*" in named
+    rows = assumption_sensitivity(o)
+    assert len(rows) == sum(len(v) for v in o.scenario.assumption_values.values())
+    limit = [r for r in rows if r["key"] == "controller.pid.u_max"]
+    # a limit below the fuzzy PID's largest |u| changes its run; the PID is not limited by one
+    # above its own largest |u|
+    u_fz = float(np.nanmax(np.abs(o.results["fuzzy"].u)))
+    for r in limit:
+        moved = r["metrics"]["fuzzy"]["rise_time"] != o.metrics["fuzzy"]["rise_time"]
+        assert moved == (r["value"] < u_fz), r
+    scale = [r for r in rows if r["key"] == "controller.fuzzy.signal_scale"]
+    base = float(fz["signal_scale"])
+    assert sorted(r["value"] / base for r in scale) == pytest.approx([0.8, 1.25])
+    o.assumptions = rows
+    text = render_report(ReproduceOutcome({name: o}))
+    assert f"Named assumptions (`{name}`)" in text
+
+
+def test_nonlinear_paper_metrics_are_converged_in_the_substeps(outcomes) -> None:
+    # issue 25: doubling the plant substeps changes no metric of `paper` by more than 1 %
+    s = substep_convergence(outcomes["paper"])
+    assert s is not None and s["n_sub_doubled"] == 2 * s["n_sub"]
+    assert s["max_relative_change"] <= 0.01, s["largest_change"]
+    assert s["held"] == sum(bool(c["passed"]) for c in outcomes["paper"].checks)
+    assert substep_convergence(outcomes["paper_linear"]) is None  # exact discretisation
 
 
 @pytest.mark.parametrize("name", PARTIAL)
@@ -202,7 +297,9 @@ def test_scenario_file_records_its_calibration(name: str, monkeypatch) -> None: 
     assert cal["command"].startswith("scripts/calibrate_paper.py --scenario " + name)
     problem = cp.Problem(name)
     problem.ripple_weight = cal.get("ripple_weight", cp.RIPPLE_WEIGHT)
+    problem.ring_weight = cal.get("ring_weight", 0.0)
     problem.inner = cal.get("inner", cp.INNER)
+    assert cal.get("objective_inference") == "exact" and not uses_table(problem.base)
     assert fitted_names(problem.base) == [p.name for p in problem.params]
     cost, _ = problem.evaluate(problem.current_values())
     assert cost == pytest.approx(cal["objective_value"], abs=2e-4)

@@ -30,6 +30,15 @@ def reproduce_cmd(
         ),
     ] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="skip the PNG figures")] = False,
+    inference: Annotated[
+        str,
+        typer.Option(
+            "--inference",
+            help="fuzzy inference: 'exact' (the paper's Mamdani system at every sample, "
+            "default) or 'table' (the scenario's lookup table); the other one is reported "
+            "beside it",
+        ),
+    ] = "exact",
 ) -> None:
     """Run the paper, paper_linear and jumbo_lift scenarios with both controllers; write
     figures, report.md.
@@ -42,9 +51,18 @@ def reproduce_cmd(
 
     from jumboctl._json import os_error_text
     from jumboctl.errors import JumboctlError
-    from jumboctl.sim.reproduce import DEFAULT_SCENARIOS, METRIC_LABELS, is_paper, reproduce
+    from jumboctl.sim.reproduce import (
+        DEFAULT_SCENARIOS,
+        METRIC_LABELS,
+        inference_label,
+        is_paper,
+        reproduce,
+    )
 
     console = Console(stderr=False)
+    if inference not in ("exact", "table"):
+        typer.echo(f"error: --inference {inference!r}: allowed 'exact' or 'table'", err=True)
+        raise typer.Exit(2)
     names = tuple(scenario) if scenario else DEFAULT_SCENARIOS
     try:
         with console.status("reproducing the seed paper ...") as status:
@@ -54,6 +72,7 @@ def reproduce_cmd(
                 json_path=json_file,
                 figures=not no_figures,
                 progress=lambda msg: status.update(msg),
+                inference=inference,
             )
     except JumboctlError as exc:
         typer.echo(f"error: {exc}", err=True)
@@ -62,7 +81,10 @@ def reproduce_cmd(
         typer.echo(f"error: {os_error_text(exc)}", err=True)
         raise typer.Exit(2) from None
     for name, o in outcome.outcomes.items():
-        table = Table(title=f"scenario {name}: paper vs this project")
+        table = Table(
+            title=f"scenario {name}: paper vs this project "
+            f"(inference: {inference_label(o.scenario)})"
+        )
         table.add_column("metric")
         for c in o.results:
             label = "fuzzy PID" if c == "fuzzy" else "PID"
@@ -81,6 +103,11 @@ def reproduce_cmd(
             console.print(f"  {mark} {chk['text']}")
         kind = "paper scenario" if is_paper(name) else "scenario"
         console.print(f"  {kind} {name} ({o.scenario.plant.model} plant): {o.bands_held}")
+        if o.alternate is not None:
+            console.print(
+                f"  with the fuzzy PID on the {o.alternate['inference']} instead: "
+                f"{o.alternate['held']} of {len(o.alternate['checks'])} checks hold"
+            )
     for f in outcome.files:
         console.print(f"wrote {f}")
     if not outcome.passed:

@@ -163,7 +163,8 @@ class FuzzyPIDParams(_ControlParams):
 
     pid: the base PID (its kp, ki, kd are Kp0, Ki0, Kd0); ke, kec: quantization factors (per
     signal unit, per signal unit/s or per sample); k1, k2, k3: scale factors (gain units);
-    kp_min..kd_max: gain limits; signal_scale: signal units per SI unit of e (1000 for mm);
+    kp_min..kd_max: gain limits (ki_min, kd_min >= 0; kp_min may be negative or -inf = no
+    floor, eqs. 4-6 unclipped, to study what the floor does); signal_scale: signal units per SI unit of e (1000 for mm);
     ec_mode: 'derivative' | 'difference'; fuzzy_error: 'r-y' | 'y-r' (sign of the fuzzy
     inputs); gain_update: 'additive' (paper) | 'accumulating';
     use_lookup_table, lut_points: bilinear table instead of the exact engine;
@@ -204,7 +205,7 @@ class FuzzyPIDParams(_ControlParams):
         name = info.field_name or ""
         if math.isnan(v):
             raise _bad("a number (+-inf allowed), not NaN")
-        if name.endswith("_min") and v < 0.0:
+        if name.endswith("_min") and name != "kp_min" and v < 0.0:
             raise _bad(">= 0 (gains are non-negative)")
         if name.endswith("_max"):
             lo = info.data.get(name[:-4] + "_min")

@@ -17,6 +17,11 @@ says so; x0 the start position, r_end = x0 + h the held setpoint):
 - disturbance_settling_time: time from t_d after which |signal - r_end| <= band * h holds to the
   end of the run (disturbance_info.recovery_time; band = metrics.disturbance_band).
 
+- ripple_step_pp, ripple_impact_pp (extras): sustained ringing, as a fraction of the step:
+  the largest difference between consecutive local extrema of the normalised signal from
+  RIPPLE_DELAY = 1.5 s after the step to the impact, and from 1.5 s after the impact to the end
+  (0 when the signal has fewer than two extrema there: a monotone settle does not ring).
+
 A metric that cannot be determined (never crossed, never settled) is NaN.
 """
 
@@ -31,6 +36,25 @@ from jumboctl.sim._result import SimResult
 from jumboctl.sim._scenario import METRIC_NAMES, Scenario
 
 SSE_WINDOW = 0.5  # s, averaging window of the steady-state error
+RIPPLE_DELAY = 1.5  # s after the step / the impact from which ringing counts as sustained
+
+
+def ripple_pp(xn: np.ndarray) -> float:
+    """Largest |difference| between consecutive local extrema of xn (0 with fewer than two).
+
+    A peak-to-peak ripple that ignores a monotone trend (a slow settle has no extremum).
+    """
+    if len(xn) < 3 or not np.all(np.isfinite(xn)):
+        return math.nan if len(xn) and not np.all(np.isfinite(xn)) else 0.0
+    d = np.diff(xn)
+    nz = np.nonzero(d)[0]
+    if len(nz) < 2:
+        return 0.0
+    sgn = np.sign(d[nz])
+    turns = nz[1:][sgn[1:] != sgn[:-1]]  # index of each extremum (first sample after the turn)
+    if len(turns) < 2:
+        return 0.0
+    return float(np.max(np.abs(np.diff(xn[turns]))))
 
 
 def compute_metrics(result: SimResult, scenario: Scenario) -> dict[str, float]:
@@ -69,6 +93,8 @@ def compute_metrics(result: SimResult, scenario: Scenario) -> dict[str, float]:
     window = min(SSE_WINDOW, float(ts[-1] - ts[0]))
     out["steady_state_error"] = steady_state_error(ys, ts, r_end, window=window) / h
     out["iae_step"] = iae(r_end - ys, ts) if len(ts) > 1 else nan
+    late = ts >= RIPPLE_DELAY
+    out["ripple_step_pp"] = ripple_pp((ys[late] - x0) / h)
     if t_d is None:
         out["disturbance_peak"] = nan
         out["disturbance_settling_time"] = nan
@@ -78,6 +104,8 @@ def compute_metrics(result: SimResult, scenario: Scenario) -> dict[str, float]:
     out["disturbance_settling_time"] = di.recovery_time
     out["disturbance_deviation_m"] = di.peak_deviation
     out["disturbance_peak_time"] = di.peak_time
+    after = t >= t_d + RIPPLE_DELAY - 1e-9
+    out["ripple_impact_pp"] = ripple_pp((sig[after] - x0) / h)
     return out
 
 

@@ -4,6 +4,11 @@ A scenario names the joint parameter set (jumboctl.hydraulics), the sensors (jum
 controller settings shared by both controllers (jumboctl.control: base PID gains Kp0, Ki0, Kd0 and
 the fuzzy correction), the setpoint and disturbance profiles, the metric definitions, and the
 tolerance bands that `jumboctl reproduce` checks. Shipped scenarios live in jumboctl/sim/scenarios.
+
+``assumption_values`` names the assumptions a result depends on and the alternative values that
+`jumboctl reproduce` re-runs (its report states what each does to every check): dotted scenario
+keys with a list of values; a key ending in ``*`` lists factors of the scenario's own value;
+``controller.pid.u_max`` sets the symmetric output limit (u_min = -u_max).
 """
 
 from __future__ import annotations
@@ -156,6 +161,7 @@ class Scenario(_Strict):
     orderings: tuple[OrderingSpec, ...] = ()
     paper: dict[str, dict[str, float | str]] = Field(default_factory=dict)
     assumptions: tuple[str, ...] = ()
+    assumption_values: dict[str, tuple[float, ...]] = Field(default_factory=dict)
     calibration: dict[str, Any] = Field(default_factory=dict)
     source: str | None = None
 

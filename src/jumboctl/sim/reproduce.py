@@ -16,6 +16,11 @@ files, and writes (all through jumboctl._io.atomic_write*):
                        and every assumption
 - (json_path)          metrics, checks, mechanism, sensitivity and decimated time series
 
+Inference (issue 25): the paper's Mamdani system is evaluated exactly (MATLAB evalfis semantics,
+101 output samples) by default; inference='table' uses the scenario's lut_points x lut_points
+bilinear lookup table instead. Either way the fuzzy PID is also run with the other one and
+its metrics and checks are reported beside the main ones.
+
 Exit status (ReproduceOutcome.passed): every band and ordering holds in at least one paper
 scenario (name `paper` or `paper_*`), and in every other scenario.
 
@@ -25,6 +30,7 @@ files, table `paper`); every value of this project comes from the simulated sign
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import math
@@ -44,6 +50,7 @@ from jumboctl.sim._scenario import METRIC_NAMES, Scenario, load_scenario
 
 DEFAULT_SCENARIOS: tuple[str, ...] = ("paper", "paper_linear", "jumbo_lift")
 SENSITIVITY_STEP = 0.05  # relative change of each fitted value in the sensitivity table
+RING_LIMIT = 0.005  # sustained ringing allowed (peak-to-peak after 1.5 s, / step; issue 25)
 JSON_DECIMATION = 10  # every 10th sample (10 ms at 1 kHz) in the JSON time series
 
 METRIC_LABELS = {
@@ -61,9 +68,41 @@ def is_paper(name: str) -> bool:
     return name == "paper" or name.startswith("paper_")
 
 
+INFERENCES: tuple[str, ...] = ("exact", "table")
+
+
+def uses_table(sc: Scenario) -> bool:
+    """True if the scenario's fuzzy PID infers through the lookup table."""
+    return bool(sc.controller.fuzzy.get("use_lookup_table", False))
+
+
+def with_inference(sc: Scenario, inference: str) -> Scenario:
+    """The scenario with the paper's FIS evaluated 'exact'ly or through its lookup 'table'."""
+    if inference not in INFERENCES:
+        from jumboctl.errors import ParameterError
+
+        raise ParameterError("inference", inference, "'exact' or 'table'")
+    if "fuzzy" not in sc.controllers or uses_table(sc) == (inference == "table"):
+        return sc
+    return sc.with_updates({"controller.fuzzy.use_lookup_table": inference == "table"})
+
+
+def inference_label(sc: Scenario) -> str:
+    """'exact' or 'table NxN' for the scenario's fuzzy inference."""
+    if not uses_table(sc):
+        return "exact"
+    n = int(sc.controller.fuzzy.get("lut_points", 61))
+    return f"table {n}×{n}"
+
+
 @dataclass
 class ScenarioOutcome:
-    """Runs, metrics and checks of one scenario (mechanism and sensitivity when computed)."""
+    """Runs, metrics and checks of one scenario (the analyses when computed).
+
+    alternate: the fuzzy PID with the other inference (exact <-> table): its label, metrics
+    and the checks with it; assumptions: the re-runs of assumption_values
+    (assumption_sensitivity); substeps: the nonlinear plant at twice the substeps.
+    """
 
     scenario: Scenario
     results: dict[str, SimResult]
@@ -71,6 +110,9 @@ class ScenarioOutcome:
     checks: list[dict[str, Any]]
     mechanism: dict[str, Any] | None = None
     sensitivity: list[dict[str, Any]] | None = None
+    alternate: dict[str, Any] | None = None
+    assumptions: list[dict[str, Any]] | None = None
+    substeps: dict[str, Any] | None = None
 
     @property
     def passed(self) -> bool:
@@ -128,8 +170,12 @@ class ReproduceOutcome:
                 },
                 "controllers": ctrls,
                 "checks": [{k: _num(v) for k, v in c.items()} for c in o.checks],
+                "inference": inference_label(o.scenario),
                 "mechanism": o.mechanism,
                 "sensitivity": o.sensitivity,
+                "alternate_inference": _jsonable(o.alternate),
+                "assumption_sensitivity": _jsonable(o.assumptions),
+                "substep_convergence": _jsonable(o.substeps),
             }
         return out
 
@@ -143,14 +189,147 @@ def _num(v: Any) -> Any:
     return v
 
 
-def run_scenario(scenario: Scenario | str) -> ScenarioOutcome:
-    """Run all controllers of one scenario (on its plant model); metrics and checks."""
+def _jsonable(v: Any) -> Any:
+    """Nested dicts/lists with non-finite floats as None."""
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_jsonable(x) for x in v]
+    return _num(v)
+
+
+def run_scenario(scenario: Scenario | str, inference: str | None = None) -> ScenarioOutcome:
+    """Run all controllers of one scenario (on its plant model); metrics and checks.
+
+    inference: 'exact' or 'table' overrides the scenario's fuzzy inference (None: as written).
+    """
     from jumboctl.sim._run import simulate
 
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    if inference is not None:
+        sc = with_inference(sc, inference)
     results = {c: simulate(sc, c) for c in sc.controllers}
     metrics = {c: compute_metrics(r, sc) for c, r in results.items()}
     return ScenarioOutcome(sc, results, metrics, check_bands(metrics, sc))
+
+
+def alternate_inference(o: ScenarioOutcome) -> dict[str, Any] | None:
+    """The fuzzy PID with the other inference (exact <-> table): metrics and every check."""
+    from jumboctl.sim._run import simulate
+
+    sc = o.scenario
+    if "fuzzy" not in sc.controllers:
+        return None
+    sc2 = with_inference(sc, "exact" if uses_table(sc) else "table")
+    m = compute_metrics(simulate(sc2, "fuzzy"), sc2)
+    checks = check_bands({**o.metrics, "fuzzy": m}, sc2)
+    return {
+        "inference": inference_label(sc2),
+        "metrics": m,
+        "checks": checks,
+        "held": sum(bool(c["passed"]) for c in checks),
+        "lut_points": int(sc.controller.fuzzy.get("lut_points", 61)),
+        "lut_error": lut_error(int(sc.controller.fuzzy.get("lut_points", 61))),
+        "k": [
+            float(sc.controller.fuzzy.get(k, d))
+            for k, d in (("k1", 60.0), ("k2", 0.5), ("k3", 0.5))
+        ],
+    }
+
+
+def _value_of(sc: Scenario, key: str) -> float:
+    """The scenario's value of a dotted key (the controller's default when not written)."""
+    from jumboctl.errors import ParameterError
+    from jumboctl.sim._run import build_run
+
+    node: Any = sc.model_dump(mode="python")
+    parts = key.split(".")
+    for part in parts:
+        if not isinstance(node, dict) or part not in node:
+            node = None
+            break
+        node = node[part]
+    if node is not None:
+        return float(node)
+    if key.startswith(("controller.fuzzy.", "controller.pid.")) and len(parts) == 3:
+        setup = build_run(sc, "fuzzy" if parts[1] == "fuzzy" else sc.controllers[0])
+        obj = setup.fuzzy if parts[1] == "fuzzy" else setup.pid
+        if obj is not None and hasattr(obj, parts[2]):
+            return float(getattr(obj, parts[2]))
+    raise ParameterError(f"assumption_values.{key}", key, "a numeric key of the scenario")
+
+
+def assumption_sensitivity(o: ScenarioOutcome) -> list[dict[str, Any]]:
+    """Every check after each alternative of the scenario's assumption_values (one at a time).
+
+    One row per (key, value): the value, the scenario's own value, the metrics per
+    controller and the checks that fail (see jumboctl.sim._scenario for the key syntax).
+    """
+    from jumboctl.sim._run import simulate
+
+    sc = o.scenario
+    rows: list[dict[str, Any]] = []
+    for raw, alternatives in sc.assumption_values.items():
+        factor = raw.endswith("*")
+        key = raw.rstrip("*")
+        base = _value_of(sc, key)
+        for a in alternatives:
+            v = base * a if factor else float(a)
+            upd: dict[str, Any] = {key: v}
+            if key == "controller.pid.u_max":
+                upd["controller.pid.u_min"] = -v
+            sc2 = sc.with_updates(upd)
+            metrics = {c: compute_metrics(simulate(sc2, c), sc2) for c in sc.controllers}
+            checks = check_bands(metrics, sc2)
+            rows.append(
+                {
+                    "key": key,
+                    "value": v,
+                    "factor": float(a) if factor else None,
+                    "scenario_value": base,
+                    "metrics": {c: {m: metrics[c][m] for m in METRIC_NAMES} for c in metrics},
+                    "held": sum(bool(c["passed"]) for c in checks),
+                    "of": len(checks),
+                    "failed": [c["text"] for c in checks if not c["passed"]],
+                }
+            )
+    return rows
+
+
+def substep_convergence(o: ScenarioOutcome) -> dict[str, Any] | None:
+    """Nonlinear plant: every metric at twice plant.n_sub, and the largest relative change.
+
+    relative change = |m(2 n) - m(n)| / max(|m(n)|, floor) with floor 0.01 (e_ss, overshoot
+    near 0 are compared in absolute terms of 1 % of the step / 1 % overshoot).
+    """
+    from jumboctl.sim._run import simulate
+
+    sc = o.scenario
+    if sc.plant.model == "linear":
+        return None
+    n2 = 2 * sc.plant.n_sub
+    sc2 = sc.with_updates({"plant.n_sub": n2})
+    metrics = {c: compute_metrics(simulate(sc2, c), sc2) for c in sc.controllers}
+    worst, where = 0.0, ""
+    for c in sc.controllers:
+        for m in METRIC_NAMES:
+            a, b = o.metrics[c][m], metrics[c][m]
+            if not (math.isfinite(a) and math.isfinite(b)):
+                d = 0.0 if not (math.isfinite(a) or math.isfinite(b)) else math.inf
+            else:
+                d = abs(b - a) / max(abs(a), 0.01)
+            if d > worst:
+                worst, where = d, f"{m} ({c})"
+    checks = check_bands(metrics, sc2)
+    return {
+        "n_sub": sc.plant.n_sub,
+        "n_sub_doubled": n2,
+        "metrics": {c: {m: metrics[c][m] for m in METRIC_NAMES} for c in metrics},
+        "max_relative_change": worst,
+        "largest_change": where,
+        "held": sum(bool(c["passed"]) for c in checks),
+        "of": len(checks),
+    }
 
 
 # ---- fitted values: one definition for the calibration script and the sensitivity table ------
@@ -295,7 +474,7 @@ def mechanism(o: ScenarioOutcome) -> dict[str, Any] | None:
     rise times: the fuzzy PID with only dKp active (K2 = K3 = 0) and with dKp off (K1 = 0).
     None without a fuzzy run.
     """
-    from jumboctl.sim._run import simulate
+    from jumboctl.sim._run import build_run, simulate
 
     if "fuzzy" not in o.results:
         return None
@@ -346,6 +525,15 @@ def mechanism(o: ScenarioOutcome) -> dict[str, Any] | None:
         "ki_max_rel_change": rel(res.ki, ki0),
         "kd_max_rel_change": rel(res.kd, kd0),
     }
+    fz = build_run(sc, "fuzzy").fuzzy
+    for g, lo in (("kp", fz.kp_min), ("ki", fz.ki_min), ("kd", fz.kd_min)):
+        out[f"{g}_at_floor_fraction"] = float(np.mean(res.column(g) <= lo + 1e-12))
+    u_lim = min(abs(float(pid.get("u_min", -math.inf))), abs(float(pid.get("u_max", math.inf))))
+    out["u_limit"] = u_lim
+    at = np.abs(res.u[rise_win]) >= (1.0 - 1e-6) * u_lim
+    out["u_at_limit_rise_fraction_fuzzy"] = float(np.mean(at)) if np.any(rise_win) else math.nan
+    for c, r in o.results.items():
+        out[f"u_max_abs_{c}"] = float(np.nanmax(np.abs(r.u)))
     only_kp = sc.with_updates({"controller.fuzzy.k2": 0.0, "controller.fuzzy.k3": 0.0})
     no_kp = sc.with_updates({"controller.fuzzy.k1": 0.0})
     for key, variant in (("rise_only_dkp", only_kp), ("rise_without_dkp", no_kp)):
@@ -425,24 +613,35 @@ def reproduce(
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
     analysis: bool = True,
+    inference: str = "exact",
 ) -> ReproduceOutcome:
     """Run, check and report (see the module docstring); returns the outcome.
 
-    analysis: compute the mechanism (paper scenarios with a fuzzy run) and the sensitivity
-    table (paper scenarios with a calibration) as well.
+    analysis: compute the mechanism (paper scenarios with a fuzzy run), the sensitivity
+    table (paper scenarios with a calibration), the other inference, the assumption re-runs
+    and (nonlinear paper scenarios) the substep check as well.
+    inference: 'exact' (default) or 'table': how every scenario's fuzzy PID infers.
     """
+    if inference not in INFERENCES:
+        from jumboctl.errors import ParameterError
+
+        raise ParameterError("inference", inference, "'exact' or 'table'")
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda _msg: None)
     outcomes: dict[str, ScenarioOutcome] = {}
     for name in scenarios:
         say(f"running {name}")
-        o = run_scenario(name)
+        o = run_scenario(name, inference)
+        if analysis:
+            o.alternate = alternate_inference(o)
         if analysis and is_paper(o.scenario.name):
             say(f"analysing {name}")
             o.mechanism = mechanism(o)
             if fitted_names(o.scenario):
                 o.sensitivity = sensitivity(o)
+            o.assumptions = assumption_sensitivity(o)
+            o.substeps = substep_convergence(o)
         outcomes[o.scenario.name if o.scenario.name not in outcomes else name] = o
     result = ReproduceOutcome(outcomes)
     if figures:
@@ -535,14 +734,21 @@ def _band_text(sc: Scenario, ctrl: str, metric: str) -> str:
 
 
 def _table(o: ScenarioOutcome) -> list[str]:
+    """Paper vs this project per metric; the fuzzy PID with the other inference beside it."""
     sc = o.scenario
     ctrls = list(o.results)
+    alt = o.alternate
     head = "| metric | unit |"
     sep = "| --- | --- |"
     for c in ctrls:
         label = "fuzzy PID" if c == "fuzzy" else "PID"
-        head += f" paper, {label} | this project, {label} | band |"
-        sep += " --- | --- | --- |"
+        head += f" paper, {label} | this project, {label} |"
+        sep += " --- | --- |"
+        if c == "fuzzy" and alt is not None:
+            head += f" fuzzy PID, {alt['inference']} |"
+            sep += " --- |"
+        head += " band |"
+        sep += " --- |"
     lines = [head, sep]
     for m in METRIC_NAMES:
         label, unit = METRIC_LABELS[m]
@@ -550,9 +756,66 @@ def _table(o: ScenarioOutcome) -> list[str]:
         for c in ctrls:
             paper_v = sc.paper.get(c, {}).get(m, "")
             row += f" {_fmt(paper_v, unit)} | {_fmt(o.metrics[c][m], unit)} |"
+            if c == "fuzzy" and alt is not None:
+                v, b = alt["metrics"][m], o.metrics[c][m]
+                d = v - b if math.isfinite(v) and math.isfinite(b) else math.nan
+                row += f" {_fmt(v, unit)} ({'n/a' if not math.isfinite(d) else f'{d:+.3g}'}) |"
             row += f" {_band_text(sc, c, m)} |"
         lines.append(row)
     return lines
+
+
+def _inference_lines(o: ScenarioOutcome) -> list[str]:
+    """The main run's inference, and what the other one changes."""
+    alt = o.alternate
+    if alt is None:
+        return []
+    sc = o.scenario
+    main = inference_label(sc)
+    main_held = sum(bool(c["passed"]) for c in o.checks)
+    changed = [
+        a["text"] + (" pass" if a["passed"] else " FAIL")
+        for a, b in zip(alt["checks"], o.checks, strict=True)
+        if a["passed"] != b["passed"]
+    ]
+    how = (
+        "the paper's Mamdani system evaluated at every sample, MATLAB evalfis semantics"
+        if main == "exact"
+        else "a bilinear lookup table of the paper's Mamdani system"
+    )
+    text = (
+        f"Fuzzy inference: **{main}** ({how}); {main_held} of {len(o.checks)} checks hold. "
+        f"With the fuzzy PID inferring through the {alt['inference']} instead (the column "
+        f"beside it above, Δ in brackets): {alt['held']} of {len(alt['checks'])} hold"
+        + (f"; changed: {'; '.join(changed)}." if changed else ", the same checks.")
+        + f" The {alt['lut_points']}×{alt['lut_points']} table's largest error per output "
+        f"(fuzzy units) is {', '.join(f'{v:.3g}' for v in alt['lut_error'])} for ΔKp, ΔKi, "
+        f"ΔKd: on the gains K1 × {alt['lut_error'][0]:.3g} = "
+        f"{alt['k'][0] * alt['lut_error'][0]:.3g} on Kp, "
+        f"{alt['k'][1] * alt['lut_error'][1]:.3g} on Ki, {alt['k'][2] * alt['lut_error'][2]:.3g} "
+        "on Kd."
+    )
+    return ["", text]
+
+
+def _ringing_lines(o: ScenarioOutcome) -> list[str]:
+    """Sustained ringing after the step and after the impact, per controller."""
+    from jumboctl.sim._analysis import RIPPLE_DELAY
+
+    parts = []
+    worst = 0.0
+    for c, m in o.metrics.items():
+        a, b = m.get("ripple_step_pp", math.nan), m.get("ripple_impact_pp", math.nan)
+        worst = max(worst, a if math.isfinite(a) else math.inf, b if math.isfinite(b) else 0.0)
+        label = "fuzzy PID" if c == "fuzzy" else "PID"
+        parts.append(f"{label} {100 * a:.3g} % after the step, {100 * b:.3g} % after the impact")
+    verdict = "no sustained ringing" if worst < RING_LIMIT else "**it rings**"
+    return [
+        "",
+        f"Ringing (largest peak-to-peak between consecutive extrema of the output from "
+        f"{RIPPLE_DELAY:g} s after the step and after the impact, % of the step; limit "
+        f"{100 * RING_LIMIT:g} %): {'; '.join(parts)}: {verdict}.",
+    ]
 
 
 def _assumptions(o: ScenarioOutcome) -> list[str]:
@@ -666,7 +929,14 @@ def _assumptions_rest(o: ScenarioOutcome, setup: Any, mark: Callable[[str], str]
                 else "the per-sample difference e(k) - e(k-1)"
             )
             + f"; saturation to the universes e ∈ {list(e_var.range)}, ec ∈ "
-            f"{list(ec_var.range)}."
+            f"{list(ec_var.range)}; so the basic domain of e is ±{e_var.range[1] / fz.ke:g} "
+            f"units of e·s"
+            + (
+                f", i.e. ±{100 * e_var.range[1] / (fz.ke * fz.signal_scale):.3g} % of the step "
+                "(beyond it E saturates)."
+                if abs(sc.controller.feedback_gain * sc.x_ref - 1.0) < 1e-4
+                else "."
+            )
         )
         lines.append(
             f"- Rule base: seed Table 2 (49 rules), {len(e_var.mfs)} Gaussian MFs on e and ec, "
@@ -677,7 +947,9 @@ def _assumptions_rest(o: ScenarioOutcome, setup: Any, mark: Callable[[str], str]
                 f" Inference through a {fz.lut_points}×{fz.lut_points} bilinear lookup table "
                 f"of the exact FIS (largest table error per output: "
                 f"{', '.join(f'{v:.3g}' for v in lut_error(fz.lut_points))} in fuzzy units, "
-                f"i.e. at most ±{fz.k1 * float(max(lut_error(fz.lut_points))):.3g} on Kp)."
+                f"i.e. at most ±{fz.k1 * lut_error(fz.lut_points)[0]:.3g} on Kp, "
+                f"±{fz.k2 * lut_error(fz.lut_points)[1]:.3g} on Ki, "
+                f"±{fz.k3 * lut_error(fz.lut_points)[2]:.3g} on Kd)."
                 if fz.use_lookup_table
                 else f" Exact inference with {fz.num_sample_points} output samples."
             )
@@ -716,13 +988,16 @@ def setup_fis():
 
 
 def lut_error(points: int) -> list[float]:
-    """Reported error bound of the lookup table per output (fuzzy units)."""
-    import numpy as np
+    """Reported error bound of the lookup table per output (fuzzy units: dKp, dKi, dKd)."""
+    return list(_lut_error(points))
 
+
+@functools.lru_cache(maxsize=4)
+def _lut_error(points: int) -> tuple[float, ...]:
     from jumboctl.control._fuzzy_pid import to_lookup_table
 
     err = np.broadcast_to(np.asarray(to_lookup_table(setup_fis(), points).max_error), (3,))
-    return [float(v) for v in err]
+    return tuple(float(v) for v in err)
 
 
 def _unbanded(sc: Scenario) -> str:
@@ -818,7 +1093,13 @@ def _mechanism_lines(name: str, o: ScenarioOutcome) -> list[str]:
         f"by at most {f(pct(m['ki_max_rel_change']))} % "
         f"of Ki0 = {m['ki0']:.3g} ({ki_note}), Kd by at most "
         f"{f(pct(m['kd_max_rel_change']))} % of "
-        f"Kd0 = {m['kd0']:.3g}. Counterfactual runs of the same scenario: with only dKp active "
+        f"Kd0 = {m['kd0']:.3g}; the gains sit at their floors (kp_min, ki_min, kd_min) for "
+        f"{f(pct(m.get('kp_at_floor_fraction')))} %, {f(pct(m.get('ki_at_floor_fraction')))} % "
+        f"and {f(pct(m.get('kd_at_floor_fraction')))} % of the run. The largest |u| is "
+        f"{f(m.get('u_max_abs_fuzzy'))} (fuzzy PID) against {f(m.get('u_max_abs_pid'))} (PID), "
+        f"output limit ±{f(m.get('u_limit'))}; over the rise window the fuzzy PID's command "
+        f"is at the limit {f(pct(m.get('u_at_limit_rise_fraction_fuzzy')))} % of the time. "
+        "Counterfactual runs of the same scenario: with only dKp active "
         f"(K2 = K3 = 0) the fuzzy rise is {f(m['rise_only_dkp'])} s; with dKp off (K1 = 0) it is "
         f"{f(m['rise_without_dkp'])} s (conventional PID: {f(pid_rise)} s)"
         + (
@@ -933,6 +1214,86 @@ def _sensitivity_lines(name: str, o: ScenarioOutcome) -> list[str]:
     return lines
 
 
+_ASSUMPTION_LABELS = {
+    "controller.fuzzy.kp_min": "floor on the fuzzy Kp (kp_min; -inf = none)",
+    "controller.fuzzy.ki_min": "floor on the fuzzy Ki (ki_min)",
+    "controller.fuzzy.kd_min": "floor on the fuzzy Kd (kd_min)",
+    "controller.pid.u_max": "output limit ±u_max of both controllers",
+    "metrics.disturbance_band": "recovery band (/ step)",
+    "metrics.settling_threshold": "settling band (/ step)",
+    "controller.fuzzy.signal_scale": "signal_scale (unit of e for Ke)",
+}
+
+
+def _assumption_lines(name: str, o: ScenarioOutcome) -> list[str]:
+    """The re-runs of the scenario's named assumptions (assumption_values)."""
+    rows = o.assumptions
+    if not rows:
+        return []
+    ctrls = [c for c in ("fuzzy", "pid") if c in o.metrics]
+    head = "| assumption | value (scenario's) | checks held |"
+    sep = "| --- | --- | --- |"
+    for _m, lab in (
+        ("rise_time", "rise"),
+        ("overshoot_pct", "OS %"),
+        ("disturbance_settling_time", "recov."),
+    ):
+        for c in ctrls:
+            head += f" {lab} {'F' if c == 'fuzzy' else 'P'} |"
+            sep += " --- |"
+    head += " failing |"
+    sep += " --- |"
+    lines = [
+        f"### Named assumptions (`{name}`): every check with each alternative value",
+        "",
+        "Each row changes one named value of the scenario (`assumption_values`), everything else "
+        f"as calibrated; at the scenario's own values {o.bands_held}.",
+        "",
+        head,
+        sep,
+    ]
+    for r in rows:
+        val = _fmt_value(r["value"])
+        if r["factor"] is not None:
+            val = f"{r['factor']:g} × = {val}"
+        line = (
+            f"| {_ASSUMPTION_LABELS.get(r['key'], r['key'])} | {val} "
+            f"({_fmt_value(r['scenario_value'])}) | {r['held']} of {r['of']} |"
+        )
+        for m in ("rise_time", "overshoot_pct", "disturbance_settling_time"):
+            for c in ctrls:
+                line += f" {_fmt(r['metrics'][c][m])} |"
+        line += f" {'; '.join(r['failed']) if r['failed'] else '–'} |"
+        lines.append(line)
+    lines.append("")
+    return lines
+
+
+def _fmt_value(v: float) -> str:
+    return "−inf" if v == -math.inf else ("inf" if v == math.inf else f"{v:.4g}")
+
+
+def _substep_lines(name: str, o: ScenarioOutcome) -> list[str]:
+    """Nonlinear plant: the metrics at twice the substeps."""
+    s = o.substeps
+    if not s:
+        return []
+    conv = s["max_relative_change"] <= 0.01
+    return [
+        f"### Substeps (`{name}`)",
+        "",
+        f"At {s['n_sub_doubled']} plant substeps per sample instead of {s['n_sub']}, the largest "
+        f"relative change of any metric is {100 * s['max_relative_change']:.3g} % "
+        f"({s['largest_change']}); {s['held']} of {s['of']} checks hold there. "
+        + (
+            "The metrics are converged (≤ 1 %)."
+            if conv
+            else "**The metrics are not converged at this substep count (> 1 %).**"
+        ),
+        "",
+    ]
+
+
 def _summary(result: ReproduceOutcome) -> list[str]:
     """Which bands hold in which scenario (one column per scenario)."""
     names = list(result.outcomes)
@@ -995,6 +1356,8 @@ def render_report(result: ReproduceOutcome) -> str:
         if "fuzzy" in o.results or "pid" in o.results:
             us = ", ".join(f"{c} {float(np.nanmax(np.abs(r.u))):.3g}" for c, r in o.results.items())
             lines += ["", f"Largest |u| (controller output): {us}."]
+        lines += _inference_lines(o)
+        lines += _ringing_lines(o)
         lines += ["", "Checks:", ""]
         for c in o.checks:
             mark = "pass" if c["passed"] else "**FAIL**"
@@ -1016,6 +1379,8 @@ def render_report(result: ReproduceOutcome) -> str:
         lines.append("")
         lines += _mechanism_lines(name, o)
         lines += _sensitivity_lines(name, o)
+        lines += _assumption_lines(name, o)
+        lines += _substep_lines(name, o)
         lines += ["Assumptions:", ""]
         lines += _assumptions(o)
         lines.append("")
