@@ -38,22 +38,29 @@ RIPPLE_MAX about its 21-ms moving average (a chattering gain correction) costs
 w (ripple / RIPPLE_MAX - 1)^2 (w = --ripple-weight, default 1: a preference, not a band).
 
 Usage (re-runnable; seeded; one process; keep each run under ~15 min):
-    nice -n 10 .venv/bin/python scripts/calibrate_paper.py --scenario paper_linear \
-        --seed 7 --maxiter 60 --popsize 8 --time-limit 600 --polish 3000
+    nice -n 19 .venv/bin/python scripts/calibrate_paper.py --scenario paper_linear \
+        --staged --inference table:201 --ring-weight 10 --inner 0.4 --seed 28 \
+        --stage1-time 480 --popsize 10 --stage2-members 4 --stage2-polish 80 --polish 800 \
+        --robust-polish 100 --robustness --checkpoint t28.json
 Options: --dry-run (fit and print, write nothing), --start-from-file (DE population includes
 the values now in the files), --write-from best.json (write a checkpoint), --checkpoint PATH,
 --box B (search within the file values x/÷ B), --inner F (see Objective).
 
-What found the `paper_linear` point that holds every band (issue 15): a staged search. The PID
-alone was fitted first (its bands depend on Kp0, Ki0, Kd0 and the plant only), restricted to a
-small leakage pole (a <= 0.25 1/s: after the fuzzy PID's fast rise the leak leaves an offset of
-about a / (a + Kv Kf Kp) for the slow integral to remove, which sets the fuzzy settling time)
-and omega_h 15-60 rad/s (slow enough for the controller to shape the impact peak). Scaling the
-velocity gain by l and Kp0, Ki0, Kd0 by 1/l leaves the PID's response unchanged but changes the
-authority of the fuzzy corrections K1, K2, K3 (fixed, additive); (l, signal_scale) were then
-fitted to the fuzzy bands, the result polished (Nelder-Mead, --inner 0.4) and used as the start
-of a --box 3 differential evolution on every fitted value. The starting values and commands are
-in the scenario's [calibration] history.
+Issue 25 (the current `paper_linear`): the fuzzy PID's metrics are those of the paper's FIS
+evaluated EXACTLY (the recorded objective value is computed with exact inference; the search
+itself may run on a fine lookup table, --inference table:201, whose metrics are within ~1e-3 s
+of the exact ones, and end with --exact-polish), on a physically typical, well-damped boom
+joint (bounds omega_h 10-40 rad/s, zeta_h 0.15-1), with a sustained-ringing penalty
+(--ring-weight: peak-to-peak between consecutive extrema after 1.5 s, limit 0.5 % of the
+step) and a penalty on a recovery that creeps along its band edge (--slope-weight: a recovery
+time read off a tail crossing the 2 % band at 0.3 %/s moves 0.3 s for a 0.1 % change of the
+tail). --staged runs staged_search: (1) the step alone, both controllers, differential
+evolution on every fitted value but the load compliance and mass; (2) the compliance and mass
+for the impact, Nelder-Mead; (3) Nelder-Mead on everything. --robust-polish then minimises
+robust_objective (the objective plus the mean objective over the 20 single +-5 % changes) and
+--robustness counts the changes that keep every band (exact inference); both are recorded.
+The commands and the values each step started from are in the scenario's [calibration]
+history (an earlier staged search, issue 15, fitted the PID alone first).
 Writes the fitted values into the scenario file (and joints/paper.toml for `paper`), lines
 marked [fit], and a [calibration] table recording what was fitted, how and by which command.
 """
@@ -141,6 +148,28 @@ RIPPLE_WEIGHT = 1.0
 RING_LIMIT = 0.005  # sustained ringing (peak-to-peak after 1.5 s, / step) allowed (issue 25)
 RING_SOFT = 0.6  # fraction of RING_LIMIT above which the objective starts to penalise it
 RING_WEIGHT = 10.0
+SLOPE_MIN = 0.01  # /s: the least |d(output)/dt| wanted where a recovery leaves its band (1 %/s)
+
+
+def crossing_slope(res: Any, sc: Any) -> float:
+    """|d(output)/dt| (normalised, 1/s) where the output last leaves the recovery band after
+    the impact, averaged over 50 ms; inf when it never leaves it, NaN without an impact.
+
+    A recovery time read off a tail that creeps along the band edge is ill-conditioned: a
+    0.1 % change of the tail moves it by 0.1 % / slope (0.4 s at 0.25 %/s)."""
+    if sc.t_dist is None:
+        return math.nan
+    xn = res.normalised(sc.metrics.signal)
+    t = res.t
+    k = np.nonzero((t >= sc.t_dist) & (np.abs(xn - 1.0) > sc.metrics.disturbance_band))[0]
+    if len(k) == 0:
+        return math.inf
+    i = int(k[-1])
+    n = max(1, round(0.05 / sc.controller.dt))
+    lo, hi = max(0, i - n), min(len(xn) - 1, i + n)
+    return float(abs(xn[hi] - xn[lo]) / (t[hi] - t[lo])) if hi > lo else math.nan
+
+
 INNER = 0.6  # fraction of a band that is almost free (the objective pulls harder outside it)
 ORDER_MARGIN = {"overshoot_pct": 0.5}  # %: the gap the objective prefers (the check is a < b)
 ORDER_SCALE = {
@@ -255,6 +284,7 @@ class Problem:
         self.params = list(SPECS[name])
         self.ripple_weight = RIPPLE_WEIGHT
         self.ring_weight = 0.0  # sustained-ringing penalty (--ring-weight)
+        self.slope_weight = 0.0  # recovery-crossing slope penalty (--slope-weight)
         self.inner = INNER
         self.path = scenario_file(name)
         self.file_scenario = load_scenario(self.path)
@@ -317,6 +347,12 @@ class Problem:
                 cost += max(0.0, 1.0 - (b - a) / margin) ** 2  # soft: prefer a visible gap
         for res in results.values():
             cost += self.ripple_weight * max(0.0, ripple(res) / RIPPLE_MAX - 1.0) ** 2
+        if self.slope_weight > 0.0 and "disturbance_settling_time" not in self.skip:
+            for res in results.values():
+                sl = crossing_slope(res, sc)
+                if math.isfinite(sl) or math.isinf(sl):
+                    sl = min(sl, 1e3)
+                    cost += self.slope_weight * max(0.0, 1.0 - sl / SLOPE_MIN) ** 2
         if self.ring_weight > 0.0:
             for m in metrics.values():
                 for key in ("ripple_step_pp", "ripple_impact_pp"):
@@ -729,6 +765,12 @@ def main(argv: list[str] | None = None) -> None:
         "'table:N' (an N x N lookup table)",
     )
     ap.add_argument("--ring-weight", type=float, default=0.0, help="sustained-ringing penalty")
+    ap.add_argument(
+        "--slope-weight",
+        type=float,
+        default=0.0,
+        help="penalty w max(0, 1 - slope / 1 %%/s)^2 on each recovery's band crossing",
+    )
     ap.add_argument("--stage1-time", type=float, default=240.0, help="s of stage 1 (--staged)")
     ap.add_argument("--stage2-members", type=int, default=4)
     ap.add_argument("--stage2-polish", type=int, default=150)
@@ -777,6 +819,7 @@ def main(argv: list[str] | None = None) -> None:
     problem = Problem(args.scenario, inference=args.inference)
     problem.ripple_weight = args.ripple_weight
     problem.ring_weight = args.ring_weight
+    problem.slope_weight = args.slope_weight
     if not 0.0 <= args.inner <= 1.0:
         ap.error(f"--inner {args.inner}: must be in [0, 1]")
     problem.inner = args.inner
@@ -891,9 +934,10 @@ def main(argv: list[str] | None = None) -> None:
         if args.checkpoint is not None:
             atomic_write_text(args.checkpoint, json.dumps(values, indent=1))
     exact = Problem(args.scenario, inference="exact")
-    exact.ripple_weight, exact.ring_weight, exact.inner = (
+    exact.ripple_weight, exact.ring_weight, exact.slope_weight, exact.inner = (
         problem.ripple_weight,
         problem.ring_weight,
+        problem.slope_weight,
         problem.inner,
     )
     exact.params = problem.params
@@ -937,12 +981,14 @@ def main(argv: list[str] | None = None) -> None:
             "overshoot gap (1 - (b - a)/0.5 %)^2; ripple penalty w*(ripple/0.003 - 1)^2 "
             f"with w = {args.ripple_weight:g}; sustained-ringing penalty per controller and "
             f"window wr*max(0, pp/(0.6*0.005) - 1)^2 + 5 if pp >= 0.005 with wr = "
-            f"{args.ring_weight:g} "
+            f"{args.ring_weight:g}; recovery-crossing slope penalty ws*max(0, 1 - slope/(1 %/s))^2 "
+            f"per controller with ws = {args.slope_weight:g} "
             "(Problem.evaluate in the script)"
         ),
         "objective_value": round(float(cost), 5),
         "objective_inference": "exact",
         "ring_weight": args.ring_weight,
+        "slope_weight": args.slope_weight,
         "ripple_weight": args.ripple_weight,
         "inner": args.inner,
         "fitted": [p.name for p in params]
