@@ -164,7 +164,8 @@ class FuzzyPIDParams(_ControlParams):
     pid: the base PID (its kp, ki, kd are Kp0, Ki0, Kd0); ke, kec: quantization factors (per
     signal unit, per signal unit/s or per sample); k1, k2, k3: scale factors (gain units);
     kp_min..kd_max: gain limits (ki_min, kd_min >= 0; kp_min may be negative or -inf = no
-    floor, eqs. 4-6 unclipped, to study what the floor does); signal_scale: signal units per SI unit of e (1000 for mm);
+    floor, eqs. 4-6 unclipped, to study what the floor does); signal_scale: signal units per
+    SI unit of e (1000 for mm);
     ec_mode: 'derivative' | 'difference'; fuzzy_error: 'r-y' | 'y-r' (sign of the fuzzy
     inputs); gain_update: 'additive' (paper) | 'accumulating';
     use_lookup_table, lut_points: bilinear table instead of the exact engine;
