@@ -70,6 +70,27 @@ def test_reproduce_exits_1_when_a_band_fails(tmp_path: Path) -> None:
     assert "FAIL" in (tmp_path / "o" / "report.md").read_text()
 
 
+def test_reproduce_refuses_an_unknown_inference(tmp_path: Path) -> None:
+    res = runner.invoke(
+        app, ["reproduce", "--outdir", str(tmp_path / "o"), "--inference", "fast", "--no-figures"]
+    )
+    assert res.exit_code == 2
+    assert "--inference 'fast'" in res.output and "'exact' or 'table'" in res.output
+    assert not (tmp_path / "o").exists()  # refused before anything was written
+
+
+def test_reproduce_with_the_table_reports_the_exact_run_beside_it(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    jf = tmp_path / "r.json"
+    args = ["reproduce", "--outdir", str(out), "--scenario", "paper_linear", "--no-figures"]
+    res = runner.invoke(app, [*args, "--inference", "table", "--json", str(jf)])
+    assert res.exit_code in (0, 1), res.output
+    s = json.loads(jf.read_text())["scenarios"]["paper_linear"]
+    assert s["inference"] == "table 61×61"
+    assert s["alternate_inference"]["inference"] == "exact"
+    assert "fuzzy PID, exact" in (out / "report.md").read_text()
+
+
 def test_reproduce_unwritable_outdir_is_one_line_not_a_traceback(tmp_path: Path) -> None:
     # regression: --outdir naming an existing regular file raised FileExistsError
     blocker = tmp_path / "afile"
@@ -92,8 +113,8 @@ def test_reproduce_json_is_strict_when_a_series_holds_nan(tmp_path: Path, monkey
 
     real = rp.run_scenario
 
-    def diverged(name):  # type: ignore[no-untyped-def]
-        o = real(name)
+    def diverged(name, inference=None):  # type: ignore[no-untyped-def]
+        o = real(name, inference)
         y = o.results["pid"].y.copy()
         y[-50:] = np.nan
         o.results["pid"] = dataclasses.replace(o.results["pid"], y=y)

@@ -30,7 +30,9 @@ def test_compiled_linear_loop_equals_reference(short, controller: str) -> None:
     a = simulate_any(short, controller, engine="compiled")
     b = simulate_any(short, controller, engine="reference")
     for col in ("x", "y", "u", "kp", "ki", "kd"):
-        np.testing.assert_allclose(a.column(col), b.column(col), rtol=1e-9, atol=1e-12, err_msg=col)
+        # atol 1e-10 (u up to ~100 units): with the exact inference the two paths differ by a
+        # few 1e-12 in u where u crosses zero (floating-point order), nowhere else
+        np.testing.assert_allclose(a.column(col), b.column(col), rtol=1e-9, atol=1e-10, err_msg=col)
     assert a.meta["plant_model"] == "linear"
 
 
