@@ -11,8 +11,11 @@ files, and writes (all through jumboctl._io.atomic_write*):
 - fig8_mechanism.png   Kp(t), Ki(t), Kd(t) of the fuzzy PID during the step and after the
                        impact, and the (E, EC) trajectory over the dKp surface of Table 2
 - <name>.png           every other scenario: the same comparison
-- report.md            tables paper vs this project, which bands hold per scenario, the
+- report.md            tables paper vs this project (the fuzzy PID with the other inference
+                       beside it), which bands hold per scenario, the ringing measure, the
                        mechanism, the +-5 % sensitivity of every metric to each fitted value,
+                       every check under each alternative of the named assumptions
+                       (assumption_values), the substep check of a nonlinear paper scenario,
                        and every assumption
 - (json_path)          metrics, checks, mechanism, sensitivity and decimated time series
 
