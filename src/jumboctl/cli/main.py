@@ -43,6 +43,7 @@ _GROUPS: list[tuple[str, str]] = [
     ("bus", "bus"),
     ("tune", ""),
     ("serve", ""),
+    ("opcua", ""),
 ]
 
 
