@@ -66,11 +66,13 @@ class Rig:
     loop: asyncio.AbstractEventLoop
     thread: threading.Thread
     done: asyncio.Event
+    owns_service: bool = True
 
     def stop(self) -> None:
         self.loop.call_soon_threadsafe(self.done.set)
         self.thread.join(15.0)
-        self.svc.stop()
+        if self.owns_service:
+            self.svc.stop()
 
 
 def client_certificate(tmp: Path) -> tuple[Path, Path]:
@@ -79,6 +81,8 @@ def client_certificate(tmp: Path) -> tuple[Path, Path]:
     from cryptography.x509.oid import ExtendedKeyUsageOID
 
     key, cert = tmp / "client_key.pem", tmp / "client_cert.der"
+    if key.exists() and cert.exists():
+        return cert, key
     asyncio.run(setup_self_signed_certificate(
         key, cert, CLIENT_URI, "localhost", [ExtendedKeyUsageOID.CLIENT_AUTH],
         {"organizationName": "jumboctl tests"},
@@ -86,18 +90,29 @@ def client_certificate(tmp: Path) -> tuple[Path, Path]:
     return cert, key
 
 
-def start_rig(tmp: Path, *, speed: float = 5.0, plan: str | None = "example",
-              tokens: dict[str, tuple[str, str]] | None = TOKENS,
-              certs: dict[bytes, Any] | None = None, **opc: Any) -> Rig:  # fmt: skip
-    """A started rig service and its OPC UA server on a free loopback port."""
+def start_rig(
+    tmp: Path,
+    *,
+    speed: float = 5.0,
+    plan: str | None = "example",
+    tokens: dict[str, tuple[str, str]] | None = TOKENS,
+    certs: dict[bytes, Any] | None = None,
+    svc: Any = None,
+    **opc: Any,
+) -> Rig:
+    """A started rig service and its OPC UA server on a free loopback port (``svc``: one
+    more server on a rig service that is already running, which its owner stops)."""
     sys.setswitchinterval(0.001)
-    svc = make_service(HMIConfig(
-        speed=speed, plan=plan, db=str(tmp / "hmi.db"),
-        rt_priority=20 if os.geteuid() == 0 else 0, drill_time_scale=0.05,
-    ))  # fmt: skip
-    svc.start()
+    own = svc is None
+    if svc is None:
+        svc = make_service(HMIConfig(
+            speed=speed, plan=plan, db=str(tmp / "hmi.db"),
+            rt_priority=20 if os.geteuid() == 0 else 0, drill_time_scale=0.05,
+        ))  # fmt: skip
+        svc.start()
     port = free_port()
-    cfg = OpcUaConfig(port=port, pki=str(tmp / "pki"), **opc)
+    opc.setdefault("pki", str(tmp / "pki"))
+    cfg = OpcUaConfig(port=port, **opc)
     store = TokenStore.from_tokens(tokens) if tokens else None
     srv = RigOpcServer(svc, cfg, store, certs)
     ready = threading.Event()
@@ -123,14 +138,21 @@ def start_rig(tmp: Path, *, speed: float = 5.0, plan: str | None = "example",
     th = threading.Thread(target=run, name="opcua-test-server", daemon=True)
     th.start()
     if not ready.wait(30.0) or "error" in box:
-        svc.stop()
+        if own:
+            svc.stop()
         raise RuntimeError(f"the OPC UA server did not start: {box.get('error')!r}")
     cert, key = client_certificate(tmp)
-    return Rig(cfg.endpoint, svc, srv, tmp / "pki", cert, key, box["loop"], th, box["done"])
+    return Rig(cfg.endpoint, svc, srv, Path(cfg.pki), cert, key, box["loop"], th, box["done"],
+               own)  # fmt: skip
 
 
-async def connect(rig: Rig, user: str | None = None, password: str | None = None,
-                  secure: bool = True, cert_user: tuple[Path, Path] | None = None) -> Client:  # fmt: skip
+async def connect(
+    rig: Rig,
+    user: str | None = None,
+    password: str | None = None,
+    secure: bool = True,
+    cert_user: tuple[Path, Path] | None = None,
+) -> Client:
     """An asyncua client session (Basic256Sha256 SignAndEncrypt unless secure=False)."""
     c = Client(rig.url, timeout=10)
     c.application_uri = CLIENT_URI
