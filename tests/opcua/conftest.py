@@ -172,9 +172,10 @@ async def connect(
     return c
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def rig(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
-    """One rig and server shared by a test module (the rig starts in safe stop)."""
+    """One rig and server shared by the OPC UA tests (the rig starts in safe stop; an asyncua
+    server takes seconds to build, so the tests share it)."""
     r = start_rig(tmp_path_factory.mktemp("opcua"))
     yield r
     r.stop()

@@ -1,17 +1,24 @@
-"""The address space as a NodeSet2 XML export (`jumboctl opcua --export-nodeset`): its node
-ids and browse paths must stay what sites have configured (tests/opcua/data/nodes.txt).
+"""The address space as a NodeSet2 XML export (what `jumboctl opcua --export-nodeset`
+writes): its node ids and browse paths must stay what sites have configured
+(tests/opcua/data/nodes.txt). The alarm conditions, made as alarms appear, are not in it.
 
 A change to the address space that is meant: regenerate the list with
 ``JUMBOCTL_UPDATE_NODES=1 pytest tests/opcua/test_nodeset.py`` and say so in the change."""
 
 from __future__ import annotations
 
+import asyncio
 import os
+import re
 from pathlib import Path
 
 from lxml import etree
 
-from jumboctl.cli.main import run
+from jumboctl.opcua import RIG_NS
+
+from .conftest import Rig
+
+_CONDITION = re.compile(r";s=Jumbo\.Alarms\.[A-Z0-9_]+\.")
 
 EXPECTED = Path(__file__).parent / "data" / "nodes.txt"
 UA = "{http://opcfoundation.org/UA/2011/03/UANodeSet.xsd}"
@@ -50,12 +57,13 @@ def node_list(xml: Path) -> list[str]:
     return sorted(f"{cls} {full(nid)} {path(nid)}" for nid, (cls, _, _) in nodes.items())
 
 
-def test_node_ids_and_browse_paths_are_stable(tmp_path: Path) -> None:
+def test_node_ids_and_browse_paths_are_stable(rig: Rig, tmp_path: Path) -> None:
     xml = tmp_path / "rig.xml"
-    argv = ["opcua", "--export-nodeset", str(xml), "--pki", str(tmp_path / "pki"),
-            "--db", str(tmp_path / "x.db"), "--plan", "none"]  # fmt: skip
-    assert run(argv) == 0
-    got = node_list(xml)
+    done = asyncio.run_coroutine_threadsafe(
+        rig.srv.server.export_xml_by_ns(str(xml), [RIG_NS]), rig.loop
+    )
+    done.result(30.0)
+    got = [n for n in node_list(xml) if not _CONDITION.search(n)]
     assert len(got) > 300
     if os.environ.get("JUMBOCTL_UPDATE_NODES") == "1":
         EXPECTED.write_text("\n".join(got) + "\n", encoding="utf-8")

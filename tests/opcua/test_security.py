@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 import os
 import stat
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -16,39 +17,56 @@ from cryptography import x509
 
 from jumboctl.errors import ParameterError
 from jumboctl.hmi import Identity, Role
-from jumboctl.opcua import APP_URI, RIG_NS, OpcUaConfig, load_user_certificates
+from jumboctl.opcua import (
+    APP_URI,
+    RIG_NS,
+    OpcUaConfig,
+    load_user_certificates,
+    server_certificate,
+)
 
 from .conftest import Rig, client_certificate, connect, start_rig
 
 
-def test_the_server_certificate_is_made_once_and_private(rig: Rig, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def open_rig(rig: Rig, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
+    """A second server on the same rig: the None policy on loopback, anonymous sessions, and
+    one X.509 user certificate (an operator) made by asyncua's generator."""
+    tmp = tmp_path_factory.mktemp("open")
+    (tmp / "user").mkdir()
+    cert, _ = client_certificate(tmp / "user")
+    certs = load_user_certificates([("shift-lead", "operator", cert)])
+    assert list(certs.values()) == [Identity("shift-lead", Role.OPERATOR)]
+    r = start_rig(tmp, svc=rig.svc, insecure_loopback=True, anonymous=True, certs=certs)
+    yield r
+    r.stop()
+
+
+def test_the_server_certificate_is_made_once_and_private(rig: Rig) -> None:
     cert_p, key_p = rig.pki / "server_cert.der", rig.pki / "server_key.pem"
     for p in (cert_p, key_p):
         assert stat.S_IMODE(os.stat(p).st_mode) == 0o600
     cert = x509.load_der_x509_certificate(cert_p.read_bytes())
     san = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
     assert APP_URI in san.get_values_for_type(x509.UniformResourceIdentifier)
+    assert "127.0.0.1" in [str(a) for a in san.get_values_for_type(x509.IPAddress)]
     assert rig.srv.cert_made
     before = cert_p.read_bytes()
-    again = start_rig(tmp_path, svc=rig.svc, pki=str(rig.pki))  # a restart: the same PKI
-    try:
-        assert not again.srv.cert_made and cert_p.read_bytes() == before
-    finally:
-        again.stop()
+    # a restart on the same folder keeps it (what the server calls in init)
+    assert server_certificate(rig.pki, APP_URI, ["127.0.0.1"]) == (cert_p, key_p, False)
+    assert cert_p.read_bytes() == before
+    # another application URI: a new certificate
+    assert server_certificate(rig.pki.parent / "pki2", "urn:other", ["127.0.0.1"])[2]
 
 
-def test_insecure_loopback_offers_none_and_anonymous_is_read_only(
-    rig: Rig, tmp_path: Path
-) -> None:
-    extra = start_rig(tmp_path, svc=rig.svc, insecure_loopback=True, anonymous=True)
-
+def test_insecure_loopback_offers_none_and_anonymous_is_read_only(open_rig: Rig) -> None:
     async def go() -> None:
-        c = Client(extra.url, timeout=5)  # no security, no user
+        c = Client(open_rig.url, timeout=5)  # no security, no user
         await c.connect()
         try:
             ns = await c.get_namespace_index(RIG_NS)
             st = await c.get_node(ua.NodeId("Jumbo.Status.State", ns)).read_value()
-            assert st == rig.svc.snapshot_data["state"]
+            assert st == open_rig.svc.snapshot_data["state"]
             cmds = c.get_node(ua.NodeId("Jumbo.Commands", ns))
             for m in ("EStop", "Stop"):  # read-only: not even the e-stop
                 with pytest.raises(ua.uaerrors.BadUserAccessDenied):
@@ -56,36 +74,26 @@ def test_insecure_loopback_offers_none_and_anonymous_is_read_only(
         finally:
             await c.disconnect()
 
-    try:
-        asyncio.run(go())
-    finally:
-        extra.stop()
+    asyncio.run(go())
 
 
-def test_an_x509_user_certificate_logs_in_with_its_role(rig: Rig, tmp_path: Path) -> None:
-    (tmp_path / "u").mkdir()
-    cert, key = client_certificate(tmp_path / "u")  # made by asyncua's generator
-    (tmp_path / "o").mkdir()
-    other_cert, other_key = client_certificate(tmp_path / "o")
-    certs = load_user_certificates([("shift-lead", "operator", cert)])
-    assert list(certs.values()) == [Identity("shift-lead", Role.OPERATOR)]
-    extra = start_rig(tmp_path, svc=rig.svc, certs=certs)
+def test_an_x509_user_certificate_logs_in_with_its_role(open_rig: Rig, tmp_path: Path) -> None:
+    user = open_rig.pki.parent / "user"
+    cert, key = user / "client_cert.der", user / "client_key.pem"
+    other_cert, other_key = client_certificate(tmp_path)  # a certificate nobody listed
 
     async def go() -> None:
-        c = await connect(extra, cert_user=(cert, key))
+        c = await connect(open_rig, cert_user=(cert, key))
         try:
             ns = await c.get_namespace_index(RIG_NS)
             out = await c.get_node(ua.NodeId("Jumbo.Commands", ns)).call_method(f"{ns}:Stop")
             assert out[0] is True
         finally:
             await c.disconnect()
-        with pytest.raises(ua.UaError):  # a certificate nobody listed
-            await connect(extra, cert_user=(other_cert, other_key))
+        with pytest.raises(ua.UaError):
+            await connect(open_rig, cert_user=(other_cert, other_key))
 
-    try:
-        asyncio.run(go())
-    finally:
-        extra.stop()
+    asyncio.run(go())
 
 
 @pytest.mark.parametrize(("kw", "key"), [

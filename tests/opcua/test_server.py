@@ -241,6 +241,24 @@ def test_an_alarm_is_an_event_and_acknowledge_reaches_the_alarm_device(rig: Rig)
                        ("SENSOR_FAULT", "extension"))  # fmt: skip
             assert row["state"] == "ACKED"  # the wire is still open: acknowledged, not cleared
             await sub.delete()
+            # a client that connects later asks for the retained conditions (ConditionRefresh)
+            h2 = _Changes()
+            sub2 = await view.create_subscription(100, h2)
+            await sub2.subscribe_events(view.nodes.server, alarm_type)
+            await view.get_node(ua.NodeId(ua.ObjectIds.ConditionType)).call_method(
+                ua.NodeId(ua.ObjectIds.ConditionType_ConditionRefresh),
+                ua.Variant(sub2.subscription_id, ua.VariantType.UInt32),
+            )
+
+            def refreshed() -> bool:
+                for e in h2.events:
+                    f = e.get_event_props_as_fields_dict()
+                    if f.get("ConditionName") and f["ConditionName"].Value == "SENSOR_FAULT":
+                        return f["AckedState/Id"].Value is True and f["Retain"].Value is True
+                return False
+
+            assert await await_until(refreshed, 10.0), h2.events
+            await sub2.delete()
         finally:
             await op.disconnect()
             await view.disconnect()

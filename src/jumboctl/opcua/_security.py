@@ -35,6 +35,9 @@ CALLER: contextvars.ContextVar[RigUser | None] = contextvars.ContextVar(
 )
 
 
+_X509: contextvars.ContextVar[bool] = contextvars.ContextVar("opcua_x509", default=False)
+
+
 @dataclass
 class RigUser(User):
     """An asyncua session user carrying the HMI identity (None: anonymous, read-only)."""
@@ -83,7 +86,14 @@ class RigUserManager:
         """The session's user, or None (the session is refused: Bad_UserAccessDenied).
 
         asyncua passes the secure channel's certificate with every token that is not an X.509
-        one, so a user name is checked first, then a listed user certificate, then anonymous."""
+        one; `watch_x509` marks the activations that did send an X.509 user token, which get
+        their listed identity or nothing (never the anonymous fallback)."""
+        x509_token = _X509.get()
+        _X509.set(False)
+        if x509_token:
+            who = self.certificates.get(bytes(certificate)) if certificate is not None else None
+            return None if who is None else RigUser(role=UserRole.User, name=who.name,
+                                                    identity=who)  # fmt: skip
         if username is not None or password is not None:
             if isinstance(password, bytes):
                 password = password.decode("utf-8", errors="replace")
@@ -91,13 +101,21 @@ class RigUserManager:
             if who is None or who.name != username:
                 return None
             return RigUser(role=UserRole.User, name=who.name, identity=who)
-        if certificate is not None:
-            who = self.certificates.get(bytes(certificate))
-            if who is not None:
-                return RigUser(role=UserRole.User, name=who.name, identity=who)
         if self.anonymous:
             return RigUser(role=UserRole.User, name="anonymous", identity=None)
         return None
+
+
+def watch_x509(iserver: Any) -> None:
+    """Make asyncua's X.509 user-token check mark the activation for `RigUserManager`."""
+    verify = iserver.verify_x509_token
+
+    def marked(*args: Any, **kw: Any) -> Any:
+        cert = verify(*args, **kw)
+        _X509.set(True)
+        return cert
+
+    iserver.verify_x509_token = marked
 
 
 def may_call(user: RigUser | None, needed: str) -> bool:

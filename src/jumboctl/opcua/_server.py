@@ -55,8 +55,8 @@ from asyncua.server.event_generator import EventGenerator
 from pydantic import ValidationError
 
 from jumboctl.errors import ParameterError
-from jumboctl.hmi._auth import Identity, TokenStore, is_loopback
-from jumboctl.hmi._commands import COMMANDS
+from jumboctl.hmi._auth import Identity, RateLimiter, TokenStore, is_loopback
+from jumboctl.hmi._commands import COMMANDS, UNLIMITED
 from jumboctl.hmi._service import CommandError
 from jumboctl.opcua._rig import rig_info
 from jumboctl.opcua._security import (
@@ -65,6 +65,7 @@ from jumboctl.opcua._security import (
     RigUserManager,
     may_call,
     server_certificate,
+    watch_x509,
 )
 
 _log = logging.getLogger("jumboctl.opcua")
@@ -188,6 +189,7 @@ class RigOpcServer:
         self.cfg = cfg
         self.users = RigUserManager(tokens, user_certificates, cfg.anonymous)
         self.server = Server(user_manager=self.users)
+        watch_x509(self.server.iserver)
         self.info = rig_info(svc)
         self._vars: dict[str, _Var] = {}
         self._conds: dict[tuple[str, str], _Condition] = {}
@@ -202,12 +204,16 @@ class RigOpcServer:
         self.cert_made = False
         self.updates = 0
         self.update_s = 0.0
+        rc = getattr(svc, "cfg", None)
+        self.limiter = RateLimiter(getattr(rc, "command_rate", 20.0),
+                                   getattr(rc, "command_burst", 40.0))  # fmt: skip
 
     # ---- set-up ---------------------------------------------------------------------------
     async def init(self) -> None:
         """Build the server: security, namespaces, address space (not yet listening)."""
         cfg = self.cfg
         srv = self.server
+        srv.iserver.bind_condition_methods = True  # ConditionRefresh (OPC 10000-9 §5.5.7)
         await srv.init()
         srv.set_endpoint(cfg.endpoint)
         srv.set_server_name(f"jumboctl rig {self.info['rig']}")
@@ -615,6 +621,8 @@ class RigOpcServer:
             k = names.index(rev[loc]) if rev.get(loc) in names else 0
             return _bad_args(len(names), k, ua.StatusCodes.BadInvalidArgument)
         who = user.identity
+        if cmd not in UNLIMITED and not self.limiter.allow(who.source):
+            return ua.StatusCode(ua.StatusCodes.BadTooManyOperations)
         try:
             ack = await self.svc.aexecute(cmd, a, who, f"opcua:{who.name}")
         except CommandError as exc:
@@ -772,7 +780,7 @@ class RigOpcServer:
         return out
 
     async def _diagnostics(self) -> None:
-        diag = self.svc.diagnostics()
+        diag = await asyncio.to_thread(self.svc.diagnostics)
         late, scan = diag.get("lateness_s") or {}, diag.get("scan_s") or {}
         now = time.time()
         vals = {
@@ -825,7 +833,9 @@ class RigOpcServer:
         sev = SEVERITY.get(str(a.get("priority")), 500)
         src = self._joint_nodes.get(cond.source, self.machine)
         ids: list[bytes] = []
-        for gen in (self._events, self._machine_events):
+        # the Server object last: asyncua keeps the last event of a condition for
+        # ConditionRefresh, and the Server object is where a SCADA client subscribes
+        for gen in (self._machine_events, self._events):
             assert gen is not None
             ev = event_objects.AlarmCondition(sourcenode=src, severity=sev)
             ev.add_property("NodeId", cond.node, ua.VariantType.NodeId)
