@@ -73,6 +73,9 @@ def opcua_cmd(
     drill_time_scale: Annotated[
         float, typer.Option("--drill-time-scale", help="Shorten drilling in the round (0-1].")
     ] = 1.0,
+    rt_priority: Annotated[
+        int, typer.Option("--rt-priority", help="Rig thread under SCHED_FIFO at this priority.")
+    ] = 0,
     export_nodeset: Annotated[
         Path | None, typer.Option("--export-nodeset", help="Write NodeSet2 XML and exit.")
     ] = None,
@@ -95,7 +98,7 @@ def opcua_cmd(
             raise ParameterError("--tokens", None, "a token file or --user-cert when binding a "
                                  "non-loopback address: every session must authenticate")
         rcfg = HMIConfig(speed=speed, plan=plan, rig=rig, db=str(db),
-                         drill_time_scale=drill_time_scale)  # fmt: skip
+                         drill_time_scale=drill_time_scale, rt_priority=rt_priority)  # fmt: skip
         if export_nodeset is not None:
             _export(rcfg, cfg, export_nodeset, as_json)
             return

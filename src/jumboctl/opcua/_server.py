@@ -88,6 +88,8 @@ UNITS: dict[str, tuple[str, str, str]] = {
     "Hz": ("HTZ", "Hz", "hertz"),
     "s": ("SEC", "s", "second"),
 }
+#: wall time over which Diagnostics' percentiles are taken (s)
+DIAG_WINDOW_S = 10.0
 #: alarm priority -> OPC UA severity (1..1000)
 SEVERITY = {"CRITICAL": 900, "HIGH": 700, "MEDIUM": 500, "LOW": 300}
 #: CommandError status -> OPC UA status code of the method call
@@ -204,6 +206,7 @@ class RigOpcServer:
         self.cert_made = False
         self.updates = 0
         self.update_s = 0.0
+        self._diag_last: int | None = None
         rc = getattr(svc, "cfg", None)
         self.limiter = RateLimiter(getattr(rc, "command_rate", 20.0),
                                    getattr(rc, "command_burst", 40.0))  # fmt: skip
@@ -510,9 +513,11 @@ class RigOpcServer:
         # -- diagnostics
         dg = await self._obj(m, "Jumbo.Diagnostics", "Diagnostics", desc="The runtime's timing")
         for name, unit, desc, key in [
-            ("LatenessP99", "s", "Tick start lateness, 99th percentile", "diag.late_p99"),
-            ("LatenessMax", "s", "Tick start lateness, maximum", "diag.late_max"),
-            ("ScanP99", "s", "Scan time, 99th percentile", "diag.scan_p99"),
+            ("LatenessP99", "s", "Tick start lateness, 99th percentile of the last 10 s",
+             "diag.late_p99"),
+            ("LatenessMax", "s", "Tick start lateness, maximum of the last 10 s",
+             "diag.late_max"),
+            ("ScanP99", "s", "Scan time, 99th percentile of the last 10 s", "diag.scan_p99"),
         ]:
             await self._var(dg, f"Jumbo.Diagnostics.{name}", name, 0.0, _D, desc, unit=unit,
                             rng=(0.0, 1.0), key=key)  # fmt: skip
@@ -780,7 +785,9 @@ class RigOpcServer:
         return out
 
     async def _diagnostics(self) -> None:
-        diag = await asyncio.to_thread(self.svc.diagnostics)
+        diag = await asyncio.to_thread(self.svc.diagnostics, self._diag_last)
+        if self._diag_last is None and diag.get("period_s"):  # from now on: the last 10 s
+            self._diag_last = max(1, int(DIAG_WINDOW_S / float(diag["period_s"])))
         late, scan = diag.get("lateness_s") or {}, diag.get("scan_s") or {}
         now = time.time()
         vals = {
