@@ -152,13 +152,15 @@ async def connect(
     password: str | None = None,
     secure: bool = True,
     cert_user: tuple[Path, Path] | None = None,
+    app_cert: tuple[Path, Path] | None = None,
 ) -> Client:
     """An asyncua client session (Basic256Sha256 SignAndEncrypt unless secure=False)."""
     c = Client(rig.url, timeout=10)
     c.application_uri = CLIENT_URI
+    cert, key = app_cert or (rig.client_cert, rig.client_key)
     if secure:
         await c.set_security(
-            SecurityPolicyBasic256Sha256, str(rig.client_cert), str(rig.client_key),
+            SecurityPolicyBasic256Sha256, str(cert), str(key),
             server_certificate=str(rig.pki / "server_cert.der"),
             mode=ua.MessageSecurityMode.SignAndEncrypt,
         )  # fmt: skip

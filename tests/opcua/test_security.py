@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import os
+import shutil
 import stat
 from collections.abc import Iterator
 from pathlib import Path
@@ -30,14 +31,19 @@ from .conftest import Rig, client_certificate, connect, start_rig
 
 @pytest.fixture(scope="module")
 def open_rig(rig: Rig, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
-    """A second server on the same rig: the None policy on loopback, anonymous sessions, and
-    one X.509 user certificate (an operator) made by asyncua's generator."""
+    """A second server on the same rig: the None policy on loopback, anonymous sessions, one
+    X.509 user certificate (an operator) and a trust list of client application certificates
+    (the tests' own), all made by asyncua's generator."""
     tmp = tmp_path_factory.mktemp("open")
     (tmp / "user").mkdir()
+    (tmp / "trusted").mkdir()
     cert, _ = client_certificate(tmp / "user")
+    app_cert, _ = client_certificate(tmp)  # the channel certificate start_rig's clients use
+    shutil.copy(app_cert, tmp / "trusted" / "client.der")
     certs = load_user_certificates([("shift-lead", "operator", cert)])
     assert list(certs.values()) == [Identity("shift-lead", Role.OPERATOR)]
-    r = start_rig(tmp, svc=rig.svc, insecure_loopback=True, anonymous=True, certs=certs)
+    r = start_rig(tmp, svc=rig.svc, insecure_loopback=True, anonymous=True, certs=certs,
+                  trust=str(tmp / "trusted"))  # fmt: skip
     yield r
     r.stop()
 
@@ -92,6 +98,22 @@ def test_an_x509_user_certificate_logs_in_with_its_role(open_rig: Rig, tmp_path:
             await c.disconnect()
         with pytest.raises(ua.UaError):
             await connect(open_rig, cert_user=(other_cert, other_key))
+
+    asyncio.run(go())
+
+
+def test_only_trusted_client_certificates_open_a_secure_channel(
+    open_rig: Rig, tmp_path: Path
+) -> None:
+    stranger = client_certificate(tmp_path)  # valid, but not in the trust folder
+    user = open_rig.pki.parent / "user"
+
+    async def go() -> None:
+        with pytest.raises((ua.UaError, OSError, TimeoutError)):
+            c = await connect(open_rig, cert_user=(user / "client_cert.der",
+                                                   user / "client_key.pem"),
+                              app_cert=stranger)  # fmt: skip
+            await c.disconnect()
 
     asyncio.run(go())
 

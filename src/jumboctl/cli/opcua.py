@@ -65,6 +65,10 @@ def opcua_cmd(
     pki: Annotated[Path, typer.Option("--pki", help="Server certificate folder (0600).")] = Path(
         "out/opcua/pki"
     ),
+    trust: Annotated[
+        Path | None,
+        typer.Option("--trust", help="Folder of the client certificates accepted (else any)."),
+    ] = None,
     update_hz: Annotated[
         float, typer.Option("--update-hz", help="Status updates per second (1-50).")
     ] = 20.0,
@@ -92,7 +96,7 @@ def opcua_cmd(
         cfg = OpcUaConfig(
             host=host, port=port, pki=str(pki), anonymous=anonymous,
             insecure_loopback=insecure_loopback, update_hz=update_hz, serial_number=serial,
-            year_of_construction=year,
+            year_of_construction=year, trust=None if trust is None else str(trust),
         )  # fmt: skip
         if not is_loopback(host) and not (store and len(store)) and not certs:
             raise ParameterError("--tokens", None, "a token file or --user-cert when binding a "

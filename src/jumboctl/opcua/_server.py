@@ -127,7 +127,9 @@ def eu_information(unit: str) -> ua.EUInformation:
 @dataclass(frozen=True)
 class OpcUaConfig:
     """What `jumboctl opcua` serves (SI). anonymous: read-only anonymous sessions allowed;
-    insecure_loopback: also offer the None security policy (loopback hosts only)."""
+    insecure_loopback: also offer the None security policy (loopback hosts only); trust: a
+    folder of client application certificates (PEM or DER), the only ones accepted (None:
+    any client certificate opens a channel, and the user's credentials decide)."""
 
     host: str = "127.0.0.1"
     port: int = 4840
@@ -139,6 +141,7 @@ class OpcUaConfig:
     serial_number: str = "SIM-0001"
     year_of_construction: int = 2026
     max_sessions: int = 50
+    trust: str | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.port, int) and 0 < self.port <= 65535):
@@ -234,6 +237,17 @@ class RigOpcServer:
         )
         await srv.load_certificate(str(self.cert_path))
         await srv.load_private_key(str(key_path))
+        if cfg.trust is not None:
+            from asyncua.crypto.truststore import TrustStore
+            from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
+
+            if not Path(cfg.trust).is_dir():
+                raise ParameterError("trust", cfg.trust, "a folder of client certificates")
+            store = TrustStore([Path(cfg.trust)], [])
+            await store.load()
+            opts = (CertificateValidatorOptions.TRUSTED_VALIDATION
+                    | CertificateValidatorOptions.PEER_CLIENT)  # fmt: skip
+            srv.set_certificate_validator(CertificateValidator(opts, store))
         policies = [ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt]
         if cfg.insecure_loopback:
             policies.append(ua.SecurityPolicyType.NoSecurity)
