@@ -176,6 +176,7 @@ class _Condition:
     code: str
     source: str
     state: str = "NORMAL"
+    priority: str = "MEDIUM"
     event_ids: list[bytes] = field(default_factory=list)
 
 
@@ -780,9 +781,9 @@ class RigOpcServer:
             out[f"pump.{k}"] = _num(pump.get(k))
         counts = rn.get("counts") or {}
         total = sum(int(v) for v in counts.values())
-        done = int(rn.get("done", counts.get("drilled", 0)))
+        done = int(rn["done"] if rn.get("done") is not None else counts.get("drilled", 0))
         skipped = int(counts.get("skipped", 0))
-        left = int(rn.get("left", max(0, total - done - skipped)))
+        left = int(rn["left"] if rn.get("left") is not None else max(0, total - done - skipped))
         for k in ("plan_id", "round_id", "state", "phase", "current", "next_hole"):
             out[f"round.{k}"] = str(rn.get(k) or "")
         out["round.total"], out["round.done"] = total, done
@@ -828,11 +829,12 @@ class RigOpcServer:
             cond = self._conds.get(key) or await self._condition(*key)
             if a.get("state") != cond.state:
                 cond.state = str(a.get("state"))
+                cond.priority = str(a.get("priority") or cond.priority)
                 await self._emit(cond, a, ts)
         for key, cond in self._conds.items():
             if key not in seen and cond.state != "NORMAL":
                 cond.state = "NORMAL"
-                await self._emit(cond, {"priority": "LOW", "text": "returned to normal"}, ts)
+                await self._emit(cond, {"priority": cond.priority, "text": "normal"}, ts)
 
     async def _condition(self, code: str, source: str) -> _Condition:
         path = f"Jumbo.Alarms.{code}.{source}"
