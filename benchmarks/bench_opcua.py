@@ -18,6 +18,7 @@ lands. This process drives it with asyncua clients:
    variables (every joint's position, velocity and valve command, the state, the move state);
    per client the notification messages per second (>= 10 is the target) and the data age on
    arrival (receive wall time - SourceTimestamp); the runtime's figures as in 2.
+In 2 and 4 also the server process's CPU use (rig thread and OPC UA server, /proc).
 The machine is shared (2 cores); the load average is printed with the result.
 """
 
@@ -106,6 +107,12 @@ async def _mover(c: Client, ns: int, stop: asyncio.Event) -> None:
         await asyncio.sleep(0.5)
 
 
+def _cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) the process has used (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _pct(a: list[float]) -> dict[str, float] | None:
     if not a:
         return None
@@ -130,7 +137,7 @@ def _count_publish_responses() -> None:
 
 
 async def bench(
-    url: str, tmp: Path, n_clients: int, seconds: float, rt_priority: int
+    url: str, tmp: Path, n_clients: int, seconds: float, rt_priority: int, pid: int
 ) -> dict[str, Any]:
     _count_publish_responses()
     op = await _client(url, tmp)
@@ -147,8 +154,10 @@ async def bench(
     mover = asyncio.create_task(_mover(op, ns, stop))
     # baseline
     d0 = await _diag(op, ns)
+    c0, w0 = _cpu_s(pid), time.monotonic()
     await asyncio.sleep(max(seconds, 11.0))
     d1 = await _diag(op, ns)
+    cpu_base = (_cpu_s(pid) - c0) / (time.monotonic() - w0)
     # method round trip
     rtt = []
     for _ in range(100):
@@ -175,8 +184,10 @@ async def bench(
         h.ages.clear()
     d2 = await _diag(op, ns)
     t_load0 = time.time()
+    c0 = _cpu_s(pid)
     await asyncio.sleep(max(seconds, 11.0))
     t_load = time.time() - t_load0
+    cpu_load = (_cpu_s(pid) - c0) / t_load
     d3 = await _diag(op, ns)
     rates = [len([t for t in h.messages if t >= t_load0]) / t_load for h in counters]
     ages = [a for h in counters for a in h.ages]
@@ -190,10 +201,11 @@ async def bench(
         "items_per_client": len(nodes),
         "method_round_trip_s": _pct(rtt),
         "baseline": {"lateness_p99_s": d1["LatenessP99"], "lateness_max_s": d1["LatenessMax"],
-                     "scan_p99_s": d1["ScanP99"], "overruns": d1["Overruns"] - d0["Overruns"]},
+                     "scan_p99_s": d1["ScanP99"], "overruns": d1["Overruns"] - d0["Overruns"],
+                     "server_cpu": cpu_base},
         "load": {"lateness_p99_s": d3["LatenessP99"], "lateness_max_s": d3["LatenessMax"],
                  "scan_p99_s": d3["ScanP99"], "overruns": d3["Overruns"] - d2["Overruns"],
-                 "publish_hz_min": min(rates), "publish_hz_max": max(rates),
+                 "server_cpu": cpu_load, "publish_hz_min": min(rates), "publish_hz_max": max(rates),
                  "data_age_s": _pct(ages)},
         "load_average": os.getloadavg(),
     }  # fmt: skip
@@ -226,7 +238,8 @@ def main() -> None:
             if not line:
                 raise SystemExit("the OPC UA server did not start")
             url = json.loads(line)["endpoint"]
-            res = asyncio.run(bench(url, tmp, args.clients, args.seconds, args.rt_priority))
+            res = asyncio.run(bench(url, tmp, args.clients, args.seconds, args.rt_priority,
+                                    proc.pid))  # fmt: skip
         finally:
             proc.terminate()
             proc.wait(20)
@@ -243,7 +256,7 @@ def main() -> None:
     for name, d in (("no clients", b), (f"{res['clients']} clients", lo)):
         print(f"runtime, {name}: lateness p99 {d['lateness_p99_s'] * 1e3:.2f} ms, max "
               f"{d['lateness_max_s'] * 1e3:.1f} ms, scan p99 {d['scan_p99_s'] * 1e3:.2f} ms, "
-              f"overruns {d['overruns']:.0f}")
+              f"overruns {d['overruns']:.0f}; server process CPU {d['server_cpu'] * 100:.0f} %")
     print(f"load average {res['load_average']}")
 
 

@@ -180,6 +180,26 @@ class _Condition:
     event_ids: list[bytes] = field(default_factory=list)
 
 
+def _share_monitored_values() -> None:
+    """asyncua deep-copies a variable's DataValue into every monitored item it notifies (to
+    keep the previous value for the change test): 20 clients with 26 items each at 20 Hz are
+    10^4 deep copies a second, most of the server's CPU. This server never changes a DataValue
+    once written (every update writes a new one, and asyncua's notifications already share
+    it), so the items keep a reference instead. Applied once, for this process's asyncua."""
+    from asyncua.server import monitored_item_service as mis
+
+    cls = mis.MonitoredItemValues
+    if getattr(cls, "_jumboctl_shared", False) or not hasattr(cls, "set_current_datavalue"):
+        return
+
+    def set_current_datavalue(self: Any, cur_val: ua.DataValue) -> None:
+        self.old_dvalue = self.current_dvalue
+        self.current_dvalue = cur_val
+
+    cls.set_current_datavalue = set_current_datavalue
+    cls._jumboctl_shared = True
+
+
 class RigOpcServer:
     """The OPC UA server of one rig service (module docstring). ``svc`` is what
     `jumboctl.opcua.make_service` returns, started by the caller."""
@@ -194,6 +214,7 @@ class RigOpcServer:
         self.svc = svc
         self.cfg = cfg
         self.users = RigUserManager(tokens, user_certificates, cfg.anonymous)
+        _share_monitored_values()
         self.server = Server(user_manager=self.users)
         watch_x509(self.server.iserver)
         self.info = rig_info(svc)
