@@ -14,7 +14,8 @@ lands. This process drives it with asyncua clients:
    p99 over the last 10 s (the server's Diagnostics nodes) and the overruns counted;
 3. round trip: 100 calls of the SelectHole method (validated, queued to the rig thread,
    acknowledged), paced at 10 per second (the command rate limit is 20/s), wall time per call;
-4. load, S s: N more clients, each with one subscription at a 100 ms publishing interval on 26
+4. load, S s: N more clients (in 4 worker processes, --workers: one Python process would be
+   the bottleneck), each with one subscription at a 100 ms publishing interval on 26
    variables (every joint's position, velocity and valve command, the state, the move state);
    per client the notification messages per second (>= 10 is the target) and the data age on
    arrival (receive wall time - SourceTimestamp); the runtime's figures as in 2.
@@ -136,10 +137,44 @@ def _count_publish_responses() -> None:
     Subscription.publish_callback = counted  # type: ignore[method-assign]
 
 
-async def bench(
-    url: str, tmp: Path, n_clients: int, seconds: float, rt_priority: int, pid: int
-) -> dict[str, Any]:
+_NODES = [f"Jumbo.Joints.{j}.{v}" for j in JOINTS for v in ("Position", "Velocity",
+                                                           "ValveCommand")]  # fmt: skip
+_NODES += ["Jumbo.Status.State", "Jumbo.Status.MoveState"]
+
+
+async def _worker(url: str, tmp: Path, n: int) -> None:
+    """n subscribed clients: 'ready' on stdout, then the load's duration on stdin, then the
+    publish rates and data ages as one JSON line."""
     _count_publish_responses()
+    clients = [await _client(url, tmp) for _ in range(n)]
+    ns = await clients[0].get_namespace_index(RIG_NS)
+    counters = []
+    for c in clients:
+        h = _Counter()
+        sub = await c.create_subscription(100, h)
+        await sub.subscribe_data_change([c.get_node(ua.NodeId(p, ns)) for p in _NODES])
+        counters.append(h)
+    print("ready", flush=True)
+    loop = asyncio.get_running_loop()
+    line = await loop.run_in_executor(None, sys.stdin.readline)
+    duration = float(line)
+    for h in counters:
+        h.messages.clear()
+        h.ages.clear()
+    t0 = time.time()
+    await asyncio.sleep(duration)
+    t1 = time.time()
+    rates = [len([t for t in h.messages if t0 <= t <= t1]) / (t1 - t0) for h in counters]
+    ages = [a for h in counters for a in h.ages]
+    for c in clients:
+        await c.disconnect()
+    print(json.dumps({"rates": rates, "ages": ages}), flush=True)
+
+
+async def bench(
+    url: str, tmp: Path, n_clients: int, seconds: float, rt_priority: int, pid: int,
+    workers: int = 4,
+) -> dict[str, Any]:
     op = await _client(url, tmp)
     ns = await op.get_namespace_index(RIG_NS)
     cmds = op.get_node(ua.NodeId("Jumbo.Commands", ns))
@@ -165,39 +200,41 @@ async def bench(
         await cmds.call_method(f"{ns}:SelectHole", "CUT02")
         rtt.append(time.perf_counter() - t0)
         await asyncio.sleep(max(0.0, 0.1 - rtt[-1]))
-    # load
-    clients = [await _client(url, tmp) for _ in range(n_clients)]
-    counters = []
-    nodes = [f"Jumbo.Joints.{j}.{v}" for j in JOINTS for v in ("Position", "Velocity",
-                                                              "ValveCommand")]  # fmt: skip
-    nodes += ["Jumbo.Status.State", "Jumbo.Status.MoveState"]
-    subs = []
-    for c in clients:
-        h = _Counter()
-        sub = await c.create_subscription(100, h)
-        await sub.subscribe_data_change([c.get_node(ua.NodeId(p, ns)) for p in nodes])
-        counters.append(h)
-        subs.append(sub)
-    await asyncio.sleep(1.0)  # every subscription has delivered its first values
-    for h in counters:
-        h.messages.clear()
-        h.ages.clear()
+    # load: the clients in worker processes (one Python process would be the bottleneck)
+    per = [n_clients // workers + (1 if k < n_clients % workers else 0) for k in range(workers)]
+    procs = [await asyncio.create_subprocess_exec(
+        sys.executable, __file__, "--worker", str(n), "--url", url, "--tmp", str(tmp),
+        stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE,
+        stderr=asyncio.subprocess.DEVNULL) for n in per if n > 0]  # fmt: skip
+    for p in procs:  # every worker connected and subscribed
+        assert p.stdout is not None
+        line = await asyncio.wait_for(p.stdout.readline(), 120)
+        assert line.strip() == b"ready", line
+    await asyncio.sleep(1.0)
     d2 = await _diag(op, ns)
-    t_load0 = time.time()
-    c0 = _cpu_s(pid)
-    await asyncio.sleep(max(seconds, 11.0))
-    t_load = time.time() - t_load0
-    cpu_load = (_cpu_s(pid) - c0) / t_load
+    c0, w0 = _cpu_s(pid), time.monotonic()
+    load_s = max(seconds, 11.0)
+    for p in procs:
+        assert p.stdin is not None
+        p.stdin.write(f"{load_s}\n".encode())
+        await p.stdin.drain()
+    await asyncio.sleep(load_s)
+    cpu_load = (_cpu_s(pid) - c0) / (time.monotonic() - w0)
     d3 = await _diag(op, ns)
-    rates = [len([t for t in h.messages if t >= t_load0]) / t_load for h in counters]
-    ages = [a for h in counters for a in h.ages]
+    rates: list[float] = []
+    ages: list[float] = []
+    for p in procs:
+        out, _ = await p.communicate()
+        r = json.loads(out.decode().strip().splitlines()[-1])
+        rates += r["rates"]
+        ages += r["ages"]
     stop.set()
     await mover
-    for c in clients:
-        await c.disconnect()
     await op.disconnect()
+    nodes = _NODES
     return {
-        "clients": n_clients, "rt_priority": rt_priority, "seconds": max(seconds, 11.0),
+        "clients": n_clients, "workers": len(procs), "rt_priority": rt_priority,
+        "seconds": max(seconds, 11.0),
         "items_per_client": len(nodes),
         "method_round_trip_s": _pct(rtt),
         "baseline": {"lateness_p99_s": d1["LatenessP99"], "lateness_max_s": d1["LatenessMax"],
@@ -217,7 +254,14 @@ def main() -> None:
     ap.add_argument("--clients", type=int, default=20)
     ap.add_argument("--seconds", type=float, default=15.0)
     ap.add_argument("--rt-priority", type=int, default=0, help="the rig thread under SCHED_FIFO")
+    ap.add_argument("--workers", type=int, default=4, help="client processes")
+    ap.add_argument("--worker", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--url", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--tmp", default="", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.worker:
+        asyncio.run(_worker(args.url, Path(args.tmp), args.worker))
+        return
     with tempfile.TemporaryDirectory(prefix="bench-opcua-") as t:
         tmp = Path(t)
         (tmp / "tokens.toml").write_text(
@@ -239,7 +283,7 @@ def main() -> None:
                 raise SystemExit("the OPC UA server did not start")
             url = json.loads(line)["endpoint"]
             res = asyncio.run(bench(url, tmp, args.clients, args.seconds, args.rt_priority,
-                                    proc.pid))  # fmt: skip
+                                    proc.pid, args.workers))  # fmt: skip
         finally:
             proc.terminate()
             proc.wait(20)
