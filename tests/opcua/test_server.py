@@ -88,6 +88,13 @@ def test_a_joint_reads_with_its_units_and_range(rig: Rig) -> None:
             assert (await (await v.get_child("0:EngineeringUnits")).read_value()).UnitId == VLT
             rng = await (await v.get_child("0:EURange")).read_value()
             assert (rng.Low, rng.High) == (-10.0, 10.0)
+            ticks = await (await node(c, "Jumbo.Diagnostics.Ticks")).read_value()
+            sessions = await node(c, "Jumbo.Diagnostics.Sessions")
+            for _ in range(50):  # the diagnostics are written once a second
+                if await sessions.read_value() >= 1:
+                    break
+                await asyncio.sleep(0.1)
+            assert ticks > 0 and await sessions.read_value() >= 1
             plan = await node(c, "Jumbo.Round.PlanId")
             assert await plan.read_value() == "EXAMPLE-R001"
             assert await (await node(c, "Jumbo.Round.HolesPlanned")).read_value() == 47
@@ -180,10 +187,16 @@ def test_an_operator_moves_the_rig_and_a_subscription_follows(rig: Rig) -> None:
             await sub.subscribe_data_change(pos)
             await asyncio.sleep(0.5)
             n0 = len(h.values)
+            x0 = [joint(rig, n)["x_m"] for n in ("rear_left", "rear_right", "extension")]
             accepted, reason, move_id = await cmds.call_method(f"{ns}:MoveToHole", "CUT01", "")
             assert accepted is True and move_id >= 1, reason
             ok = await await_until(lambda: len(set(h.values[n0:])) > 10, 10.0)
             assert ok, len(h.values)
+            x1 = [joint(rig, n)["x_m"] for n in ("rear_left", "rear_right", "extension")]
+            assert max(abs(a - b) for a, b in zip(x0, x1, strict=True)) > 2e-3  # it moved
+            vel = [await (await node(c, f"Jumbo.Joints.{n}.Velocity")).read_value()
+                   for n in ("rear_left", "rear_right", "extension")]  # fmt: skip
+            assert max(abs(v) for v in vel) > 1e-3, vel
             ms = await node(c, "Jumbo.MachineryItemState.CurrentState")
             assert (await ms.read_value()).Text == "Executing"
             await sub.delete()
