@@ -137,7 +137,7 @@ def start_rig(
 
     th = threading.Thread(target=run, name="opcua-test-server", daemon=True)
     th.start()
-    if not ready.wait(30.0) or "error" in box:
+    if not ready.wait(90.0) or "error" in box:  # a loaded machine: asyncua takes seconds
         if own:
             svc.stop()
         raise RuntimeError(f"the OPC UA server did not start: {box.get('error')!r}")
