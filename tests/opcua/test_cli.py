@@ -14,6 +14,7 @@ from jumboctl.cli.main import run
     (["--host", "10.0.0.5", "--insecure-loopback", "--tokens", "{tok}"], "loopback"),
     (["--user-cert", "alice:root:x.pem"], "NAME:viewer|operator"),
     (["--update-hz", "500"], "update_hz"),
+    ([], "no session can log in"),
 ])  # fmt: skip
 def test_bad_options_are_one_line_and_exit_2(
     args: list[str], words: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -98,9 +98,13 @@ def opcua_cmd(
             insecure_loopback=insecure_loopback, update_hz=update_hz, serial_number=serial,
             year_of_construction=year, trust=None if trust is None else str(trust),
         )  # fmt: skip
-        if not is_loopback(host) and not (store and len(store)) and not certs:
+        users = bool(store and len(store)) or bool(certs)
+        if not is_loopback(host) and not users:
             raise ParameterError("--tokens", None, "a token file or --user-cert when binding a "
                                  "non-loopback address: every session must authenticate")
+        if not users and not anonymous and export_nodeset is None:
+            raise ParameterError("--tokens", None, "a token file, --user-cert or --anonymous: "
+                                 "otherwise no session can log in")
         rcfg = HMIConfig(speed=speed, plan=plan, rig=rig, db=str(db),
                          drill_time_scale=drill_time_scale, rt_priority=rt_priority)  # fmt: skip
         if export_nodeset is not None:

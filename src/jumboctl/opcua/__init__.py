@@ -43,7 +43,9 @@ def serve_opcua(
     on_ready: Callable[[RigOpcServer], None] | None = None,
     stop: asyncio.Event | None = None,
 ) -> None:
-    """Run the rig service and its OPC UA server until interrupted (or ``stop`` is set)."""
+    """Run the rig service and its OPC UA server until interrupted, SIGTERM or ``stop``."""
+    import contextlib
+    import signal
     import sys
 
     sys.setswitchinterval(0.001)  # the rig thread waits at most 1 ms for the GIL
@@ -51,13 +53,16 @@ def serve_opcua(
     svc.start()
 
     async def main() -> None:
+        done = stop if stop is not None else asyncio.Event()
+        with contextlib.suppress(NotImplementedError, RuntimeError):  # SIGTERM: a clean stop
+            asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, done.set)
         srv = RigOpcServer(svc, cfg, tokens, user_certificates)
         await srv.init()
         await srv.start()
         try:
             if on_ready is not None:
                 on_ready(srv)
-            await (stop.wait() if stop is not None else asyncio.Event().wait())
+            await done.wait()
         finally:
             await srv.stop()
 
