@@ -1,10 +1,10 @@
 """Security of the OPC UA server: its certificate, who a session is, and what a role may do.
 
-- Server certificate (OPC 10000-6 §6.2.2, OPC 10000-4 §6.1.3): a self-signed RSA-2048 X.509 v3
-  certificate made with `cryptography` on first start, its subjectAltName holding the
+- Server certificate (OPC 10000-6, application instance certificate): a self-signed RSA-2048
+  X.509 v3 certificate made with `cryptography` on first start, its subjectAltName holding the
   application URI and the host names, stored in the PKI folder with 0600 permissions (key and
   certificate), and loaded again on every later start.
-- Users (OPC 10000-4 §7.36 UserIdentityToken): user name + password, where the password is the
+- Users (OPC 10000-4, UserIdentityToken): user name + password, where the password is the
   holder's HMI token, checked against the token file's digests (`jumboctl.hmi.TokenStore`:
   constant time over every digest) and the user name must be the holder's name; X.509 user
   certificates listed with a name and role; anonymous sessions only when enabled, and then

@@ -5,12 +5,12 @@ Address space (node ids in the rig's namespace `RIG_NS`, string ids that name th
 
     Objects/Machines                        (Machinery:Machines)
       Jumbo                                 the machine; HasNotifier: the alarm events
-        Identification                      (DI:Identification) OPC 40001-1 §8 (manufacturer,
+        Identification                      (DI:Identification) OPC 40001-1 (manufacturer,
                                             model, serial number, year, software revision, ...)
         MachineryBuildingBlocks             (Machinery:) Organizes the building blocks below
-        MachineryItemState/CurrentState     (Machinery:) OPC 40001-1 §10: NotAvailable |
+        MachineryItemState/CurrentState     (Machinery:) OPC 40001-1: NotAvailable |
                                             OutOfService | NotExecuting | Executing
-        MachineryOperationMode/CurrentState (Machinery:) OPC 40001-1 §11: None | Maintenance |
+        MachineryOperationMode/CurrentState (Machinery:) OPC 40001-1: None | Maintenance |
                                             Setup | Processing
         Status                              the rig's own state, mode, control location, panel
         Joints/<actuator>                   position, target, reference, velocity, valve
@@ -22,7 +22,7 @@ Address space (node ids in the rig's namespace `RIG_NS`, string ids that name th
         Diagnostics                         the runtime's lateness, scan time, overruns
 
 Every analogue value is an AnalogItemType variable with EngineeringUnits (UNECE Rec. 20
-codes, OPC 10000-8 §5.6.3) and EURange. The OPC Foundation's DI and Machinery NodeSet2 files
+codes, OPC 10000-8, EUInformation) and EURange. The OPC Foundation's DI and Machinery NodeSet2 files
 are not loaded (not available offline): the identification objects carry the specifications'
 BrowseNames in their namespaces (http://opcfoundation.org/UA/DI/,
 http://opcfoundation.org/UA/Machinery/) but are of BaseObjectType, and their node ids are in
@@ -34,6 +34,10 @@ Server object and the machine (ActiveState, AckedState, Retain, Severity from th
 CRITICAL 900, HIGH 700, MEDIUM 500, LOW 300). Acknowledge (i=9111) on a condition sends the
 rig's `acknowledge` command for that (code, source); ConditionRefresh replays the retained
 conditions (asyncua).
+
+Methods run the HMI's commands through the rig service's command path (`aexecute`), validated
+with the HMI's pydantic models and rate-limited per user as the HTTP API is (the stops never
+are); roles are the HMI's (jumboctl.opcua._security).
 """
 
 from __future__ import annotations
@@ -111,7 +115,7 @@ _T = ua.VariantType.DateTime
 
 
 def unit_id(code: str) -> int:
-    """The UnitId of a UNECE common code (OPC 10000-8 §5.6.3: its characters as bytes)."""
+    """The UnitId of a UNECE common code (OPC 10000-8: its characters as bytes, big-endian)."""
     return int.from_bytes(code.encode("ascii"), "big")
 
 
@@ -241,7 +245,7 @@ class RigOpcServer:
         """Build the server: security, namespaces, address space (not yet listening)."""
         cfg = self.cfg
         srv = self.server
-        srv.iserver.bind_condition_methods = True  # ConditionRefresh (OPC 10000-9 §5.5.7)
+        srv.iserver.bind_condition_methods = True  # ConditionRefresh (OPC 10000-9)
         await srv.init()
         srv.set_endpoint(cfg.endpoint)
         srv.set_server_name(f"jumboctl rig {self.info['rig']}")
@@ -416,7 +420,7 @@ class RigOpcServer:
 
         cfg = self.cfg
         ident = await self._obj(m, "Jumbo.Identification", "Identification", self.di,
-                                desc="Machine identification (OPC 40001-1 §8)")  # fmt: skip
+                                desc="Machine identification (OPC 40001-1)")  # fmt: skip
         rows: list[tuple[str, Any, ua.VariantType, int]] = [
             ("Manufacturer", ua.LocalizedText(cfg.manufacturer), _L, self.di),
             ("ManufacturerUri", "urn:jumboctl", _S, self.di),
@@ -677,7 +681,7 @@ class RigOpcServer:
         ]
 
     async def _acknowledge(self, parent: ua.NodeId, *args: ua.Variant) -> Any:
-        """Acknowledge (OPC 10000-9 §5.7.3) of a condition: the rig's `acknowledge` command."""
+        """Acknowledge (OPC 10000-9) of a condition: the rig's `acknowledge` command."""
         cond = next((c for c in self._conds.values() if c.node == parent), None)
         if cond is None:
             return ua.StatusCode(ua.StatusCodes.BadConditionNotEnabled
