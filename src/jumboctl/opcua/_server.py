@@ -668,10 +668,15 @@ class RigOpcServer:
         who = user.identity
         if cmd not in UNLIMITED and not self.limiter.allow(who.source):
             return ua.StatusCode(ua.StatusCodes.BadTooManyOperations)
+        if cmd == "estop":  # past every queue first (the runtime takes it before its next tick)
+            self.svc.request_estop(f"OPC UA e-stop ({who.name})")
         try:
             ack = await self.svc.aexecute(cmd, a, who, f"opcua:{who.name}")
         except CommandError as exc:
             _log.info("OPC UA %s by %s refused: %s", cmd, who.name, exc.detail)
+            if cmd == "estop":
+                why = "e-stop requested; the rig takes it before its next tick"
+                return [ua.Variant(True, _B), ua.Variant(why, _S), ua.Variant(-1, _I)]
             return ua.StatusCode(_STATUS.get(exc.status, ua.StatusCodes.BadInternalError))
         mid = ack.get("move_id")
         return [
