@@ -44,6 +44,7 @@ _GROUPS: list[tuple[str, str]] = [
     ("tune", ""),
     ("serve", ""),
     ("runtime", "runtime"),
+    ("opcua", ""),
 ]
 
 

@@ -234,16 +234,22 @@ class RuntimeHost:
     # ---- description -------------------------------------------------------------------------
     def info(self) -> dict[str, Any]:
         """The rig's static description (what GET /api/v1/info returns but the caller)."""
+        from jumboctl import __version__
         from jumboctl.boom import JOINT_NAMES
 
         pg = self.program
-        acts = [
-            {"name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
-             "x_min_m": float(lo), "x_max_m": float(hi)}
-            for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
-                                    strict=True)
-        ]  # fmt: skip
+        acts = []
+        for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
+                                strict=True):  # fmt: skip
+            ps = a.pressure_sensor or {}
+            acts.append({
+                "name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
+                "x_min_m": float(lo), "x_max_m": float(hi), "u_max_V": float(a.drive.u_max),
+                "p_min_Pa": float(ps.get("range_min", 0.0)),
+                "p_max_Pa": float(ps.get("range_max", 40e6)),
+            })  # fmt: skip
         return {
+            "version": __version__, "description": pg.cfg.description,
             "rig": pg.cfg.name, "actuators": acts, "joints": list(JOINT_NAMES),
             "speed": self.cfg.speed, "supervision_period_s": pg.ts,
             "deadman_s": self.cfg.deadman, "control_timeout_s": self.cfg.control_timeout,
