@@ -13,7 +13,7 @@ from asyncua.common.events import Event
 
 import jumboctl
 from jumboctl.hmi import Identity, Role
-from jumboctl.hmi._commands import InjectFault
+from jumboctl.hmi._commands import Empty, InjectFault
 from jumboctl.opcua import DI_NS, MACHINERY_NS, RIG_NS
 
 from .conftest import OP_TOKEN, VIEW_TOKEN, Rig, await_until, connect
@@ -224,6 +224,9 @@ def test_an_alarm_is_an_event_and_acknowledge_reaches_the_alarm_device(rig: Rig)
             await rig.svc.aexecute(
                 "inject_fault", InjectFault(actuator="extension", kind="open_wire"), TEST, "t"
             )
+            # the test's own command took the control location: hand it back, so that the
+            # OPC UA operator's acknowledge is not refused as coming from another station
+            await rig.svc.aexecute("control_release", Empty(), TEST, "t")
 
             def found(acked: bool) -> Event | None:
                 for e in h.events:
