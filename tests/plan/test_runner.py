@@ -341,3 +341,37 @@ def test_an_interrupted_hmi_round_resumes_in_batch(rig: Rig) -> None:
     assert rest.state == "done"
     assert hole_ids(rig) == Counter(h.hole_id for h in plan.holes)
     assert rest.holes[0].hole_id == first
+
+
+def test_status_gives_the_rounds_progress(rig: Rig) -> None:
+    plan = small_plan()
+    n = plan.n_holes
+    r = rig.started(plan)
+    rig.until(r, lambda: moving(r, rig))
+    st = r.status()
+    assert (st["done"], st["left"]) == (0, n)
+    assert st["eta_s"] is None  # no hole finished yet: no estimate
+    assert st["current"] == r.order[0] and st["next_hole"] == r.order[1]
+    assert st["t_elapsed_s"] == pytest.approx(rig.rt.t - r.t0 + r.drill_time)
+    # the operator's choice is the next hole
+    assert r.select(r.order[2]) == (True, "")
+    assert r.status()["next_hole"] == r.order[2]
+    rig.until(r, lambda: r.status()["done"] == 1, timeout=300.0)
+    st = r.status()
+    assert (st["done"], st["left"]) == (1, n - 1)
+    assert st["eta_s"] == pytest.approx(st["t_elapsed_s"] / 1 * (n - 1), rel=1e-9)
+    # a pause does not count as work: the estimate stays while the clock runs on
+    rig.until(r, lambda: moving(r, rig))
+    assert r.pause("tea") == (True, "")
+    before = r.status()
+    for _ in range(200):
+        rig.rt.tick()
+        r.on_tick()
+    st = r.status()
+    assert st["eta_s"] == pytest.approx(before["eta_s"], rel=1e-9)
+    assert st["t_elapsed_s"] == pytest.approx(before["t_elapsed_s"] + 200 * rig.pg.ts)
+    assert r.resume() == (True, "")
+    rig.until(r, lambda: r.ended, timeout=600.0)
+    st = r.status()
+    assert (st["done"], st["left"], st["eta_s"], st["next_hole"]) == (n, 0, 0.0, None)
+    json.dumps(st)

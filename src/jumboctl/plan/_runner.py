@@ -344,12 +344,46 @@ class RoundRunner:
             return 0.0
         return self.rt.t - self.t0 + (0.0 if self.drill_in_rig_time else self.drill_time)
 
+    def _peek_next(self) -> str | None:
+        """The hole the round goes to after the current one (no side effect; None: none left)."""
+        sel = self._selected
+        if sel is not None and sel != self.current and self._hole_state.get(sel) == "planned":
+            return sel
+        for hid in self.order:
+            if hid != self.current and self._hole_state.get(hid) == "planned":
+                return hid
+        return None
+
+    def _eta(self, left: int) -> float | None:
+        """Estimated round clock (s) to finish: the mean active time per hole worked on in this
+        run (pauses left out) times the reachable holes left; None before a hole is finished."""
+        if self.state == "done":
+            return 0.0
+        if self.state not in ("running", "paused") or left == 0:
+            return None if left else 0.0
+        worked = [g for g in self.logs if g.attempts > 0]
+        if not worked:
+            return None
+        paused = sum(p["duration_s"] for p in self.pauses if p["t_s"] >= self.t0)
+        if self.state == "paused" or self._phase.startswith("rec_"):
+            paused += self.rt.t - self._t_pause
+        active = max(0.0, self.t_round - paused)
+        reachable = sum(
+            1 for hid, st in self._hole_state.items()
+            if st in ("planned", "positioning", "drilling") and hid in self._q
+        )  # fmt: skip
+        return active / len(worked) * reachable
+
     def status(self) -> dict[str, Any]:
         """JSON-able: state, reason, current hole, counts, per-hole state, round clock (s),
-        collar errors (m, face plane) of the holes drilled in this run and earlier runs."""
+        collar errors (m, face plane) of the holes drilled in this run and earlier runs;
+        progress: done (drilled or skipped) and left (the others) holes, t_elapsed_s (the
+        round clock), eta_s (`_eta`; None: no estimate yet) and next_hole (after the current)."""
         counts = {k: 0 for k in HOLE_STATES}
         for st in self._hole_state.values():
             counts[st] += 1
+        done = counts["drilled"] + counts["skipped"]
+        left = len(self._hole_state) - done
         errors = {
             hid: rec.get("collar_error")
             for hid, rec in self.done_records.items()
@@ -374,6 +408,11 @@ class RoundRunner:
             "pauses": len(self.pauses),
             "failures_in_a_row": self.failures,
             "collar_error_m": errors,
+            "done": done,
+            "left": left,
+            "t_elapsed_s": self.t_round,
+            "eta_s": self._eta(left),
+            "next_hole": None if self.ended else self._peek_next(),
         }
 
     def result(
