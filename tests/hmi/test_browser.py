@@ -147,7 +147,9 @@ def alarm_state(server: Any, code: str, source: str) -> str | None:
 
 
 def hold(page: Page, selector: str) -> None:
-    """Press and keep pressed (pointerdown; no pointerup) on the element's centre."""
+    """Press and keep pressed (pointerdown; no pointerup) on the element's centre, once it is
+    enabled (the page enables a control when the status it needs has arrived)."""
+    page.wait_for_selector(selector + ":enabled", timeout=WAIT_MS)
     box = page.locator(selector).bounding_box()
     assert box is not None, selector
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
@@ -158,8 +160,8 @@ def estop_on_top(page: Page) -> bool:
     """The e-stop is the element a finger at its centre meets (nothing covers it)."""
     return page.evaluate(
         """() => { const e = document.getElementById('estop'), r = e.getBoundingClientRect();
-             return r.width >= 100 && document.elementFromPoint(r.x + r.width / 2,
-                                                                 r.y + r.height / 2) === e; }"""
+             return r.width >= 100 && e.contains(document.elementFromPoint(r.x + r.width / 2,
+                                                                        r.y + r.height / 2)); }"""
     )
 
 
@@ -200,10 +202,13 @@ def test_page_loads_and_the_boom_view_moves_when_a_joint_is_jogged(
     # start-up from the page itself: release, reset, manual, enable, pump
     page.locator("#btn-estop-release").click()
     page.wait_for_selector('#panel-estop[data-level="normal"]', state="attached", timeout=WAIT_MS)
-    steps = [("#btn-reset", "reset"), ("#btn-manual", "operation")]
-    if "ON" not in page.locator("#btn-enable").inner_text():  # the enabling device is a toggle
-        steps.append(("#btn-enable", "enable"))
-    steps.append(("#btn-pump-start", "pump_start"))
+    if page.get_attribute("#btn-enable", "data-on") != "true":  # enabling device: press and hold
+        hold(page, "#btn-enable")
+        page.wait_for_selector('#ack-last[data-command="enable"][data-accepted="true"]',
+                               timeout=WAIT_MS)  # fmt: skip
+        page.mouse.up()
+        page.wait_for_selector('#btn-enable[data-on="true"]', timeout=WAIT_MS)
+    steps = [("#btn-reset", "reset"), ("#btn-manual", "operation"), ("#btn-pump-start", "pump_start")]
     for sel, name in steps:
         # the program reads the released e-stop on its next tick: a refused reset is repeated
         def accepted(sel: str = sel, name: str = name) -> bool:

@@ -7,16 +7,27 @@ const API = "/api/v1";
 const TOKEN_KEY = "jumboctl.token";
 const JOG_PERIOD_MS = 100;      // jog + heartbeat while a jog button is held (dead-man 0.5 s)
 const STALE_MS = 1000;          // no status for this long: the values shown are stale
-const RECONNECT_MS = 1000;
+const DEAD_MS = 5000;           // no status for this long on an open socket: reconnect
+const RECONNECT_MS = [500, 1000, 2000, 3000];   // back-off of the automatic reconnection
+const HOLD_MS = 1000;           // the enabling device switches after a press held this long
+const CONFIRM_MS = 15000;       // an unanswered confirmation closes itself
+const HISTORY_MS = 2000;        // the history view refreshes this often while shown
+const TREND_S = 60;             // trend window (s of server wall time)
+const TREND_DT_S = 0.2;         // trend sample spacing
 const REACH_TOL_M = 0.05;       // the boom's collar this close to a hole's collar: "boom at hole"
 const HOLE_R_M = 0.09;          // drawn radius of a hole in the face view
 const MIN_TARGET_PX = 24;       // half of a 48 px touch target
+// commands the contract lets every operator send without holding control
+const CONTROL_FREE = new Set(["estop", "stop", "jog_stop", "control_take", "control_accept",
+  "control_refuse", "control_release"]);
 
 const S = {
-  token: null, role: null, name: null, info: null, plan: null, status: null,
-  ws: null, wsReady: false, cmdId: 0, pending: new Map(), lastStatusMs: 0,
-  jog: null, jogScale: 1.0, units: {}, holeIndex: new Map(), myMove: null,
-  views: { side: null, top: null }, faceMap: null, alarmSig: "", lastQuietAck: "",
+  token: null, role: null, name: null, station: null, authError: null, info: null, plan: null,
+  status: null, clock: null, ws: null, wsReady: false, stale: false, cmdId: 0, pending: new Map(),
+  lastStatusMs: 0, lostAtMs: 0, reconnects: 0, reconnectTimer: 0, jog: null, jogScale: 1.0,
+  units: {}, holeIndex: new Map(), myMove: null, views: { side: null, top: null }, faceMap: null,
+  alarmSig: "", holesSig: "", lastQuietAck: "", trend: [], trendJoint: null, trendDrawnMs: 0,
+  tab: "face", faceStale: false, historyTimer: 0, confirm: null, hold: null, planAsked: 0,
 };
 
 const $ = (id) => document.getElementById(id);
@@ -31,17 +42,39 @@ const fmt = {
   degC: (k) => (k - 273.15).toFixed(1) + " °C",
   Hz: (f) => f.toFixed(1) + " Hz",
   V: (v) => (v >= 0 ? "+" : "−") + Math.abs(v).toFixed(2) + " V",
+  dur: (s) => {   // 75 -> "1:15", 3725 -> "1:02:05"
+    const t = Math.max(0, Math.round(s)), h = Math.floor(t / 3600), m = Math.floor((t % 3600) / 60);
+    const ss = String(t % 60).padStart(2, "0");
+    return h ? `${h}:${String(m).padStart(2, "0")}:${ss}` : `${m}:${ss}`;
+  },
+  clock: (date) => date.toLocaleTimeString([], { hour12: false }),
 };
 const num = (v) => typeof v === "number" && Number.isFinite(v);
 
+// Rig time (s, the program's clock) -> wall-clock Date, from the newest snapshot's pair
+// (t_wall, data.t_s) and the speed; null without a snapshot.
+function rigToDate(t) {
+  const c = S.clock;
+  if (!c || !num(t)) return null;
+  return new Date(1000 * (c.wall - (c.rig - t) / c.speed));
+}
+function rigClock(t) { const d = rigToDate(t); return d ? fmt.clock(d) : "–"; }
+
 // ---------------------------------------------------------------- token (fragment, field)
-function readToken() {
+// A token in the URL fragment (#token=..., as the server prints it at its first start) is taken,
+// kept in sessionStorage (this tab only) and removed from the address bar and the history.
+function tokenFromFragment() {
   const m = location.hash.match(/(?:^#|&)token=([^&]*)/);
-  if (m) {
-    const tok = decodeURIComponent(m[1]);
+  if (!m) return undefined;
+  const tok = decodeURIComponent(m[1]);
+  history.replaceState(null, "", location.pathname + location.search);
+  return tok;
+}
+
+function readToken() {
+  const tok = tokenFromFragment();
+  if (tok !== undefined) {
     if (tok) sessionStorage.setItem(TOKEN_KEY, tok); else sessionStorage.removeItem(TOKEN_KEY);
-    // the fragment never reaches the server; drop it from the address bar and the history too
-    history.replaceState(null, "", location.pathname + location.search);
   }
   return sessionStorage.getItem(TOKEN_KEY);
 }
@@ -57,8 +90,9 @@ function openLogin(msg) {
 function useToken(tok) {
   S.token = tok || null;
   if (S.token) sessionStorage.setItem(TOKEN_KEY, S.token); else sessionStorage.removeItem(TOKEN_KEY);
+  S.authError = null;
   stopJog();
-  if (S.ws) { const old = S.ws; S.ws = null; S.wsReady = false; old.close(1000, "new token"); }
+  dropSocket("new token");
   loadStatic().then(connect);
 }
 
@@ -83,31 +117,42 @@ async function api(path, method = "GET", body) {
 async function loadStatic() {
   const info = await api("/info");
   if (info.status === 401) {
+    S.authError = (info.data && info.data.detail) || "a valid token is needed";
     setRole(null, null);
-    openLogin((info.data && info.data.detail) || "A token is needed.");
-    return;
+    openLogin(S.token ? "The server refused this token: " + S.authError : "A token is needed: " + S.authError + ".");
+    return false;
   }
   if (info.ok) {
     S.info = info.data;
-    $("rig-name").textContent = "· " + (S.info.rig || "") + (num(S.info.speed) && S.info.speed !== 1 ? " · ×" + S.info.speed : "");
+    const speed = num(S.info.speed) && S.info.speed !== 1 ? " · ×" + S.info.speed : "";
+    setText($("rig-name"), "· " + (S.info.rig || "") + speed);
+    $("brand").title = "jumboctl · " + (S.info.rig || "") + speed;
     S.units = {};
     for (const a of S.info.actuators || []) S.units[a.name] = a.unit;
     buildJoints((S.info.actuators || []).map((a) => a.name));
+    if (S.info.station !== undefined) S.station = S.info.station;
     setRole(S.info.role, S.info.name);
   }
+  await loadPlan();
+  return info.ok;
+}
+
+async function loadPlan() {
+  S.planAsked = performance.now();
   const plan = await api("/plan");
   if (plan.ok && plan.data) setPlan(plan.data);
 }
 
 // ---------------------------------------------------------------- WebSocket
 function connect() {
-  if (S.ws) return;
+  if (S.ws || S.authError) return;
+  clearTimeout(S.reconnectTimer);
   const url = (location.protocol === "https:" ? "wss://" : "ws://") + location.host + API + "/ws";
   let ws;
-  try { ws = new WebSocket(url); } catch (_e) { setTimeout(connect, RECONNECT_MS); return; }
+  try { ws = new WebSocket(url); } catch (_e) { scheduleReconnect(); return; }
   S.ws = ws;
   S.wsReady = false;
-  setConn("connecting", "warn");
+  setConn(S.reconnects ? `reconnecting (${S.reconnects})` : "connecting", "warn");
   ws.onopen = () => ws.send(JSON.stringify({ type: "hello", token: S.token || null }));
   ws.onmessage = (ev) => {
     if (S.ws !== ws) return;
@@ -117,20 +162,46 @@ function connect() {
   };
   ws.onclose = (ev) => {
     if (S.ws !== ws) return;
-    S.ws = null;
-    S.wsReady = false;
-    stopJog(false);   // the server stops every jog of a closed socket itself
-    for (const [id, p] of S.pending) { if (!p.quiet) showAck(p.name, false, "connection lost before the ack"); S.pending.delete(id); }
+    lostLink();
     if (ev.code === 4401) {
+      S.authError = ev.reason || "the server refused the token";
+      setRole(null, null);
       setConn("token refused", "alarm");
       openLogin("The server refused the token (" + (ev.reason || "4401") + ").");
       return;
     }
-    if (ev.code === 4403) { setConn("origin refused", "alarm"); return; }
-    setConn("offline", "alarm");
-    refreshControls();
-    setTimeout(connect, RECONNECT_MS);
+    if (ev.code === 4403) { setConn("origin refused", "alarm"); refreshControls(); return; }
+    scheduleReconnect();
   };
+}
+
+// The link is gone (closed, or silent too long): stop what needs it, show it, and reconnect.
+function lostLink() {
+  if (S.wsReady || !S.lostAtMs) S.lostAtMs = performance.now();
+  S.ws = null;
+  S.wsReady = false;
+  stopJog(false);   // the server stops every jog of a closed socket itself
+  for (const [id, p] of S.pending) { if (!p.quiet) showAck(p.name, false, "connection lost before the ack"); S.pending.delete(id); }
+  closeConfirm();
+  cancelHold();
+  setConn("offline", "alarm");
+  refreshControls();
+}
+
+function dropSocket(why) {
+  const old = S.ws;
+  if (!old) return;
+  S.ws = null;
+  S.wsReady = false;
+  try { old.close(1000, why); } catch (_e) { /* already closing */ }
+}
+
+function scheduleReconnect() {
+  clearTimeout(S.reconnectTimer);
+  const dt = RECONNECT_MS[Math.min(S.reconnects, RECONNECT_MS.length - 1)];
+  S.reconnects += 1;
+  setConn(`offline · retry ${S.reconnects}`, "alarm");
+  S.reconnectTimer = setTimeout(connect, dt);
 }
 
 function wsSend(obj) {
@@ -145,14 +216,25 @@ function onMessage(m) {
   switch (m.type) {
     case "welcome":
       S.wsReady = true;
+      S.reconnects = 0;
+      S.lostAtMs = 0;
+      S.lastStatusMs = performance.now();   // the stream starts now
+      if (m.station !== undefined) S.station = m.station;
       setRole(m.role, m.name);
       setConn("online", "normal");
+      if (!S.info || !S.plan) loadStatic();
+      else loadPlan();   // the plan may have changed while the link was down
       refreshControls();
       break;
     case "status":
       S.lastStatusMs = performance.now();
       if (num(m.t_wall)) showLatency(Date.now() / 1000 - m.t_wall);
+      if (num(m.t_wall) && m.data && num(m.data.t_s)) {
+        S.clock = { wall: m.t_wall, rig: m.data.t_s, speed: num(m.data.speed) && m.data.speed > 0 ? m.data.speed : 1 };
+      }
       S.status = m.data;
+      if (S.stale) { S.stale = false; setConn("online", "normal"); }
+      addTrend(m.t_wall, m.data);
       render(m.data);
       break;
     case "ack": {
@@ -193,7 +275,7 @@ function command(name, args = {}, opts = {}) {
   api("/commands/" + name, "POST", args).then((r) => {
     const d = r.data || {};
     const accepted = r.ok && d.accepted !== false;
-    onAck(p, { accepted, reason: r.ok ? d.reason || "" : `HTTP ${r.status}: ${detailText(d)}`, move_id: d.move_id });
+    onAck(p, { accepted, reason: r.ok ? d.reason || "" : (r.status ? `HTTP ${r.status}: ` : "") + detailText(d), move_id: d.move_id });
   });
 }
 
@@ -214,16 +296,26 @@ function onAck(p, a) {
 // The last acknowledgement, by the name of the command the page sent.
 function showAck(name, accepted, reason) {
   const el = $("ack-last");
-  const t = new Date().toLocaleTimeString([], { hour12: false });
-  el.textContent = `${t}  ${name}: ${accepted ? "accepted" : "REFUSED"}${reason ? " — " + reason : ""}`;
+  el.textContent = `${fmt.clock(new Date())}  ${name}: ${accepted ? "accepted" : "REFUSED"}${reason ? " — " + reason : ""}`;
+  el.title = el.textContent;
   el.dataset.level = accepted ? "accepted" : "refused";
   el.dataset.command = name;
   el.dataset.accepted = accepted ? "true" : "false";
 }
 
+function showNote(text) {   // a local hint (nothing was sent)
+  const el = $("ack-last");
+  el.textContent = `${fmt.clock(new Date())}  ${text}`;
+  el.title = el.textContent;
+  el.dataset.level = "note";
+  el.dataset.command = "";
+  el.dataset.accepted = "";
+}
+
 function estop() {
   // both paths at once: the stop must get through whichever is up (idempotent on the server)
   stopJog();
+  closeConfirm();
   command("estop", {}, {});
   if (S.ws && S.wsReady) command("estop", {}, { httpOnly: true, quiet: true });
 }
@@ -253,6 +345,94 @@ function stopJog(send = true) {
   if (send) command("jog_stop", { actuator: j.actuator }, { quiet: true });
 }
 
+// ---------------------------------------------------------------- the enabling device (hold)
+function startHold(ev) {
+  const b = $("btn-enable");
+  if (b.disabled || S.hold) return;
+  if (ev) ev.preventDefault();
+  const on = !(S.status && S.status.panel && S.status.panel.enable);
+  b.classList.add("holding");
+  S.hold = { on, timer: setTimeout(() => {
+    S.hold = null;
+    b.classList.remove("holding");
+    command("enable", { on });
+  }, HOLD_MS) };
+}
+
+function cancelHold(early) {
+  const h = S.hold;
+  if (!h) return;
+  clearTimeout(h.timer);
+  S.hold = null;
+  $("btn-enable").classList.remove("holding");
+  if (early) showNote(`enable: not sent — hold the button for ${HOLD_MS / 1000} s to switch it ${h.on ? "on" : "off"}`);
+}
+
+// ---------------------------------------------------------------- confirmation
+function askConfirm(title, text, okLabel, action) {
+  closeConfirm();
+  $("confirm-title").textContent = title;
+  $("confirm-text").textContent = text;
+  $("confirm-ok").textContent = okLabel;
+  S.confirm = { action, timer: setTimeout(closeConfirm, CONFIRM_MS) };
+  const d = $("confirm");
+  if (!d.open) d.show();   // not modal: the e-stop stays on top and usable
+}
+
+function closeConfirm() {
+  if (S.confirm) clearTimeout(S.confirm.timer);
+  S.confirm = null;
+  const d = $("confirm");
+  if (d.open) d.close();
+}
+
+const CONFIRMS = {
+  abort: ["Abort the round?", "The move in progress stops and the round ends as aborted.", "Abort round"],
+  pump_stop: ["Stop the pump?", "The supply pressure falls: no joint can move until the pump is started again.", "Stop pump"],
+};
+
+// ---------------------------------------------------------------- control location
+// data.control (contract of issue 19): {holder, holder_name, request: {station, name, t_left_s}
+// | null, timeout_s}. Absent (a server without control locations): every operator commands.
+function controlInfo() {
+  const c = S.status && S.status.control;
+  if (!c || typeof c !== "object") return { managed: false, mine: true };
+  const me = S.station;
+  const mine = c.holder != null && (me != null ? c.holder === me : c.holder_name === S.name);
+  const req = c.request && typeof c.request === "object" ? c.request : null;
+  const reqMine = !!req && (me != null ? req.station === me : req.name === S.name);
+  const holderText = c.holder == null ? null : c.holder + (c.holder_name ? " (" + c.holder_name + ")" : "");
+  return { managed: true, holder: c.holder, holderText, mine, req, reqMine, timeout: c.timeout_s };
+}
+
+function renderControl() {
+  const ci = controlInfo();
+  const panel = $("control-panel");
+  const h = $("ctl-holder");
+  const rq = $("ctl-request");
+  panel.dataset.managed = ci.managed ? "true" : "false";
+  if (!ci.managed) {
+    setText(h, "not managed by this server (every operator commands)");
+    h.dataset.level = "none";
+    panel.dataset.mine = "none";
+    rq.hidden = true;
+    return;
+  }
+  let text = ci.holderText ? ci.holderText : "nobody: take control to command";
+  if (ci.mine) text += " · this station";
+  setText(h, text);
+  h.dataset.level = ci.mine ? "mine" : ci.holder ? "other" : "free";
+  panel.dataset.mine = ci.mine ? "true" : "false";
+  panel.dataset.holder = ci.holder || "";
+  if (ci.req) {
+    const left = num(ci.req.t_left_s) ? ` · ${Math.ceil(ci.req.t_left_s)} s left` : "";
+    const who = ci.req.station + (ci.req.name ? " (" + ci.req.name + ")" : "");
+    setText(rq, ci.mine ? `${who} asks for control${left}` : ci.reqMine ? `asked ${ci.holderText || "the holder"} for control${left}` : `${who} asks ${ci.holderText} for control${left}`);
+    rq.dataset.level = ci.mine ? "alarm" : "warn";
+    rq.hidden = false;
+  } else rq.hidden = true;
+}
+
 // ---------------------------------------------------------------- role and controls
 function who() { return S.name && S.name !== "anonymous" ? S.name + " · " : ""; }
 
@@ -260,49 +440,138 @@ function setRole(role, name) {
   S.role = role;
   if (name !== undefined) S.name = name;
   const el = $("role");
+  const st = S.station ? S.station + " · " : "";
   if (!role) { el.textContent = "no access"; el.dataset.level = "alarm"; }
-  else if (role === "viewer") { el.textContent = who() + "viewer · READ-ONLY"; el.dataset.level = "warn"; }
-  else { el.textContent = who() + role; el.dataset.level = "normal"; }
+  else if (role === "viewer") { el.textContent = st + who() + "viewer · READ-ONLY"; el.dataset.level = "warn"; }
+  else { el.textContent = st + who() + role; el.dataset.level = "normal"; }
+  el.title = el.textContent;
   el.dataset.role = role || "none";
   document.body.classList.toggle("readonly", role !== "operator");
+  document.body.classList.toggle("noaccess", !role && !!S.authError);
   refreshControls();
 }
 
-function refreshControls() {
-  const op = S.role === "operator";
-  const st = S.status;
-  for (const b of document.querySelectorAll(".btn.cmd")) {
-    let dis = !op;
-    const rs = st && st.round ? st.round.state : null;
-    if (b.id === "btn-move-hole") dis = dis || !(st && st.selected_hole) || rs === "running";
-    if (b.id === "btn-round-start") dis = dis || rs === "running" || rs === "paused";
-    if (b.id === "btn-round-pause") dis = dis || rs !== "running";
-    if (b.id === "btn-round-resume") dis = dis || rs !== "paused";
-    if (b.id === "btn-round-abort") dis = dis || !(rs === "running" || rs === "paused");
-    if (b.disabled !== dis) b.disabled = dis;
-    const title = op ? "" : "read-only: the operator role is needed";
-    if (b.title !== title) b.title = title;
+function linkLive() { return S.wsReady && !S.stale; }
+
+// Why a command button is disabled ("" when it is enabled), in order of precedence.
+function whyDisabled(name, ci) {
+  if (!S.role) return S.authError ? "no access: a token is needed" : "connecting";
+  if (S.role !== "operator") return "read-only: the operator role is needed";
+  if (!S.wsReady) return "no link to the rig server";
+  if (S.stale) return "no status from the rig server for more than 1 s";
+  if (ci.managed && !CONTROL_FREE.has(name) && !ci.mine) {
+    return ci.holder ? "control is held by " + ci.holderText : "take control first";
   }
-  const jogOk = op && S.wsReady;
-  for (const b of document.querySelectorAll(".jog")) if (b.disabled === jogOk) b.disabled = !jogOk;
+  return "";
+}
+
+function refreshControls() {
+  const st = S.status;
+  const ci = controlInfo();
+  const rs = st && st.round ? st.round.state : null;
+  for (const b of document.querySelectorAll(".btn.cmd")) {
+    const name = b.dataset.cmd || (b.id === "btn-enable" ? "enable" : b.id === "btn-move-hole" ? "move_to_hole" : b.id === "btn-ack-all" ? "acknowledge" : "");
+    let why = whyDisabled(name, ci);
+    if (!why) {
+      if (b.id === "btn-move-hole") why = !(st && st.selected_hole) ? "tap a hole first" : rs === "running" ? "a round is running" : "";
+      else if (b.id === "btn-round-start") why = !rs ? "no drill plan loaded" : rs === "running" || rs === "paused" ? "the round is " + rs : "";
+      else if (b.id === "btn-round-pause") why = rs !== "running" ? "no running round" : "";
+      else if (b.id === "btn-round-resume") why = rs !== "paused" ? "no paused round" : "";
+      else if (b.id === "btn-round-abort") why = !(rs === "running" || rs === "paused") ? "no round to abort" : "";
+      else if (b.id === "btn-ctl-take") why = ci.mine ? "this station holds control" : ci.reqMine ? "request pending" : "";
+      else if (b.id === "btn-ctl-release") why = !ci.mine ? "this station does not hold control" : "";
+      else if (b.id === "btn-ctl-accept" || b.id === "btn-ctl-refuse") why = !(ci.mine && ci.req) ? "no request" : "";
+    }
+    if (b.id.startsWith("btn-ctl-")) {
+      const ask = b.id === "btn-ctl-accept" || b.id === "btn-ctl-refuse";
+      const hide = !ci.managed || (ask ? !(ci.mine && ci.req) : !!(ci.mine && ci.req));
+      if (b.hidden !== hide) b.hidden = hide;
+      if (hide && !why) why = "not shown";
+    }
+    const dis = !!why;
+    if (b.disabled !== dis) b.disabled = dis;
+    if (b.title !== why) b.title = why;
+  }
+  // jog: manual mode, an active rig, a live link, and control (the server refuses it otherwise)
+  let jogWhy = whyDisabled("jog", ci);
+  if (!jogWhy && st) {
+    if (st.operation !== "manual") jogWhy = "jog: switch to MANUAL";
+    else if (st.state !== "active") jogWhy = "jog: the rig is not active (reset, pump start)";
+  } else if (!jogWhy) jogWhy = "no status yet";
+  const note = $("jog-note");
+  setText(note, jogWhy ? (jogWhy.startsWith("jog:") ? jogWhy : "jog off: " + jogWhy) : "jog: press and hold");
+  note.dataset.level = jogWhy ? "off" : "on";
+  note.title = jogWhy;
+  for (const b of document.querySelectorAll(".jog")) {
+    if (b.disabled !== !!jogWhy) b.disabled = !!jogWhy;
+    if (b.title !== jogWhy) b.title = jogWhy;
+  }
+  const op = S.role === "operator";
   for (const b of document.querySelectorAll(".seg-btn")) if (b.disabled === op) b.disabled = !op;
-  $("face-view").classList.toggle("readonly", !op);
-  $("estop").disabled = false;   // the stop function is available at every station
+  $("face-view").classList.toggle("readonly", !!whyDisabled("select_hole", ci));
+  if ($("btn-enable").disabled) cancelHold();
+  if (S.confirm && $(S.confirm.button) && $(S.confirm.button).disabled) closeConfirm();
+  refreshEstop();
+  refreshBanner();
+}
+
+// The e-stop tells the truth: enabled for an authenticated client with a link (a stale link
+// still tries both paths); disabled, saying why, when the server would refuse or not hear it.
+function refreshEstop() {
+  const es = $("estop");
+  let sub = "", link = "up";
+  if (!S.role) { sub = S.authError ? "no token" : "connecting"; link = S.authError ? "noaccess" : "connecting"; }
+  else if (!S.wsReady) { sub = "no link"; link = "down"; }
+  else if (S.stale) { sub = "link stale"; link = "stale"; }
+  const dis = link === "noaccess" || link === "down" || link === "connecting";
+  if (es.disabled !== dis) es.disabled = dis;
+  setText($("estop-sub"), sub);
+  es.dataset.link = link;
+  es.title = dis ? "this page cannot stop the rig now (" + sub + "): use the hard-wired e-stop" : "emergency stop";
+}
+
+function refreshBanner() {
+  const bn = $("banner");
+  let title = "", text = "", level = "alarm";
+  if (!S.role && S.authError) {
+    title = S.token ? "Token refused:" : "No token:";
+    text = "the server refuses every command from this page, the e-stop included (" + S.authError + "). " +
+      "Open the address the server printed at its start (…/#token=…) or press Token and enter yours. " +
+      "Until then, stop the rig with its hard-wired e-stop.";
+  } else if (S.role && (!S.wsReady || S.stale) && (S.lostAtMs || S.stale)) {
+    const since = S.lostAtMs ? performance.now() - S.lostAtMs : performance.now() - S.lastStatusMs;
+    title = !S.wsReady ? "No link to the rig server" : "No status from the rig server";
+    text = `for ${(since / 1000).toFixed(0)} s: the values shown are old and nothing can be commanded from this page` +
+      (S.wsReady ? " (the e-stop is still tried)" : "") + ". Reconnecting automatically. Use the hard-wired e-stop.";
+  }
+  const show = !!title;
+  if (bn.hidden === show) bn.hidden = !show;
+  if (show) { setText($("banner-title"), title); setText($("banner-text"), text); bn.dataset.level = level; }
+  document.body.classList.toggle("nolink", !linkLive());
 }
 
 function bindControls() {
   $("estop").addEventListener("click", estop);
   for (const b of document.querySelectorAll(".btn.cmd[data-cmd]")) {
     b.addEventListener("click", () => {
+      if (b.disabled) return;
       let args = {};
       if (b.dataset.args) args = JSON.parse(b.dataset.args);
-      command(b.dataset.cmd, args);
+      const c = b.dataset.confirm && CONFIRMS[b.dataset.confirm];
+      if (c) {
+        askConfirm(c[0], c[1], c[2], () => command(b.dataset.cmd, args));
+        S.confirm.button = b.id;
+      } else command(b.dataset.cmd, args);
     });
   }
-  $("btn-enable").addEventListener("click", () => {
-    const on = !(S.status && S.status.panel && S.status.panel.enable);
-    command("enable", { on });
-  });
+  $("confirm-ok").addEventListener("click", () => { const c = S.confirm; closeConfirm(); if (c) c.action(); });
+  $("confirm-cancel").addEventListener("click", closeConfirm);
+  const en = $("btn-enable");
+  en.addEventListener("pointerdown", startHold);
+  for (const evn of ["pointerup", "pointercancel", "pointerleave"]) en.addEventListener(evn, () => cancelHold(true));
+  en.addEventListener("keydown", (ev) => { if ((ev.key === " " || ev.key === "Enter") && !ev.repeat) startHold(ev); });
+  en.addEventListener("keyup", (ev) => { if (ev.key === " " || ev.key === "Enter") cancelHold(true); });
+  en.addEventListener("contextmenu", (ev) => ev.preventDefault());
   $("btn-ack-all").addEventListener("click", () => command("acknowledge", { code: null, source: null }));
   $("btn-move-hole").addEventListener("click", () => {
     const h = S.status && S.status.selected_hole;
@@ -314,38 +583,42 @@ function bindControls() {
       for (const o of document.querySelectorAll(".seg-btn")) o.classList.toggle("on", o === b);
     });
   }
+  for (const b of document.querySelectorAll(".tab")) b.addEventListener("click", () => showTab(b.dataset.tab));
   $("alarms").addEventListener("click", (ev) => {
     const b = ev.target.closest("button[data-code]");
     if (b && !b.disabled) command("acknowledge", { code: b.dataset.code, source: b.dataset.source || null });
   });
-  $("face-holes").addEventListener("click", (ev) => {
-    const g = ev.target.closest(".hole");
-    if (!g || S.role !== "operator") return;
-    command("select_hole", { hole_id: g.dataset.hole });
-  });
+  const select = (hid) => { if (hid && !whyDisabled("select_hole", controlInfo())) command("select_hole", { hole_id: hid }); };
+  $("face-holes").addEventListener("click", (ev) => { const g = ev.target.closest(".hole"); if (g) select(g.dataset.hole); });
+  $("holes-body").addEventListener("click", (ev) => { const r = ev.target.closest("tr[data-hole]"); if (r) select(r.dataset.hole); });
   $("login-btn").addEventListener("click", () => openLogin());
   $("login-form").addEventListener("submit", () => useToken($("login-token").value.trim()));
   $("login-cancel").addEventListener("click", () => $("login").close());
-  // a jog never outlives the page's attention
-  window.addEventListener("blur", () => stopJog());
-  document.addEventListener("visibilitychange", () => { if (document.hidden) stopJog(); });
-  window.addEventListener("pagehide", () => stopJog());
+  window.addEventListener("hashchange", () => { const t = tokenFromFragment(); if (t !== undefined) useToken(t); });
+  // a jog or a hold never outlives the page's attention
+  const away = () => { stopJog(); cancelHold(); };
+  window.addEventListener("blur", away);
+  document.addEventListener("visibilitychange", () => { if (document.hidden) away(); });
+  window.addEventListener("pagehide", away);
 }
 
 function buildJoints(names) {
   const box = $("joints");
   box.textContent = "";
+  if (!S.trendJoint || !names.includes(S.trendJoint)) S.trendJoint = names.includes("extension") ? "extension" : names[0] || null;
   for (const name of names) {
     const row = document.createElement("div");
     row.className = "joint";
     row.dataset.name = name;
+    row.dataset.trend = name === S.trendJoint ? "true" : "false";
     row.innerHTML =
-      `<div><div class="name"><span class="jn"></span><span class="mode">–</span><span class="fault"></span></div>` +
+      `<div class="jsel" role="button" tabindex="0" title="show this joint in the trend"><div class="name"><span class="jn"></span><span class="mode">–</span><span class="fault"></span></div>` +
       `<div class="vals"><b class="pos">–</b> → <span class="tgt">–</span>  <span class="valve">–</span></div>` +
       `<div class="vals">A <span class="pa">–</span> / B <span class="pb">–</span> MPa</div></div>` +
       `<button type="button" class="btn jog" data-dir="-1" aria-label="jog ${name} minus">−</button>` +
       `<button type="button" class="btn jog" data-dir="1" aria-label="jog ${name} plus">+</button>`;
     row.querySelector(".jn").textContent = name.replace(/_/g, " ");
+    row.querySelector(".jsel").addEventListener("click", () => setTrendJoint(name));
     for (const b of row.querySelectorAll(".jog")) {
       const dir = parseFloat(b.dataset.dir);
       b.addEventListener("pointerdown", (ev) => {
@@ -377,13 +650,33 @@ function showLatency(dt) {
   el.textContent = "latency " + (ms < 10 ? ms.toFixed(1) : ms.toFixed(0)) + " ms";
   el.dataset.level = ms > 250 ? "warn" : "normal";
   el.dataset.ms = ms.toFixed(1);
+  el.dataset.stale = "false";
 }
 
+// Every 250 ms: is the status stale (> STALE_MS old)? Is the open socket dead (> DEAD_MS)?
 function watchdog() {
-  const stale = S.lastStatusMs > 0 && performance.now() - S.lastStatusMs > STALE_MS;
-  document.body.classList.toggle("stale", stale || !S.wsReady);
-  if (stale && S.wsReady) setConn("stale", "alarm");
-  else if (!stale && S.wsReady && $("conn").dataset.state === "stale") setConn("online", "normal");
+  const age = performance.now() - S.lastStatusMs;
+  const stale = S.wsReady && age > STALE_MS;
+  if (stale !== S.stale) {
+    S.stale = stale;
+    if (stale) { setConn("stale", "alarm"); cancelHold(); stopJog(); }
+    else if (S.wsReady) setConn("online", "normal");
+    refreshControls();
+  }
+  if (S.wsReady && age > DEAD_MS) {   // a frozen server keeps its socket open: start afresh
+    dropSocket("no status");
+    lostLink();
+    scheduleReconnect();
+  }
+  const el = $("latency");
+  if (!linkLive()) {
+    const since = S.lastStatusMs ? (performance.now() - S.lastStatusMs) / 1000 : NaN;
+    setText(el, num(since) && S.status ? `no status ${since.toFixed(1)} s` : "no status");
+    el.dataset.level = "alarm";
+    el.dataset.stale = "true";
+    refreshBanner();
+  }
+  if (performance.now() - S.trendDrawnMs > 500) drawTrends();
 }
 
 // ---------------------------------------------------------------- rendering
@@ -392,9 +685,12 @@ function setAttr(el, k, v) { if (el.getAttribute(k) !== v) el.setAttribute(k, v)
 
 function render(d) {
   const stateEl = $("rig-state");
-  setText(stateEl, d.state === "active" ? "ACTIVE" : (d.state === "ready" ? "READY" : "SAFE STOP") + (d.state_reason ? " · " + d.state_reason : ""));
+  const stateText = d.state === "active" ? "ACTIVE" : (d.state === "ready" ? "READY" : "SAFE STOP") + (d.state_reason ? " · " + d.state_reason : "");
+  setText(stateEl, stateText);
+  stateEl.title = stateText;
   stateEl.dataset.level = d.state === "safe_stop" ? "alarm" : d.state === "ready" ? "off" : "normal";
   stateEl.dataset.state = d.state;
+  stateEl.dataset.long = stateText.length > 34 ? "true" : "false";
   const opEl = $("operation");
   setText(opEl, d.operation === "manual" ? "MANUAL" : "AUTO");
   opEl.dataset.mode = d.operation;
@@ -406,18 +702,34 @@ function render(d) {
   pe.dataset.level = panel.estop_ok === false ? "alarm" : "normal";
   pe.hidden = panel.estop_ok !== false;
   const en = $("btn-enable");
-  setText(en, "Enable: " + (panel.enable ? "ON" : "off"));
-  en.classList.toggle("on", !!panel.enable);
+  const on = !!panel.enable;
+  setText($("enable-state"), on ? "ENABLED" : "NOT ENABLED");
+  setText($("enable-hint"), `hold ${HOLD_MS / 1000} s: switch ${on ? "off" : "on"}`);
+  en.dataset.on = on ? "true" : "false";
+  en.setAttribute("aria-label", `enabling device ${on ? "on" : "off"}; press and hold ${HOLD_MS / 1000} s to switch it ${on ? "off" : "on"}`);
+  renderControl();
   renderJoints(d);
   renderPump(d.pump || {});
   renderAlarms(d.alarms || []);
   renderBoom(d.boom);
   renderHoles(d);
   renderMoveRound(d);
+  if (S.tab === "holes") renderHolesTable(d);
   const sel = d.selected_hole || null;
   setText($("selected-hole"), sel || "none");
+  setText($("selected-info"), sel ? holeInfo(d, sel) : "");
   $("btn-move-hole").textContent = sel ? "Move to hole " + sel : "Move to hole (tap a hole)";
+  // a plan loaded elsewhere (another station, a script): fetch it
+  const rp = d.round && d.round.plan_id;
+  if (rp && (!S.plan || S.plan.plan_id !== rp) && performance.now() - S.planAsked > 2000) loadPlan();
   refreshControls();
+}
+
+function holeInfo(d, hid) {
+  const r = d.round || {};
+  const st = (r.holes || {})[hid];
+  const e = (r.collar_error_m || {})[hid];
+  return "· " + (st || "–") + (num(e) ? " · collar " + fmt.mm(e) : "");
 }
 
 function renderJoints(d) {
@@ -453,9 +765,60 @@ function renderPump(p) {
   setText($("pump-f"), num(p.frequency_Hz) ? fmt.Hz(p.frequency_Hz) : "–");
   setText($("pump-fset"), num(p.frequency_set_Hz) ? "inverter (set " + fmt.Hz(p.frequency_set_Hz) + ")" : "inverter");
   setText($("pump-t"), num(p.t_oil_K) ? fmt.degC(p.t_oil_K) : "–");
-  setText($("pump-reason"), p.reason || "–");
+  setText($("pump-reason"), p.reason || "");
+  $("pump-reason").title = p.reason || "";
 }
 
+// ---------------------------------------------------------------- trends
+function addTrend(tWall, d) {
+  if (!num(tWall) || !d) return;
+  const tr = S.trend;
+  if (tr.length && tWall - tr[tr.length - 1].t < TREND_DT_S) return;
+  const x = {};
+  for (const j of d.joints || []) if (num(j.x_m)) x[j.name] = j.x_m;
+  tr.push({ t: tWall, p: d.pump && num(d.pump.p_supply_Pa) ? d.pump.p_supply_Pa : null, x });
+  while (tr.length && tr[0].t < tWall - TREND_S - 5) tr.shift();
+}
+
+function setTrendJoint(name) {
+  S.trendJoint = name;
+  for (const r of $("joints").children) r.dataset.trend = r.dataset.name === name ? "true" : "false";
+  drawTrends();
+}
+
+// One trace in a 100 x 100 view box over the last TREND_S s; returns [min, max, last] or null.
+function drawTrace(svg, pick, minSpan) {
+  const tr = S.trend;
+  const line = svg.querySelector("polyline");
+  if (!tr.length) { setAttr(line, "points", ""); return null; }
+  const t1 = tr[tr.length - 1].t, t0 = t1 - TREND_S;
+  let lo = Infinity, hi = -Infinity, last = null;
+  const pts = [];
+  for (const s of tr) {
+    const v = pick(s);
+    if (!num(v) || s.t < t0) continue;
+    lo = Math.min(lo, v); hi = Math.max(hi, v); last = v;
+    pts.push([s.t, v]);
+  }
+  if (!pts.length) { setAttr(line, "points", ""); return null; }
+  const mid = (lo + hi) / 2, span = Math.max(hi - lo, minSpan);
+  const a = mid - span * 0.55, b = mid + span * 0.55;
+  setAttr(line, "points", pts.map(([t, v]) => `${((t - t0) / TREND_S * 100).toFixed(2)},${(100 - (v - a) / (b - a) * 100).toFixed(2)}`).join(" "));
+  return [lo, hi, last];
+}
+
+function drawTrends() {
+  S.trendDrawnMs = performance.now();
+  const p = drawTrace($("trend-p"), (s) => s.p, 0.5e6);
+  setText($("trend-p-range"), p ? `${fmt.MPa(p[2])} MPa (${fmt.MPa(p[0])}–${fmt.MPa(p[1])})` : "–");
+  const name = S.trendJoint;
+  const unit = S.units[name] || "m";
+  setText($("trend-j-name"), name ? name.replace(/_/g, " ") + ", last 60 s" : "joint");
+  const j = name ? drawTrace($("trend-j"), (s) => s.x[name], unit === "rad" ? 0.01 : 0.005) : null;
+  setText($("trend-j-range"), j ? `${fmt.pos(j[2], unit)} (${fmt.pos(j[0], unit)}–${fmt.pos(j[1], unit)})` : "–");
+}
+
+// ---------------------------------------------------------------- alarms
 const PRIO_RANK = { CRITICAL: 1, HIGH: 2, MEDIUM: 3, LOW: 4 };
 const STATE_RANK = { UNACK: 0, RTN_UNACK: 1, ACKED: 2, SHELVED: 3, OUT_OF_SERVICE: 4, NORMAL: 5 };
 
@@ -463,7 +826,9 @@ function renderAlarms(list) {
   const rows = list.filter((a) => a.state !== "NORMAL");
   rows.sort((a, b) => (STATE_RANK[a.state] - STATE_RANK[b.state]) ||
     ((PRIO_RANK[a.priority] || 9) - (PRIO_RANK[b.priority] || 9)) || ((a.t_active_s || 0) - (b.t_active_s || 0)));
-  const sig = JSON.stringify(rows.map((a) => [a.code, a.source, a.state, a.priority, a.first_out, a.text])) + (S.role === "operator");
+  const ci = controlInfo();
+  const why = whyDisabled("acknowledge", ci);
+  const sig = JSON.stringify(rows.map((a) => [a.code, a.source, a.state, a.priority, a.first_out, a.text, a.t_active_s])) + why;
   const cnt = $("alarm-count");
   const unack = rows.filter((a) => a.state === "UNACK" || a.state === "RTN_UNACK").length;
   setText(cnt, unack ? `${rows.length} · ${unack} unack` : String(rows.length));
@@ -472,7 +837,6 @@ function renderAlarms(list) {
   S.alarmSig = sig;
   const ol = $("alarms");
   ol.textContent = "";
-  const op = S.role === "operator";
   for (const a of rows) {
     const li = document.createElement("li");
     li.className = "alarm";
@@ -487,11 +851,15 @@ function renderAlarms(list) {
     pr.className = "prio"; pr.dataset.prio = a.priority; pr.textContent = a.priority;
     const stt = document.createElement("span");
     stt.className = "state"; stt.textContent = a.state.replace("_", " ");
-    top.append(pr, stt);
+    const tm = document.createElement("span");
+    tm.className = "time";
+    tm.textContent = rigClock(a.t_active_s);
+    tm.title = num(a.t_active_s) ? `active since ${tm.textContent} (rig time ${a.t_active_s.toFixed(1)} s)` : "";
+    top.append(tm, pr, stt);
     if (a.first_out) { const fo = document.createElement("span"); fo.className = "fo"; fo.textContent = "1ST OUT"; top.append(fo); }
     const src = document.createElement("span");
     src.className = "src";
-    src.textContent = a.source + (num(a.t_active_s) ? " · t " + a.t_active_s.toFixed(1) + " s" : "");
+    src.textContent = a.source || "";
     top.append(src);
     const text = document.createElement("div");
     text.className = "text";
@@ -503,13 +871,15 @@ function renderAlarms(list) {
     b.textContent = "Ack";
     b.dataset.code = a.code;
     b.dataset.source = a.source || "";
-    b.disabled = !op || !(a.state === "UNACK" || a.state === "RTN_UNACK");
+    b.disabled = !!why || !(a.state === "UNACK" || a.state === "RTN_UNACK");
+    b.title = why;
     b.setAttribute("aria-label", `acknowledge ${a.code} ${a.source}`);
     li.append(left, b);
     ol.append(li);
   }
 }
 
+// ---------------------------------------------------------------- move and round
 function renderMoveRound(d) {
   const ml = $("move-line");
   const mv = d.move;
@@ -523,16 +893,113 @@ function renderMoveRound(d) {
     text = `move ${S.myMove.move_id} → ${S.myMove.hole}: ended`;
   }
   setText(ml, text);
+  ml.title = text;
   ml.dataset.level = level;
   ml.dataset.moveState = mv ? mv.state : "none";
   const rl = $("round-line");
+  const rp = $("round-progress");
   const r = d.round;
-  if (!r) { setText(rl, "round: not started"); rl.dataset.level = "none"; rl.dataset.state = "none"; return; }
+  if (!r) {
+    setText(rl, "round: no drill plan loaded");
+    rl.dataset.level = "none"; rl.dataset.state = "none";
+    setText(rp, "–");
+    $("round-bar-drilled").style.width = "0"; $("round-bar-skipped").style.width = "0";
+    return;
+  }
   const c = r.counts || {};
-  const counts = Object.keys(c).filter((k) => c[k]).map((k) => `${c[k]} ${k}`).join(", ");
-  setText(rl, `round: ${r.state}` + (r.current ? " · hole " + r.current : "") + (counts ? " · " + counts : "") + (r.reason ? " · " + r.reason : ""));
+  const total = Object.values(c).reduce((s, v) => s + (num(v) ? v : 0), 0);
+  const done = num(r.done) ? r.done : (c.drilled || 0) + (c.skipped || 0);
+  const left = num(r.left) ? r.left : total - done;
+  const cur = r.current ? ` · hole ${r.current} (${(r.holes || {})[r.current] || "–"})` : "";
+  const line = `round: ${r.state}${cur}` + (r.reason ? " · " + r.reason : "");
+  setText(rl, line);
+  rl.title = line;
   rl.dataset.level = r.state === "aborted" || r.state === "paused" ? "warn" : "none";
   rl.dataset.state = r.state;
+  const el = num(r.t_elapsed_s) ? r.t_elapsed_s : r.t_round_s;
+  const parts = [`${done} of ${total} done` + (c.skipped ? ` (${c.skipped} skipped)` : ""), `${left} left`];
+  if (num(el) && r.state !== "prepared") parts.push("elapsed " + fmt.dur(el));
+  if (num(r.eta_s)) parts.push(r.eta_s > 0 ? "≈ " + fmt.dur(r.eta_s) + " to go" : "finished");
+  else if (r.state === "running" || r.state === "paused") parts.push("time to go: after the first hole");
+  if (r.next_hole) parts.push("next " + r.next_hole);
+  const ptxt = parts.join(" · ");
+  setText(rp, ptxt);
+  rp.title = ptxt + " (times: the round clock, s of rig time)";
+  rp.dataset.done = String(done);
+  rp.dataset.left = String(left);
+  $("round-bar-drilled").style.width = total ? ((c.drilled || 0) / total * 100).toFixed(1) + "%" : "0";
+  $("round-bar-skipped").style.width = total ? ((c.skipped || 0) / total * 100).toFixed(1) + "%" : "0";
+}
+
+// ---------------------------------------------------------------- tabs: holes, history
+function showTab(tab) {
+  S.tab = tab;
+  for (const b of document.querySelectorAll(".tab")) {
+    const on = b.dataset.tab === tab;
+    b.classList.toggle("on", on);
+    b.setAttribute("aria-selected", on ? "true" : "false");
+  }
+  for (const p of ["face", "holes", "history"]) $("pane-" + p).hidden = p !== tab;
+  clearInterval(S.historyTimer);
+  S.historyTimer = 0;
+  if (tab === "face" && S.faceStale && S.plan) { buildFace(S.plan); if (S.status) renderHoles(S.status); }
+  if (tab === "holes") { S.holesSig = ""; renderHolesTable(S.status || {}); }
+  if (tab === "history") { loadHistory(); S.historyTimer = setInterval(loadHistory, HISTORY_MS); }
+}
+
+function renderHolesTable(d) {
+  const plan = S.plan;
+  const r = d.round || null;
+  const body = $("holes-body");
+  const sum = $("holes-summary");
+  if (!plan || !(plan.holes || []).length) { body.textContent = ""; setText(sum, "no drill plan loaded"); return; }
+  const states = (r && r.holes) || {};
+  const errs = (r && r.collar_error_m) || {};
+  const order = (plan.order || []).slice();
+  for (const h of plan.holes) if (!order.includes(h.hole_id)) order.push(h.hole_id);
+  const sig = JSON.stringify([order, states, errs, d.selected_hole || null]);
+  if (sig === S.holesSig) return;
+  S.holesSig = sig;
+  body.textContent = "";
+  const ev = [];
+  order.forEach((hid, i) => {
+    const h = S.holeIndex.get(hid) || {};
+    const tr = document.createElement("tr");
+    tr.dataset.hole = hid;
+    tr.dataset.state = states[hid] || "planned";
+    if (hid === d.selected_hole) tr.dataset.selected = "true";
+    const e = errs[hid];
+    if (num(e)) ev.push(e);
+    const cells = [String(i + 1), hid, h.type || "", (states[hid] || "planned") + (h.reachable === false ? " (unreachable)" : ""), num(e) ? fmt.mm(e) : "–"];
+    cells.forEach((t, k) => { const td = document.createElement("td"); td.textContent = t; if (k === 4) td.className = "r"; tr.append(td); });
+    body.append(tr);
+  });
+  const done = r ? (r.counts || {}).drilled || 0 : 0;
+  setText(sum, ev.length
+    ? `${done} drilled · collar error mean ${fmt.mm(ev.reduce((s, v) => s + v, 0) / ev.length)}, max ${fmt.mm(Math.max(...ev))} (face plane)`
+    : r ? `${done} drilled · no collar error yet` : "round not prepared");
+}
+
+async function loadHistory() {
+  if (S.tab !== "history") return;
+  const st = $("history-state");
+  if (!S.role) { setText(st, "no access"); return; }
+  const r = await api("/log?limit=200");
+  if (S.tab !== "history") return;
+  if (!r.ok) { setText(st, "history not available: " + (r.status ? `HTTP ${r.status} ` : "") + detailText(r.data)); st.dataset.level = "warn"; return; }
+  const rec = (r.data && r.data.records) || [];
+  st.dataset.level = "none";
+  setText(st, `${rec.length} newest events of this run · ${fmt.clock(new Date())}`);
+  const body = $("history-body");
+  body.textContent = "";
+  for (const e of rec) {
+    const tr = document.createElement("tr");
+    tr.dataset.kind = e.kind || "";
+    for (const t of [rigClock(e.t_s), e.kind || "", e.source || "", e.text || ""]) {
+      const td = document.createElement("td"); td.textContent = t; tr.append(td);
+    }
+    body.append(tr);
+  }
 }
 
 // ---------------------------------------------------------------- plan and views
@@ -543,6 +1010,7 @@ function setPlan(plan) {
   setText($("plan-id"), plan.plan_id ? "· " + plan.plan_id : "");
   S.faceMap = fitFaceMap(plan.holes || []);
   buildFace(plan);
+  S.holesSig = "";
   S.views.side = null;   // re-fit the boom views to the new plan
   S.views.top = null;
   buildProjectedHoles(plan);
@@ -576,6 +1044,7 @@ function buildFace(plan) {
   $("face-empty").hidden = holes.length > 0;
   // hit radius: >= 24 px on the screen, but not more than half the gap to the nearest hole
   const rect = svg.getBoundingClientRect();
+  S.faceStale = !(rect.width > 0);   // built while hidden (another tab): rebuilt when shown
   const scale = b && rect.width > 0 ? Math.min(rect.width / (b.x1 - b.x0), rect.height / (b.y1 - b.y0)) : 60;
   let minGap = Infinity;
   for (let i = 0; i < holes.length; i++) {
@@ -601,6 +1070,7 @@ function buildFace(plan) {
     el.setAttribute("aria-label", "hole " + h.hole_id);
     const title = document.createElementNS(SVGNS, "title");
     title.textContent = `${h.hole_id} (${h.type || "hole"})` + (h.reachable === false ? ": unreachable, " + h.reason : "");
+    el.dataset.title = title.textContent;
     const hit = document.createElementNS(SVGNS, "circle");
     hit.setAttribute("class", "hit"); hit.setAttribute("r", rHit.toFixed(3));
     const ring = document.createElementNS(SVGNS, "circle");
@@ -757,6 +1227,7 @@ function aimOnFace(boom) {
 
 function renderHoles(d) {
   const states = (d.round && d.round.holes) || {};
+  const errs = (d.round && d.round.collar_error_m) || {};
   const sel = d.selected_hole || null;
   const collar = d.boom && d.boom.collar_base_m;
   for (const el of $("face-holes").children) {
@@ -770,6 +1241,8 @@ function renderHoles(d) {
       reached = Math.hypot(c[0] - collar[0], c[1] - collar[1], c[2] - collar[2]) <= REACH_TOL_M;
     }
     setAttr(el, "data-reached", reached ? "true" : "false");
+    const e = errs[id];
+    setText(el.firstChild, el.dataset.title + (states[id] ? " · " + states[id] : "") + (num(e) ? " · collar error " + fmt.mm(e) : ""));
     const label = el.querySelector(".label");
     setText(label, id === sel || reached ? id : "");
   }
