@@ -12,10 +12,15 @@ starts, which puts the rig in safe stop. The behaviour under test is never retri
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import re
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
+from datetime import datetime
 from typing import Any
 
 import httpx
@@ -49,15 +54,27 @@ class PageErrors(list[str]):
     """JavaScript exceptions raised in a page (a test ends with none)."""
 
 
-def open_page(browser: Browser, url: str, token: str | None = None) -> tuple[Page, PageErrors]:
-    """A 1280x800 touch page on the server, logged in by the URL fragment, socket online."""
+def open_page(
+    browser: Browser,
+    url: str,
+    token: str | None = None,
+    *,
+    online: bool = True,
+    setup: Callable[[Page], None] | None = None,
+) -> tuple[Page, PageErrors]:
+    """A 1280x800 touch page on the server, logged in by the URL fragment; with ``online``,
+    once its socket is online and the joints are shown. ``setup(page)`` runs before the page
+    loads (routes)."""
     ctx = browser.new_context(viewport=VIEWPORT, has_touch=True, device_scale_factor=1)
     page = ctx.new_page()
     errors = PageErrors()
     page.on("pageerror", lambda e: errors.append(str(e)))
+    if setup is not None:
+        setup(page)
     page.goto(url + "/" + (f"#token={token}" if token else ""))
-    page.wait_for_selector('#conn[data-state="online"]', timeout=WAIT_MS)
-    page.wait_for_selector("#joints .joint", timeout=WAIT_MS)
+    if online:
+        page.wait_for_selector('#conn[data-state="online"]', timeout=WAIT_MS)
+        page.wait_for_selector("#joints .joint", timeout=WAIT_MS)
     return page, errors
 
 
@@ -102,8 +119,8 @@ def start_rig(server: Any, token: str | None = None, operation: str = "auto") ->
     """E-stop released, reset, enabled, pump started: wait until the program is ACTIVE.
 
     Setup only: a start that a scan overrun undoes (the runtime's watchdog trips when the shared
-    machine stalls the rig thread; module docstring) is repeated, up to 3 times."""
-    for _ in range(3):
+    machine stalls the rig thread; module docstring) is repeated, up to 5 times."""
+    for _ in range(5):
         if server.service.call(lambda s: s.program.state) == "active":
             return
         code, ack = post(server.url, "estop_release", {}, token)
@@ -113,14 +130,18 @@ def start_rig(server: Any, token: str | None = None, operation: str = "auto") ->
         for name, args in (("operation", {"mode": operation}), ("enable", {"on": True}),
                            ("pump_start", {})):  # fmt: skip
             code, ack = post(server.url, name, args, token)
-            assert code == 200 and ack["accepted"], ack
-        state = wait_for(
-            lambda: server.service.call(lambda s: s.program.state in ("active", "safe_stop")
-                                        and s.program.state),
-            "rig ACTIVE",
-        )  # fmt: skip
-        if state == "active":
-            return
+            assert code == 200, ack
+            if not ack["accepted"]:  # tripped again between two commands: start afresh
+                assert "safe stop" in ack["reason"] or "not active" in ack["reason"], ack
+                break
+        else:
+            state = wait_for(
+                lambda: server.service.call(lambda s: s.program.state in ("active", "safe_stop")
+                                            and s.program.state),
+                "rig ACTIVE",
+            )  # fmt: skip
+            if state == "active":
+                return
     raise AssertionError("the rig did not become ACTIVE: " + str(program_status(server)["state"]))
 
 
@@ -169,6 +190,25 @@ def jog_button(name: str, sign: int) -> str:
     return f'#joints .joint[data-name="{name}"] .jog[data-dir="{sign}"]'
 
 
+def press_jog(page: Page, server: Any, name: str, sign: int) -> float:
+    """Rig ACTIVE in MANUAL, the page's jog button pressed and held until the joint's reference
+    moves 10 mm; returns the reference before. Setup only: a press that a scan overrun's safe
+    stop undid is repeated (up to 3 times); a jog that does not run on an active rig fails."""
+    for _ in range(3):
+        start_rig(server, operation="manual")
+        x0 = joint(program_status(server), name)["ref_m"]
+        hold(page, jog_button(name, sign))
+        try:
+            wait_for(lambda: sign * (joint(program_status(server), name)["ref_m"] - x0) > 0.01,
+                     f"jog of {name} running", timeout=10.0)  # fmt: skip
+            return x0
+        except AssertionError:
+            page.mouse.up()
+            if server.service.call(lambda s: s.program.state) == "active":
+                raise
+    raise AssertionError(f"the jog of {name} never ran (the rig kept stopping)")
+
+
 def settled_ref(server: Any, name: str, dwell: float = 0.4, timeout: float = 15.0) -> float:
     """Wait until the joint's reference stops changing (two reads `dwell` s apart agree)."""
     last = [joint(program_status(server), name)["ref_m"]]
@@ -208,7 +248,11 @@ def test_page_loads_and_the_boom_view_moves_when_a_joint_is_jogged(
                                timeout=WAIT_MS)  # fmt: skip
         page.mouse.up()
         page.wait_for_selector('#btn-enable[data-on="true"]', timeout=WAIT_MS)
-    steps = [("#btn-reset", "reset"), ("#btn-manual", "operation"), ("#btn-pump-start", "pump_start")]
+    steps = [
+        ("#btn-reset", "reset"),
+        ("#btn-manual", "operation"),
+        ("#btn-pump-start", "pump_start"),
+    ]
     for sel, name in steps:
         # the program reads the released e-stop on its next tick: a refused reset is repeated
         def accepted(sel: str = sel, name: str = name) -> bool:
@@ -378,10 +422,7 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
 
     # (a) the page hangs with its socket open: no jog, no heartbeat -> the dead-man stops the jog
     page, _ = open_page(browser, server.url)
-    start_rig(server, operation="manual")
-    x0 = joint(program_status(server), name)["ref_m"]
-    hold(page, jog_button(name, 1))
-    wait_for(lambda: joint(program_status(server), name)["ref_m"] > x0 + 0.01, "jog running")
+    press_jog(page, server, name, 1)
     page.evaluate("setTimeout(() => { for (;;) {} }, 0)")  # the page's script never runs again
     x_drop = joint(program_status(server), name)["ref_m"]
     x_stop = settled_ref(server, name)
@@ -395,10 +436,7 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
     # (b) the page's connection closes (context goes offline, then the page is gone):
     # the server stops every jog of that socket
     page, _ = open_page(browser, server.url)
-    start_rig(server, operation="manual")  # (again, if a scan overrun stopped it)
-    x0 = joint(program_status(server), name)["ref_m"]
-    hold(page, jog_button(name, -1))
-    wait_for(lambda: joint(program_status(server), name)["ref_m"] < x0 - 0.01, "jog back running")
+    press_jog(page, server, name, -1)
     page.context.set_offline(True)
     page.close()
     x_drop = joint(program_status(server), name)["ref_m"]
@@ -460,3 +498,438 @@ def save_round_screenshot(server: Any, page: Page, path: str) -> None:
     wait_for(several, "a round with drilled and active holes", timeout=300.0, every=0.2)
     page.wait_for_selector('#face-holes .hole[data-state="drilled"]', timeout=WAIT_MS)
     page.screenshot(path=path)
+
+
+# ------------------------------------------------------------------ the cab screen (issue 19.6)
+def on_screen(page: Page, selector: str) -> bool:
+    """The element lies inside the 1280x800 viewport and a finger at its centre meets it."""
+    return page.evaluate(
+        """sel => { const e = document.querySelector(sel), r = e.getBoundingClientRect();
+             if (r.width < 40 || r.height < 40) return false;
+             if (r.left < 0 || r.top < 0 || r.right > innerWidth || r.bottom > innerHeight)
+               return false;
+             return e.contains(document.elementFromPoint(r.x + r.width / 2,
+                                                         r.y + r.height / 2)); }""",
+        selector,
+    )  # fmt: skip
+
+
+def command_buttons_all_disabled(page: Page) -> bool:
+    n = page.locator(".btn.cmd").count()
+    return n >= 14 and page.locator(".btn.cmd:disabled").count() == n
+
+
+def check_layout(page: Page) -> None:
+    """Nothing wider or taller than the screen; the top bar's items end left of the e-stop; the
+    controls an operator needs most are on the screen and not covered."""
+    size = page.evaluate(
+        "() => [document.documentElement.scrollWidth, document.documentElement.scrollHeight]"
+    )
+    assert size == [VIEWPORT["width"], VIEWPORT["height"]], size
+    beyond = page.evaluate(
+        """() => { const x = document.getElementById('estop').getBoundingClientRect().left;
+             return [...document.getElementById('topbar').children]
+               .filter(e => !e.hidden && e.getBoundingClientRect().right > x).map(e => e.id); }"""
+    )
+    assert beyond == [], beyond
+    for sel in ("#btn-ack-all", "#btn-round-abort", "#btn-manual", "#estop", "#btn-stop",
+                "#btn-reset", "#login-btn"):  # fmt: skip
+        assert on_screen(page, sel), sel
+
+
+def test_the_layout_holds_at_1280x800_with_the_longest_texts(
+    live_server: Any, browser: Browser
+) -> None:
+    # the longest name a token file allows: the e-stop's state text carries it
+    name = ("cab-operator-" + "x" * 64)[:63] + "@"
+    tok = "long-name-token-5a1f0c9e3d"
+    server = live_server(speed=5.0, tokens={name: ("operator", tok)})
+    start_rig(server, token=tok)
+    page, errors = open_page(browser, server.url, token=tok)
+    for act in ("extension", "tilt", "swing"):  # long alarm texts (text -> action)
+        code, ack = post(server.url, "inject_fault",
+                         {"actuator": act, "kind": "open_wire", "delay_s": 0.0}, tok)  # fmt: skip
+        assert code == 200 and ack["accepted"], ack
+    page.wait_for_selector('#alarms .alarm[data-source="swing"]', timeout=WAIT_MS)
+    page.locator("#estop").click()
+    page.wait_for_selector('#ack-last[data-command="estop"][data-accepted="true"]', timeout=WAIT_MS)
+    page.wait_for_selector('#rig-state[data-state="safe_stop"]', timeout=WAIT_MS)
+    text = page.get_attribute("#rig-state", "title") or ""
+    # the e-stop's text, or the watchdog's when a stall of the shared machine came first
+    assert text.startswith("SAFE STOP · ") and len(text) >= 55, text
+    assert name in text or "watchdog" in text, text
+    assert page.locator("#alarms .alarm").count() >= 3
+    check_layout(page)
+    assert page.locator("#rig-state").bounding_box()["width"] >= 110  # type: ignore[index]
+    assert not errors, errors
+
+
+def test_a_page_without_a_token_says_so_and_takes_one(live_server: Any, browser: Browser) -> None:
+    op, viewer = "op-token-7f3a9c2e51", "view-token-0b8d44e6a2"
+    server = live_server(
+        speed=5.0, plan=None, tokens={"olga": ("operator", op), "victor": ("viewer", viewer)}
+    )
+    page, errors = open_page(browser, server.url, online=False)
+    page.wait_for_selector("#banner:not([hidden])", timeout=WAIT_MS)
+    assert "No token" in page.locator("#banner").inner_text()
+    assert "#token=" in page.locator("#banner").inner_text()  # how to enter one
+    # no e-stop that the server would refuse: it is disabled and says why
+    assert page.locator("#estop").is_disabled()
+    assert page.locator("#estop-sub").inner_text().lower() == "no token"
+    assert page.get_attribute("#conn", "data-state") == "no access"
+    assert command_buttons_all_disabled(page)
+    assert httpx.post(f"{server.url}/api/v1/commands/estop", json={}).status_code == 401
+    page.wait_for_selector("#login[open]", timeout=WAIT_MS)
+    assert estop_on_top(page)
+    page.locator("#login-token").fill(op)
+    page.locator("#login-ok").click()
+    page.wait_for_selector('#conn[data-state="online"]', timeout=WAIT_MS)
+    page.wait_for_selector("#estop:enabled", timeout=WAIT_MS)
+    page.wait_for_selector("#banner[hidden]", state="attached", timeout=WAIT_MS)
+    assert page.get_attribute("#role", "data-role") == "operator"
+    assert page.get_attribute("#estop", "data-link") == "up"
+    # a token in the fragment of an open page (the address the server prints) is taken, kept
+    # in this tab only and removed from the address bar
+    page.evaluate("tok => { location.hash = 'token=' + tok; }", viewer)
+    page.wait_for_selector('#role[data-role="viewer"]', timeout=WAIT_MS)
+    assert "token" not in page.url
+    assert page.evaluate("sessionStorage.getItem('jumboctl.token')") == viewer
+    page.wait_for_selector("#estop:enabled", timeout=WAIT_MS)  # a viewer may stop the rig
+    assert not errors, errors
+
+
+class Link:
+    """The page's link to the server, routed through the test: ``mute`` drops the server's
+    messages on an open socket; ``down`` refuses new sockets and HTTP (the server is gone)."""
+
+    def __init__(self) -> None:
+        self.mute = False
+        self.down = False
+        self.sockets: list[Any] = []
+
+    def setup(self, page: Page) -> None:
+        page.route_web_socket(re.compile(r"/api/v1/ws$"), self._socket)
+        page.route(re.compile(r"/api/v1/"), self._http)
+
+    def _socket(self, ws: Any) -> None:
+        if self.down:
+            ws.close(code=1011, reason="test: server gone")
+            return
+        srv = ws.connect_to_server()
+        srv.on_message(lambda m: None if self.mute else ws.send(m))
+        self.sockets.append(ws)
+
+    def _http(self, route: Any) -> None:
+        if self.down:
+            route.abort("connectionrefused")
+        else:
+            route.continue_()
+
+    def cut(self) -> None:
+        self.down = True
+        for ws in self.sockets:
+            ws.close(code=1011, reason="test: server gone")
+        self.sockets.clear()
+
+
+def test_a_lost_link_disables_the_page_and_it_reconnects_by_itself(
+    live_server: Any, browser: Browser
+) -> None:
+    server = live_server(speed=5.0, plan=None)
+    start_rig(server)
+    link = Link()
+    page, errors = open_page(browser, server.url, setup=link.setup)
+    page.wait_for_selector("#btn-manual:enabled", timeout=WAIT_MS)
+    page.wait_for_selector('#latency[data-stale="false"]', timeout=WAIT_MS)
+
+    # (a) the socket stays open but no status comes (a frozen server): stale after 1 s
+    link.mute = True
+    page.wait_for_selector('#conn[data-state="stale"]', timeout=WAIT_MS)
+    assert page.get_attribute("#latency", "data-stale") == "true"
+    assert page.locator("#latency").inner_text().startswith("no status")
+    assert command_buttons_all_disabled(page)
+    assert page.locator(".jog:enabled").count() == 0
+    # the e-stop is still tried (both paths), and says the link is stale
+    assert page.locator("#estop").is_enabled()
+    assert page.get_attribute("#estop", "data-link") == "stale"
+    link.mute = False
+    page.wait_for_selector('#conn[data-state="online"]', timeout=WAIT_MS)
+    page.wait_for_selector("#btn-manual:enabled", timeout=WAIT_MS)
+
+    # (b) the server is gone: socket closed, HTTP refused
+    link.cut()
+    page.wait_for_selector('#estop[data-link="down"]', timeout=WAIT_MS)
+    assert page.locator("#estop").is_disabled()
+    assert page.locator("#estop-sub").inner_text().lower() == "no link"
+    assert command_buttons_all_disabled(page)
+    assert page.get_attribute("#latency", "data-stale") == "true"
+    page.wait_for_selector("#banner:not([hidden])", timeout=WAIT_MS)
+    assert "No link" in page.locator("#banner").inner_text()
+    page.wait_for_selector('#conn[data-state^="offline · retry"]', timeout=WAIT_MS)
+
+    # (c) it comes back: the page reconnects by itself, and commands again
+    link.down = False
+    page.wait_for_selector('#conn[data-state="online"]', timeout=WAIT_MS)
+    page.wait_for_selector('#estop[data-link="up"]', timeout=WAIT_MS)
+    page.wait_for_selector("#banner[hidden]", state="attached", timeout=WAIT_MS)
+    page.wait_for_selector('#latency[data-stale="false"]', timeout=WAIT_MS)
+    page.locator("#btn-manual").click()
+    page.wait_for_selector(
+        '#ack-last[data-command="operation"][data-accepted="true"]', timeout=WAIT_MS
+    )
+    assert not errors, errors
+
+
+def test_enable_needs_a_hold_the_stops_are_confirmed_and_jog_needs_manual(
+    live_server: Any, browser: Browser
+) -> None:
+    server = live_server(speed=5.0, plan=None)
+    page, errors = open_page(browser, server.url)
+    start_rig(server)  # AUTO, enabled, pump running
+    page.wait_for_selector('#operation[data-mode="auto"]', timeout=WAIT_MS)
+    # in AUTO no jog button looks possible, and the panel says why
+    n_jog = page.locator(".jog").count()
+    assert n_jog >= 8 and page.locator(".jog:enabled").count() == 0
+    assert "MANUAL" in page.locator("#jog-note").inner_text()
+    page.locator("#btn-manual").click()
+    page.wait_for_selector('#operation[data-mode="manual"]', timeout=WAIT_MS)
+
+    def jogs_enabled() -> bool:
+        start_rig(server, operation="manual")  # setup: undo a scan overrun's safe stop
+        return bool(page.evaluate("() => document.querySelectorAll('.jog:enabled').length")
+                    == n_jog)  # fmt: skip
+
+    wait_for(jogs_enabled, "every jog button enabled in MANUAL", every=0.2)
+
+    # the enabling device: a tap does not switch it; it shows its state and what a hold does
+    page.wait_for_selector('#btn-enable[data-on="true"]', timeout=WAIT_MS)
+    assert "ENABLED" in page.locator("#enable-state").inner_text()
+    assert "hold" in page.locator("#enable-hint").inner_text()
+    page.locator("#btn-enable").click()
+    page.wait_for_selector('#ack-last[data-level="note"]', timeout=WAIT_MS)
+    assert "hold" in page.locator("#ack-last").inner_text()
+    assert snapshot(server.url)["panel"]["enable"] is True
+    hold(page, "#btn-enable")
+    page.wait_for_selector('#ack-last[data-command="enable"][data-accepted="true"]',
+                           timeout=WAIT_MS)  # fmt: skip
+    page.mouse.up()
+    page.wait_for_selector('#btn-enable[data-on="false"]', timeout=WAIT_MS)
+    wait_for(lambda: snapshot(server.url)["panel"]["enable"] is False, "enable off")
+
+    # Pump stop asks first: Cancel keeps the pump running, Stop pump stops it
+    page.locator("#btn-pump-stop").click()
+    page.wait_for_selector("#confirm[open]", timeout=WAIT_MS)
+    assert "pump" in page.locator("#confirm-title").inner_text().lower()
+    assert estop_on_top(page)  # the confirmation never covers the e-stop
+    page.locator("#confirm-cancel").click()
+    page.wait_for_selector("#confirm:not([open])", state="attached", timeout=WAIT_MS)
+    assert page.get_attribute("#ack-last", "data-command") == "enable"  # nothing sent
+    page.locator("#btn-pump-stop").click()
+    page.locator("#confirm-ok").click()
+    page.wait_for_selector('#ack-last[data-command="pump_stop"][data-accepted="true"]',
+                           timeout=WAIT_MS)  # fmt: skip
+    wait_for(lambda: program_status(server)["pump"]["state"] != "running", "pump stopped")
+    assert not errors, errors
+
+
+def click_until_accepted(page: Page, server: Any, selector: str, name: str) -> None:
+    """Click a command button until its ack is accepted; a refusal because a scan overrun put
+    the rig in safe stop (module docstring) restarts the rig first (setup, up to 3 times)."""
+    start_rig(server)
+    for _ in range(3):
+        page.locator(selector).click()
+        ack = f'#ack-last[data-command="{name}"]'
+        page.wait_for_selector(ack, timeout=WAIT_MS)
+        if page.get_attribute(ack, "data-accepted") == "true":
+            return
+        reason = page.locator(ack).inner_text()
+        assert "not active" in reason, reason
+        page.evaluate("() => { document.getElementById('ack-last').dataset.command = ''; }")
+        start_rig(server)
+    raise AssertionError(f"{name} not accepted")
+
+
+CLOCK = re.compile(r"^\d\d:\d\d:\d\d$")
+
+
+def near_now(clock: str, slack_s: float = 120.0) -> bool:
+    """A page's HH:MM:SS is within slack_s of this machine's local time (modulo a day)."""
+    h, m, sec = (int(v) for v in clock.split(":"))
+    now = datetime.now()
+    d = abs((h * 3600 + m * 60 + sec) - (now.hour * 3600 + now.minute * 60 + now.second))
+    return min(d, 86400 - d) <= slack_s
+
+
+def test_the_cab_screen_shows_the_rounds_progress_history_and_trends(
+    live_server: Any, browser: Browser
+) -> None:
+    server = live_server(speed=5.0, drill_time_scale=0.1)
+    page, errors = open_page(browser, server.url)
+    click_until_accepted(page, server, "#btn-round-start", "round_start")
+    page.wait_for_function(
+        "() => +document.getElementById('round-progress').dataset.done >= 1", timeout=120_000
+    )
+    n = len(get(server.url, "plan")["holes"])
+    text = page.locator("#round-progress").inner_text()
+    m = re.match(r"^(\d+) of (\d+) done", text)
+    assert m and int(m.group(2)) == n and int(m.group(1)) >= 1, text
+    for part in (" left", "elapsed ", " to go", "next "):
+        assert part in text, (part, text)
+
+    # the holes view: each drilled hole's collar error, as the round gives it
+    page.locator("#tab-holes").click()
+    row = page.locator('#holes-body tr[data-state="drilled"]').first
+    row.wait_for(timeout=WAIT_MS)
+    hid = row.get_attribute("data-hole")
+    shown = row.locator("td").nth(4).inner_text()
+    err = snapshot(server.url)["round"]["collar_error_m"][hid]
+    assert shown.endswith(" mm") and abs(float(shown.split()[0]) - 1000 * err) <= 0.051, shown
+    assert "collar error mean" in page.locator("#holes-summary").inner_text()
+
+    # the history view (GET /log): the page's own round start, at a clock time
+    page.locator("#tab-history").click()
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('#history-body tr')].some("
+        "r => r.textContent.includes('round_start: accepted'))",
+        timeout=WAIT_MS,
+    )
+    first = page.locator("#history-body tr td").first.inner_text()
+    assert CLOCK.match(first) and near_now(first), first
+
+    # Abort asks first: Cancel keeps the round, Abort round ends it
+    page.locator("#btn-round-abort").click()
+    page.wait_for_selector("#confirm[open]", timeout=WAIT_MS)
+    page.locator("#confirm-cancel").click()
+    page.wait_for_selector("#confirm:not([open])", state="attached", timeout=WAIT_MS)
+    assert snapshot(server.url)["round"]["state"] in ("running", "paused")  # not aborted
+    page.locator("#btn-round-abort").click()
+    page.locator("#confirm-ok").click()
+    page.wait_for_selector('#round-line[data-state="aborted"]', timeout=WAIT_MS)
+
+    # trends: supply pressure, and the joint a tap on its row chooses
+    assert len((page.get_attribute("#trend-p polyline", "points") or "").split()) >= 5
+    page.locator('.joint[data-name="tilt"] .jsel').click()
+    page.wait_for_selector('.joint[data-name="tilt"][data-trend="true"]', timeout=WAIT_MS)
+    assert page.locator("#trend-j-name").inner_text().startswith("tilt")
+    assert len((page.get_attribute("#trend-j polyline", "points") or "").split()) >= 5
+
+    # alarm times are clock times
+    code, ack = post(
+        server.url, "inject_fault", {"actuator": "tilt", "kind": "open_wire", "delay_s": 0.0}
+    )
+    assert code == 200 and ack["accepted"], ack
+    t = page.locator('#alarms .alarm[data-source="tilt"] .time')
+    t.wait_for(timeout=WAIT_MS)
+    assert CLOCK.match(t.inner_text()) and near_now(t.inner_text()), t.inner_text()
+    assert not errors, errors
+
+
+class ControlLink:
+    """Routes the page's socket through the test and adds the contract's control location:
+    ``station`` into the welcome, ``block`` as data['control'] into every status; records the
+    commands the page sends (today's server knows no control_* command and refuses them)."""
+
+    def __init__(self, station: str) -> None:
+        self.station = station
+        self.block: dict[str, Any] | None = None
+        self.sent: list[dict[str, Any]] = []
+
+    def setup(self, page: Page) -> None:
+        page.route_web_socket(re.compile(r"/api/v1/ws$"), self._socket)
+
+    def _socket(self, ws: Any) -> None:
+        srv = ws.connect_to_server()
+
+        def down(m: str | bytes) -> None:
+            d = json.loads(m)
+            if d.get("type") == "welcome":
+                d["station"] = self.station
+            elif d.get("type") == "status" and self.block is not None:
+                d["data"]["control"] = self.block
+            ws.send(json.dumps(d))
+
+        def up(m: str | bytes) -> None:
+            d = json.loads(m)
+            if d.get("type") == "command":
+                self.sent.append(d)
+            srv.send(m)
+
+        srv.on_message(down)
+        ws.on_message(up)
+
+    def names(self) -> list[str]:
+        return [d["name"] for d in self.sent]
+
+
+def test_who_holds_control_decides_which_commands_the_page_offers(
+    live_server: Any, browser: Browser
+) -> None:
+    server = live_server(speed=5.0, plan=None)
+    link = ControlLink("cab")
+    page, errors = open_page(browser, server.url, setup=link.setup)
+    page.wait_for_selector('#control-panel[data-managed="false"]', timeout=WAIT_MS)
+    page.wait_for_selector("#btn-manual:enabled", timeout=WAIT_MS)  # no block: today's server
+
+    # another station holds control: no command but the stops; Take control is offered
+    link.block = {"holder": "remote", "holder_name": "rita", "request": None, "timeout_s": 30.0}
+    page.wait_for_selector('#control-panel[data-mine="false"]', timeout=WAIT_MS)
+    assert "remote (rita)" in page.locator("#ctl-holder").inner_text()
+    page.wait_for_selector("#btn-manual:disabled", timeout=WAIT_MS)
+    assert page.get_attribute("#btn-manual", "title") == "control is held by remote (rita)"
+    assert page.get_attribute(jog_button("extension", 1), "title") == (
+        "control is held by remote (rita)"
+    )
+    for sel in ("#estop", "#btn-stop", "#btn-ctl-take"):
+        assert page.locator(sel).is_enabled(), sel
+    assert page.locator("#btn-ctl-release").is_disabled()
+    page.locator("#btn-ctl-take").click()
+    page.wait_for_selector('#ack-last[data-command="control_take"]', timeout=WAIT_MS)
+    assert link.names()[-1] == "control_take"
+
+    # this station holds control: commands and jog come alive; Release is offered
+    link.block = {"holder": "cab", "holder_name": "anonymous", "request": None, "timeout_s": 30.0}
+    page.wait_for_selector('#control-panel[data-mine="true"]', timeout=WAIT_MS)
+    page.wait_for_selector("#btn-manual:enabled", timeout=WAIT_MS)
+    assert page.locator("#btn-ctl-release").is_enabled()
+    assert page.locator("#btn-ctl-take").is_disabled()
+
+    # another station asks: Hand over and Refuse are offered, with the time left
+    link.block = {"holder": "cab", "holder_name": "anonymous", "timeout_s": 30.0,
+                  "request": {"station": "office", "name": "otto", "t_left_s": 12.0}}  # fmt: skip
+    page.wait_for_selector("#btn-ctl-accept:enabled", timeout=WAIT_MS)
+    assert page.locator("#btn-ctl-refuse").is_enabled()
+    assert "office (otto) asks for control · 12 s left" in page.locator("#ctl-request").inner_text()
+    page.locator("#btn-ctl-accept").click()
+    page.wait_for_selector('#ack-last[data-command="control_accept"]', timeout=WAIT_MS)
+    assert link.names()[-1] == "control_accept"
+    assert not errors, errors
+
+
+def test_the_page_works_beside_a_cpu_hog(live_server: Any, browser: Browser) -> None:
+    # two busy loops on the 2-core machine, bounded (each ends itself after 120 s and is
+    # killed when the test ends)
+    hog = "import time\nt = time.monotonic() + 120.0\nwhile time.monotonic() < t:\n    pass\n"
+    hogs = [subprocess.Popen([sys.executable, "-c", hog]) for _ in range(2)]
+    try:
+        server = live_server(speed=5.0, plan=None)
+        page, errors = open_page(browser, server.url)
+        start_rig(server)
+        page.locator("#btn-manual").click()
+        page.wait_for_selector(
+            '#ack-last[data-command="operation"][data-accepted="true"]', timeout=WAIT_MS
+        )
+        page.wait_for_selector('#operation[data-mode="manual"]', timeout=WAIT_MS)
+        page.wait_for_selector('#latency[data-stale="false"]', timeout=WAIT_MS)
+        check_layout(page)
+        page.locator("#estop").click()
+        page.wait_for_selector(
+            '#ack-last[data-command="estop"][data-accepted="true"]', timeout=WAIT_MS
+        )
+        page.wait_for_selector('#rig-state[data-state="safe_stop"]', timeout=WAIT_MS)
+        assert server.service.call(lambda s: s.program.state) == "safe_stop"
+        assert all(h.poll() is None for h in hogs)  # the hogs ran the whole time
+        assert not errors, errors
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait(10)

@@ -119,7 +119,9 @@ async function loadStatic() {
   if (info.status === 401) {
     S.authError = (info.data && info.data.detail) || "a valid token is needed";
     setRole(null, null);
-    openLogin(S.token ? "The server refused this token: " + S.authError : "A token is needed: " + S.authError + ".");
+    setConn("no access", "alarm");
+    openLogin(S.token ? "The server refused this token (" + S.authError + "). Enter a valid one."
+      : "This server needs a token: enter the one you were given, or open the address the server printed at its start (…/#token=…).");
     return false;
   }
   if (info.ok) {
@@ -505,6 +507,13 @@ function refreshControls() {
   for (const b of document.querySelectorAll(".jog")) {
     if (b.disabled !== !!jogWhy) b.disabled = !!jogWhy;
     if (b.title !== jogWhy) b.title = jogWhy;
+  }
+  const ackWhy = whyDisabled("acknowledge", ci);
+  for (const b of document.querySelectorAll("#alarms button.ack")) {
+    const st = b.closest(".alarm").dataset.state;
+    const dis = !!ackWhy || !(st === "UNACK" || st === "RTN_UNACK");
+    if (b.disabled !== dis) b.disabled = dis;
+    if (b.title !== ackWhy) b.title = ackWhy;
   }
   const op = S.role === "operator";
   for (const b of document.querySelectorAll(".seg-btn")) if (b.disabled === op) b.disabled = !op;
@@ -987,7 +996,7 @@ async function loadHistory() {
   const r = await api("/log?limit=200");
   if (S.tab !== "history") return;
   if (!r.ok) { setText(st, "history not available: " + (r.status ? `HTTP ${r.status} ` : "") + detailText(r.data)); st.dataset.level = "warn"; return; }
-  const rec = (r.data && r.data.records) || [];
+  const rec = ((r.data && r.data.records) || []).slice().sort((a, b) => (b.t_s || 0) - (a.t_s || 0));   // newest first
   st.dataset.level = "none";
   setText(st, `${rec.length} newest events of this run · ${fmt.clock(new Date())}`);
   const body = $("history-body");
