@@ -199,8 +199,8 @@ def press_jog(page: Page, server: Any, name: str, sign: int) -> float:
         x0 = joint(program_status(server), name)["ref_m"]
         hold(page, jog_button(name, sign))
         try:
-            wait_for(lambda: sign * (joint(program_status(server), name)["ref_m"] - x0) > 0.01,
-                     f"jog of {name} running", timeout=10.0)  # fmt: skip
+            wait_for(lambda x0=x0: sign * (joint(program_status(server), name)["ref_m"] - x0)
+                     > 0.01, f"jog of {name} running", timeout=10.0)  # fmt: skip
             return x0
         except AssertionError:
             page.mouse.up()
