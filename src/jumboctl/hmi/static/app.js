@@ -24,7 +24,7 @@ const CONTROL_FREE = new Set(["estop", "stop", "jog_stop", "control_take", "cont
 const S = {
   token: null, role: null, name: null, station: null, authError: null, info: null, plan: null,
   status: null, clock: null, ws: null, wsReady: false, stale: false, cmdId: 0, pending: new Map(),
-  lastStatusMs: 0, lostAtMs: 0, reconnects: 0, reconnectTimer: 0, jog: null, jogScale: 1.0,
+  lastStatusMs: 0, staleMs: STALE_MS, lostAtMs: 0, reconnects: 0, reconnectTimer: 0, jog: null, jogScale: 1.0,
   units: {}, holeIndex: new Map(), myMove: null, views: { side: null, top: null }, faceMap: null,
   alarmSig: "", holesSig: "", lastQuietAck: "", trend: [], trendJoint: null, trendDrawnMs: 0,
   tab: "face", faceStale: false, historyTimer: 0, confirm: null, hold: null, planAsked: 0,
@@ -222,6 +222,8 @@ function onMessage(m) {
       S.lostAtMs = 0;
       S.lastStatusMs = performance.now();   // the stream starts now
       if (m.station !== undefined) S.station = m.station;
+      // a slow stream (serve --stream-hz below 2.5) is not "stale": 2.5 periods at the least
+      S.staleMs = num(m.rate_hz) && m.rate_hz > 0 ? Math.max(STALE_MS, 2500 / m.rate_hz) : STALE_MS;
       setRole(m.role, m.name);
       setConn("online", "normal");
       if (!S.info || !S.plan) loadStatic();
@@ -460,7 +462,7 @@ function whyDisabled(name, ci) {
   if (!S.role) return S.authError ? "no access: a token is needed" : "connecting";
   if (S.role !== "operator") return "read-only: the operator role is needed";
   if (!S.wsReady) return "no link to the rig server";
-  if (S.stale) return "no status from the rig server for more than 1 s";
+  if (S.stale) return `no status from the rig server for more than ${(S.staleMs / 1000).toFixed(1)} s`;
   if (ci.managed && !CONTROL_FREE.has(name) && !ci.mine) {
     return ci.holder ? "control is held by " + ci.holderText : "take control first";
   }
@@ -665,14 +667,14 @@ function showLatency(dt) {
 // Every 250 ms: is the status stale (> STALE_MS old)? Is the open socket dead (> DEAD_MS)?
 function watchdog() {
   const age = performance.now() - S.lastStatusMs;
-  const stale = S.wsReady && age > STALE_MS;
+  const stale = S.wsReady && age > S.staleMs;
   if (stale !== S.stale) {
     S.stale = stale;
     if (stale) { setConn("stale", "alarm"); cancelHold(); stopJog(); }
     else if (S.wsReady) setConn("online", "normal");
     refreshControls();
   }
-  if (S.wsReady && age > DEAD_MS) {   // a frozen server keeps its socket open: start afresh
+  if (S.wsReady && age > Math.max(DEAD_MS, 2 * S.staleMs)) {   // a frozen server keeps its socket open: start afresh
     dropSocket("no status");
     lostLink();
     scheduleReconnect();
@@ -738,7 +740,7 @@ function holeInfo(d, hid) {
   const r = d.round || {};
   const st = (r.holes || {})[hid];
   const e = (r.collar_error_m || {})[hid];
-  return "· " + (st || "–") + (num(e) ? " · collar " + fmt.mm(e) : "");
+  return "· " + (st || "–") + (num(e) ? " · " + fmt.mm(e) : "");
 }
 
 function renderJoints(d) {
