@@ -766,9 +766,15 @@ def test_the_cab_screen_shows_the_rounds_progress_history_and_trends(
     server = live_server(speed=5.0, drill_time_scale=0.1)
     page, errors = open_page(browser, server.url)
     click_until_accepted(page, server, "#btn-round-start", "round_start")
-    page.wait_for_function(
-        "() => +document.getElementById('round-progress').dataset.done >= 1", timeout=120_000
-    )
+
+    def a_hole_done() -> bool:
+        # setup: a scan overrun's safe stop pauses the round (operator 'hmi'): restart, resume
+        if (snapshot(server.url).get("round") or {}).get("state") == "paused":
+            start_rig(server)
+            post(server.url, "round_resume")
+        return int(page.get_attribute("#round-progress", "data-done") or 0) >= 1
+
+    wait_for(a_hole_done, "a hole done, shown in the page", timeout=180.0, every=0.2)
     n = len(get(server.url, "plan")["holes"])
     text = page.locator("#round-progress").inner_text()
     m = re.match(r"^(\d+) of (\d+) done", text)
