@@ -465,16 +465,21 @@ def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) 
     assert page.locator("#selected-hole").inner_text() == hole
     assert page.locator('#face-holes .hole[data-selected="true"]').count() == 1
     assert snapshot(server.url)["selected_hole"] == hole
-    page.locator("#btn-move-hole").click()
-    page.wait_for_selector(
-        '#ack-last[data-command="move_to_hole"][data-accepted="true"]', timeout=WAIT_MS
-    )
-    wait_for(
-        lambda: server.service.call(
-            lambda s: bool(s.program.moves) and s.program.moves[-1].state == "done"
-        ),
-        "the move done", timeout=90.0,
-    )  # fmt: skip
+    for _ in range(3):
+        click_until_accepted(page, server, "#btn-move-hole", "move_to_hole")
+        end = wait_for(
+            lambda: server.service.call(
+                lambda s: bool(s.program.moves) and s.program.moves[-1].state in ("done", "aborted")
+                and s.program.moves[-1].state
+            ),
+            "the move ended", timeout=90.0,
+        )  # fmt: skip
+        if end == "done":
+            break
+        # setup: only a scan overrun's safe stop may abort the move (then it is made again)
+        assert server.service.call(lambda s: s.program.state) == "safe_stop"
+    else:
+        raise AssertionError("the move never ran to its end (the rig kept stopping)")
     page.wait_for_selector(sel + '[data-reached="true"][data-selected="true"]', timeout=WAIT_MS)
     assert page.locator('#face-holes .hole[data-reached="true"]').count() == 1
     if shot:
@@ -737,6 +742,8 @@ def click_until_accepted(page: Page, server: Any, selector: str, name: str) -> N
     the rig in safe stop (module docstring) restarts the rig first (setup, up to 3 times)."""
     start_rig(server)
     for _ in range(3):
+        # forget the last ack shown, so that the wait below sees this click's
+        page.evaluate("() => { document.getElementById('ack-last').dataset.command = ''; }")
         page.locator(selector).click()
         ack = f'#ack-last[data-command="{name}"]'
         page.wait_for_selector(ack, timeout=WAIT_MS)
@@ -744,7 +751,6 @@ def click_until_accepted(page: Page, server: Any, selector: str, name: str) -> N
             return
         reason = page.locator(ack).inner_text()
         assert "not active" in reason, reason
-        page.evaluate("() => { document.getElementById('ack-last').dataset.command = ''; }")
         start_rig(server)
     raise AssertionError(f"{name} not accepted")
 
