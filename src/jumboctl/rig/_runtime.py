@@ -178,8 +178,8 @@ class Recorder:
     """Signals recorded once per supervision tick (SI). Arrays via `arrays()`.
 
     Each tick writes one row of a preallocated float buffer (controller columns, measured
-    joints, the simulated plant's piston positions and pressures; doubled when full, so that
-    a tick allocates nothing) and appends the state name; the true joint angles are computed
+    joints, the simulated plant's piston positions and pressures; no array per tick, the
+    buffer doubles when full) and appends the state name; the true joint angles are computed
     from the piston positions once, in `arrays()` (s = s0 + ratio·x,
     jumboctl.boom.actuators_to_joints_nb).
     """
