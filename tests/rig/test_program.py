@@ -559,3 +559,15 @@ def test_compiled_supervision_scan_equals_the_reference(make_rig, q_short) -> No
         seen["estop"] |= bool(out[prog.SC_ESTOP])
         seen["q_ok"] |= bool(out[prog.SC_Q_OK])
     assert all(seen.values()), seen
+
+
+def test_a_rig_without_encoders_starts_and_moves(cfg, q_short) -> None:
+    """The supervision scan with no redundant encoder (an empty cross-check table)."""
+    from jumboctl.rig import RigProgram, Runtime, SimulatedRig
+
+    c = cfg.model_copy(update={"encoders": []})
+    pg = RigProgram(c)
+    rt = Runtime(pg, SimulatedRig(c))
+    assert rt.start_up()
+    assert pg.move_joints(q_short).accepted
+    assert rt.run_move()

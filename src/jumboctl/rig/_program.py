@@ -282,7 +282,9 @@ class RigProgram:
         self._do = {k: m.index("do", k) for k in m.do}
         self._ao_freq = m.index("ao", "pump.frequency_set")
         # the supervision scan's tables (supervision_scan): encoders, then the pump's signals
-        self._enc_i = np.array([[j, ch] for j, _sc, ch, _g, _e in self.encoders], dtype=np.int64)
+        self._enc_i = np.array(
+            [[j, ch] for j, _sc, ch, _g, _e in self.encoders], dtype=np.int64
+        ).reshape(len(self.encoders), 2)
         self._enc_f = np.array(
             [[*sc.packed, e.disagreement, e.disagree_time] for _j, sc, _ch, _g, e in self.encoders]
         ).reshape(len(self.encoders), N_SCALE + 2)
