@@ -25,6 +25,8 @@ METRIC_UNITS = {
     "disturbance_settling_time": "s from the impact",
     "disturbance_deviation_m": "m",
     "disturbance_peak_time": "s from the impact",
+    "ripple_step_pp": "fraction of the step (peak-to-peak from 1.5 s after the step)",
+    "ripple_impact_pp": "fraction of the step (peak-to-peak from 1.5 s after the impact)",
 }
 
 
