@@ -112,7 +112,7 @@ def snapshot(url: str, token: str | None = None) -> dict[str, Any]:
 
 def program_status(server: Any) -> dict[str, Any]:
     """The rig program's own status, read on the rig thread."""
-    return server.service.call(lambda s: s.program.status())
+    return server.service.snapshot_data  # the runtime's newest snapshot (at most 20 ms old)
 
 
 def start_rig(server: Any, token: str | None = None, operation: str = "auto") -> None:
@@ -121,7 +121,7 @@ def start_rig(server: Any, token: str | None = None, operation: str = "auto") ->
     Setup only: a start that a scan overrun undoes (the runtime's watchdog trips when the shared
     machine stalls the rig thread; module docstring) is repeated, up to 5 times."""
     for _ in range(5):
-        if server.service.call(lambda s: s.program.state) == "active":
+        if server.service.snapshot_data["state"] == "active":
             return
         code, ack = post(server.url, "estop_release", {}, token)
         assert code == 200 and ack["accepted"], ack
@@ -136,8 +136,8 @@ def start_rig(server: Any, token: str | None = None, operation: str = "auto") ->
                 break
         else:
             state = wait_for(
-                lambda: server.service.call(lambda s: s.program.state in ("active", "safe_stop")
-                                            and s.program.state),
+                lambda: server.service.snapshot_data["state"] in ("active", "safe_stop")
+                and server.service.snapshot_data["state"],
                 "rig ACTIVE",
             )  # fmt: skip
             if state == "active":
@@ -148,7 +148,7 @@ def start_rig(server: Any, token: str | None = None, operation: str = "auto") ->
 def command_when_active(server: Any, name: str, args: dict[str, Any], **kw: Any) -> Any:
     """A motion command, the rig restarted first if a watchdog trip stopped it (setup)."""
     for _ in range(3):
-        if server.service.call(lambda s: s.program.state) != "active":
+        if server.service.snapshot_data["state"] != "active":
             start_rig(server, **kw)
         _, ack = post(server.url, name, args, kw.get("token"))
         if ack["accepted"] or "not active" not in ack["reason"]:
@@ -204,7 +204,7 @@ def press_jog(page: Page, server: Any, name: str, sign: int) -> float:
             return x0
         except AssertionError:
             page.mouse.up()
-            if server.service.call(lambda s: s.program.state) == "active":
+            if server.service.snapshot_data["state"] == "active":
                 raise
     raise AssertionError(f"the jog of {name} never ran (the rig kept stopping)")
 
@@ -226,9 +226,10 @@ def settled_ref(server: Any, name: str, dwell: float = 0.4, timeout: float = 15.
 
 def jog_speed(server: Any, name: str) -> float:
     """The actuator's jog speed (m/s or rad/s at full lever) from the rig data set."""
-    return server.service.call(
-        lambda s: next(a.drive.jog_speed for a in s.program.cfg.actuators if a.name == name)
-    )
+    from jumboctl.rig import load_rig
+
+    cfg, _ = load_rig(server.service.cfg.rig)
+    return next(a.drive.jog_speed for a in cfg.actuators if a.name == name)
 
 
 # ---------------------------------------------------------------------------------- tests
@@ -320,9 +321,10 @@ def test_the_estop_stops_motion(live_server: Any, browser: Browser) -> None:
     page, errors = open_page(browser, server.url)
     start_rig(server)
     # a long move: every joint to the middle of its range
-    q = server.service.call(
-        lambda s: 0.5 * (s.program.layout.boom.params.lo + s.program.layout.boom.params.hi)
-    ).tolist()
+    from jumboctl.boom import load_boom
+
+    p = load_boom().params
+    q = (0.5 * (p.lo + p.hi)).tolist()
     ack = command_when_active(server, "move_joints", {"q": q, "mode": "sync", "travel_m": None})
     assert ack["accepted"], ack
     wait_for(
@@ -410,7 +412,7 @@ def test_a_viewer_cannot_command(live_server: Any, browser: Browser) -> None:
     # the stop function is available at every station: the viewer's e-stop works
     page.locator("#estop").click()
     page.wait_for_selector('#rig-state[data-state="safe_stop"]', timeout=WAIT_MS)
-    assert server.service.call(lambda s: s.program.state) == "safe_stop"
+    assert server.service.snapshot_data["state"] == "safe_stop"
     assert not errors, errors
 
 
@@ -468,16 +470,14 @@ def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) 
     for _ in range(3):
         click_until_accepted(page, server, "#btn-move-hole", "move_to_hole")
         end = wait_for(
-            lambda: server.service.call(
-                lambda s: bool(s.program.moves) and s.program.moves[-1].state in ("done", "aborted")
-                and s.program.moves[-1].state
-            ),
+            lambda: (server.service.snapshot_data["last_move"] or {}).get("state")
+            in ("done", "aborted") and server.service.snapshot_data["last_move"]["state"],
             "the move ended", timeout=90.0,
         )  # fmt: skip
         if end == "done":
             break
         # setup: only a scan overrun's safe stop may abort the move (then it is made again)
-        assert server.service.call(lambda s: s.program.state) == "safe_stop"
+        assert server.service.snapshot_data["state"] == "safe_stop"
     else:
         raise AssertionError("the move never ran to its end (the rig kept stopping)")
     page.wait_for_selector(sel + '[data-reached="true"][data-selected="true"]', timeout=WAIT_MS)
@@ -938,7 +938,7 @@ def test_the_page_works_beside_a_cpu_hog(live_server: Any, browser: Browser) -> 
             '#ack-last[data-command="estop"][data-accepted="true"]', timeout=WAIT_MS
         )
         page.wait_for_selector('#rig-state[data-state="safe_stop"]', timeout=WAIT_MS)
-        assert server.service.call(lambda s: s.program.state) == "safe_stop"
+        assert server.service.snapshot_data["state"] == "safe_stop"
         assert all(h.poll() is None for h in hogs)  # the hogs ran the whole time
         assert not errors, errors
     finally:
