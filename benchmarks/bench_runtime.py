@@ -124,28 +124,9 @@ def _idle_flood(host: str, port: int, n: int, hold: float) -> None:
         s.close()
 
 
-def big_plan_json(n: int = 500) -> bytes:
-    """The example plan's holes repeated to ``n`` (ids suffixed, collars and toes shifted
-    2 cm per repetition): a plan as large as the HMI accepts (JSON)."""
-    from jumboctl.plan import example_plan, plan_json_text
-
-    d = json.loads(plan_json_text(example_plan()))
-    base = d["holes"]
-    holes = []
-    for k in range(n):
-        h = dict(base[k % len(base)])
-        r = k // len(base)
-        h["id"] = h["name"] = f"{h['id']}-{k}"
-        h["collar_m"] = [h["collar_m"][0], h["collar_m"][1] + 0.02 * r, h["collar_m"][2]]
-        h["toe_m"] = [h["toe_m"][0], h["toe_m"][1] + 0.02 * r, h["toe_m"][2]]
-        h["order"] = None
-        holes.append(h)
-    d["holes"] = holes
-    d["plan_id"] = f"BIG-{n}"
-    return json.dumps(d).encode()
-
-
 def _plan_upload(url: str, n: int = 2) -> None:
+    from jumboctl.hmi._load import big_plan_json
+
     data = big_plan_json(500)
     for _ in range(n):
         with contextlib.suppress(urllib.error.HTTPError, OSError):

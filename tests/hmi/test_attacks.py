@@ -54,7 +54,9 @@ def _estop_is_served(s: Server, headers: dict[str, str] | None = None) -> None:
     code, ack = _http(s.url, "commands/estop", {}, headers)
     assert code == 200 and ack["accepted"], ack
     assert wait(lambda: s.service.snapshot_data["state"] == "safe_stop")
-    assert s.service.error is None and s.service.running
+    assert s.service.running
+    # the runtime is another process: no attack on the server makes it miss a tick
+    assert s.service.diagnostics()["overruns"] == 0, s.service.diagnostics()
 
 
 def _raw(url: str) -> socket.socket:
@@ -299,3 +301,36 @@ def test_the_estop_port_serves_the_estop_through_a_flood(hmi: Callable[..., Serv
         assert any("e-stop port" in t and "no valid token" in t for t in texts)
     finally:
         lst.stop()
+
+
+def test_a_500_hole_plan_upload_does_not_stall_the_rig(hmi: Callable[..., Server]) -> None:
+    """The plan is parsed, solved and sequenced in the worker process: during the upload the
+    runtime keeps its ticks and an e-stop is served."""
+    import threading
+
+    from jumboctl.hmi._load import big_plan_json
+
+    s = hmi()
+    _armed(s)
+    data = big_plan_json(500)
+    box: dict[str, Any] = {}
+
+    def upload() -> None:
+        req = urllib.request.Request(f"{s.url}/api/v1/plan?format=json", data=data,
+                                     headers={**OP, "Content-Type": "application/json"},
+                                     method="PUT")  # fmt: skip
+        try:
+            with urllib.request.urlopen(req, timeout=300) as r:
+                box["reply"] = (r.status, json.loads(r.read()))
+        except urllib.error.HTTPError as exc:
+            box["reply"] = (exc.code, exc.read())
+
+    th = threading.Thread(target=upload)
+    th.start()
+    time.sleep(0.5)  # the upload is in the worker now
+    _estop_is_served(s)
+    th.join(300)
+    code, body = box["reply"]
+    assert code == 200 and body["holes"] == 500, box["reply"]
+    assert wait(lambda: s.service.plan_view()["plan_id"] == "BIG-500")
+    assert s.service.diagnostics()["overruns"] == 0

@@ -113,3 +113,24 @@ def load_test(
         "ticks_during": int(d1["ticks"]) - int(d0["ticks"]),
         "loop_after": d1,
     }  # fmt: skip
+
+
+def big_plan_json(n: int = 500) -> bytes:
+    """A plan as large as the HMI accepts, for load tests: the example plan's holes repeated
+    to ``n`` (ids suffixed, collars and toes shifted 2 cm sideways per repetition), JSON."""
+    from jumboctl.plan import example_plan, plan_json_text
+
+    d = json.loads(plan_json_text(example_plan()))
+    base = d["holes"]
+    holes = []
+    for k in range(n):
+        h = dict(base[k % len(base)])
+        r = k // len(base)
+        h["id"] = h["name"] = f"{h['id']}-{k}"
+        h["collar_m"] = [h["collar_m"][0], h["collar_m"][1] + 0.02 * r, h["collar_m"][2]]
+        h["toe_m"] = [h["toe_m"][0], h["toe_m"][1] + 0.02 * r, h["toe_m"][2]]
+        h["order"] = None
+        holes.append(h)
+    d["holes"] = holes
+    d["plan_id"] = f"BIG-{n}"
+    return json.dumps(d).encode()

@@ -105,7 +105,7 @@ class RuntimeClient:
         with self._plock:
             self._pending[mid] = fut
         try:
-            self._send({**obj, "id": mid}, kind)
+            self._send({"id": mid, **obj}, kind)  # the id first: the runtime reads it unparsed
         except CommandError:
             with self._plock:
                 self._pending.pop(mid, None)

@@ -39,6 +39,7 @@ e-stop is the hard-wired circuit (ISO 13850, ISO 13849-1), modelled by the simul
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import ctypes
 import ctypes.util
@@ -47,8 +48,10 @@ import json
 import logging
 import math
 import os
+import re
 import selectors
 import socket
+import sys
 import threading
 import time
 from pathlib import Path
@@ -197,6 +200,11 @@ class RuntimeHost:
         self._last_publish = -math.inf
         self._conns: dict[int, _Conn] = {}
         self._held: list[_Conn] = []
+        # plans are decoded, checked and built on a thread of normal priority (started here,
+        # before the loop takes SCHED_FIFO); the loop only installs the result
+        self._intake = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="plan-intake")
+        self._intake.submit(lambda: None).result()
+        self._plans: list[tuple[_Conn, int | None, concurrent.futures.Future[Any]]] = []
         self._prev_scan = 0.0
         self._io_work = 0.0
         self._next_cid = 1
@@ -278,14 +286,20 @@ class RuntimeHost:
             raise ParameterError("plan", plan.plan_id, f"a plan the rig can prepare ({why})")
         return runner
 
-    def _install(self, plan: Any, runner: Any, view: dict[str, Any] | None) -> None:
-        from jumboctl.runtime._plans import plan_view
+    def _install(self, plan: Any, runner: Any, view: dict[str, Any] | None,
+                 view_text: str | None = None) -> None:  # fmt: skip
+        from jumboctl.runtime._plans import json_default, plan_view
 
         self.plan, self.runner = plan, runner
         self.selected_hole = None
         self.plan_seq += 1
-        v = view if view is not None else plan_view(plan, runner)
-        _atomic_json(self.run_dir / "plan_view.json", {"plan_seq": self.plan_seq, "view": v})
+        if view_text is None:
+            v = view if view is not None else plan_view(plan, runner)
+            view_text = json.dumps(v, default=json_default)
+        path = self.run_dir / "plan_view.json"
+        tmp = path.with_name(path.name + ".new")
+        tmp.write_text(f'{{"plan_seq": {self.plan_seq}, "view": {view_text}}}', encoding="utf-8")
+        os.replace(tmp, path)
 
     # ---- the loop ----------------------------------------------------------------------------
     def stop(self) -> None:
@@ -295,6 +309,8 @@ class RuntimeHost:
     def run(self) -> None:
         """The loop (module docstring) until `stop`; then the rig is left safe and closed."""
         self._realtime_setup()
+        if not self.in_thread:  # the intake thread yields the GIL to the loop within 1 ms
+            sys.setswitchinterval(0.001)
         rt = self.runtime
         speed = self.cfg.speed
         gc_ok = not self.in_thread
@@ -328,6 +344,8 @@ class RuntimeHost:
                 rt.tick()
                 if self._held:
                     self._release_held()
+                if self._plans:
+                    self._finish_plans()
                 if self.runner is not None:
                     self.runner.on_tick()
                 if self.memory is not None:
@@ -414,6 +432,7 @@ class RuntimeHost:
         self.log_event("event", "runtime", f"real-time: {text}")
 
     def _close(self) -> None:
+        self._intake.shutdown(wait=False, cancel_futures=True)
         for c in list(self._conns.values()):
             self._drop(c)
         with contextlib.suppress(Exception):
@@ -523,6 +542,9 @@ class RuntimeHost:
                 return
             body = bytes(c.inbuf[wire.HEAD_SIZE : wire.HEAD_SIZE + n])
             del c.inbuf[: wire.HEAD_SIZE + n]
+            if kind == b"P":
+                self._plan_frame(c, body)
+                continue
             try:
                 msg = wire.decode(body)
             except wire.WireError as exc:
@@ -616,9 +638,6 @@ class RuntimeHost:
             elif op == "log":
                 self.log_event(str(m.get("kind", "command"))[:16], str(m.get("source", "?"))[:96],
                                str(m.get("text", ""))[:500])  # fmt: skip
-            elif op == "plan" and kind == b"P":
-                out = self._plan_frame(m)
-                self._send(c, {"id": mid, "ok": True, "result": out})
             elif op == "ping":
                 self._send(c, {"id": mid, "ok": True, "t_rig": self.runtime.t})
             elif op == "shutdown":
@@ -631,18 +650,29 @@ class RuntimeHost:
             if mid is not None:
                 self._send(c, {"id": mid, "ok": False, "status": exc.status, "detail": exc.detail})
 
-    def _plan_frame(self, m: dict[str, Any]) -> dict[str, Any]:
-        """Install a plan the worker prepared (parsed and checked here, no IK, no LKH)."""
+    def _plan_frame(self, c: _Conn, body: bytes) -> None:
+        """A prepared plan (frame kind P): decoded, checked against its plan and built into a
+        round on the intake thread; installed by the loop when ready (`_finish_plans`)."""
+        m = _ID.match(body)
+        mid = int(m.group(1)) if m else None
+        if self._plans:
+            if mid is not None:
+                self._send(c, {"id": mid, "ok": False, "status": 409,
+                               "detail": "plan: another plan is being installed"})  # fmt: skip
+            return
+        self._plans.append((c, mid, self._intake.submit(self._build_plan, body)))
+
+    def _build_plan(self, body: bytes) -> tuple[Who, Any, Any, str]:
+        """(intake thread) The frame's sender, plan, prepared round and its view as JSON."""
         from jumboctl.errors import ConfigFormatError
         from jumboctl.plan import PreparedRound, plan_from_dict
+        from jumboctl.runtime._plans import json_default
 
+        try:
+            m = wire.decode(body)
+        except wire.WireError as exc:
+            raise CommandError(400, f"plan: {exc}") from None
         who = Who(m.get("who"))
-        if who.role != "operator":
-            raise CommandError(403, "plan: needs the operator role")
-        self._check_control("plan", who)
-        rn = self.runner
-        if rn is not None and rn.state in ("running", "paused"):
-            raise CommandError(409, f"a round is {rn.state}; abort it before loading a plan")
         try:
             plan = plan_from_dict(m.get("plan"), "upload")
             prep = PreparedRound.from_dict(m.get("prepared"), plan)
@@ -650,11 +680,38 @@ class RuntimeHost:
         except (ConfigFormatError, ParameterError, ValueError, KeyError, TypeError) as exc:
             raise CommandError(422, f"plan: {exc}") from None
         view = m.get("view")
-        self._install(plan, runner, view if isinstance(view, dict) else None)
+        if not isinstance(view, dict):
+            from jumboctl.runtime._plans import plan_view
+
+            view = plan_view(plan, runner)
+        return who, plan, runner, json.dumps(view, default=json_default)
+
+    def _finish_plans(self) -> None:
+        """Install a plan the intake thread has built (the checks that need the rig's state
+        here: role, control, no round in progress)."""
+        c, mid, fut = self._plans[0]
+        if not fut.done():
+            return
+        self._plans.clear()
+        try:
+            who, plan, runner, view_text = fut.result()
+            if who.role != "operator":
+                raise CommandError(403, "plan: needs the operator role")
+            self._check_control("plan", who)
+            rn = self.runner
+            if rn is not None and rn.state in ("running", "paused"):
+                raise CommandError(409, f"a round is {rn.state}; abort it before loading a plan")
+        except CommandError as exc:
+            if mid is not None and c.cid in self._conns:
+                self._send(c, {"id": mid, "ok": False, "status": exc.status, "detail": exc.detail})
+            return
+        self._install(plan, runner, None, view_text)
         self.log_event("command", who.source,
                        f"plan: accepted ({plan.plan_id}, {len(plan.holes)} holes)")  # fmt: skip
-        return {"plan_id": plan.plan_id, "holes": len(plan.holes), "reachable": len(runner.order),
-                "plan_seq": self.plan_seq}  # fmt: skip
+        if mid is not None and c.cid in self._conns:
+            self._send(c, {"id": mid, "ok": True, "result": {
+                "plan_id": plan.plan_id, "holes": len(plan.holes), "reachable": len(runner.order),
+                "plan_seq": self.plan_seq}})  # fmt: skip
 
     # ---- commands ------------------------------------------------------------------------------
     def execute(self, name: str, args: Any, who: Who, session: str) -> dict[str, Any]:
@@ -971,6 +1028,7 @@ class RuntimeHost:
         return out
 
 
+_ID = re.compile(rb'^\{"id":\s*(\d{1,18})\b')
 #: commands after which the same connection's next frame need not wait for a tick
 _NO_TURN = frozenset({"jog", "jog_stop", "estop", "select_hole"})
 
