@@ -50,7 +50,7 @@ def start_server(
     tmp: Path,
     *,
     speed: float = 5.0,
-    tokens: dict[str, tuple[str, str]] | None = None,
+    tokens: dict[str, tuple[str, ...]] | None = None,
     plan: str | None = "example",
     limits: Any = None,
     **cfg: Any,

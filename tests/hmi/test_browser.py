@@ -12,7 +12,6 @@ starts, which puts the rig in safe stop. The behaviour under test is never retri
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
@@ -836,54 +835,23 @@ def test_the_cab_screen_shows_the_rounds_progress_history_and_trends(
     assert not errors, errors
 
 
-class ControlLink:
-    """Routes the page's socket through the test and adds the contract's control location:
-    ``station`` into the welcome, ``block`` as data['control'] into every status; records the
-    commands the page sends (today's server knows no control_* command and refuses them)."""
-
-    def __init__(self, station: str) -> None:
-        self.station = station
-        self.block: dict[str, Any] | None = None
-        self.sent: list[dict[str, Any]] = []
-
-    def setup(self, page: Page) -> None:
-        page.route_web_socket(re.compile(r"/api/v1/ws$"), self._socket)
-
-    def _socket(self, ws: Any) -> None:
-        srv = ws.connect_to_server()
-
-        def down(m: str | bytes) -> None:
-            d = json.loads(m)
-            if d.get("type") == "welcome":
-                d["station"] = self.station
-            elif d.get("type") == "status" and self.block is not None:
-                d["data"]["control"] = self.block
-            ws.send(json.dumps(d))
-
-        def up(m: str | bytes) -> None:
-            d = json.loads(m)
-            if d.get("type") == "command":
-                self.sent.append(d)
-            srv.send(m)
-
-        srv.on_message(down)
-        ws.on_message(up)
-
-    def names(self) -> list[str]:
-        return [d["name"] for d in self.sent]
-
-
 def test_who_holds_control_decides_which_commands_the_page_offers(
     live_server: Any, browser: Browser
 ) -> None:
-    server = live_server(speed=5.0, plan=None)
-    link = ControlLink("cab")
-    page, errors = open_page(browser, server.url, setup=link.setup)
-    page.wait_for_selector('#control-panel[data-managed="false"]', timeout=WAIT_MS)
-    page.wait_for_selector("#btn-manual:enabled", timeout=WAIT_MS)  # no block: today's server
+    """The runtime's control location, seen and used from the page (the cab) while another
+    operator (remote, over HTTP) takes it, asks for it and is handed it."""
+    cab, remote = "cab-token-0123456789abcdef", "remote-token-0123456789abcd"
+    server = live_server(speed=5.0, plan=None,
+                         tokens={"olga": ("operator", cab, "cab"),
+                                 "rita": ("operator", remote, "remote")})  # fmt: skip
+    page, errors = open_page(browser, server.url, token=cab)
+    page.wait_for_selector('#control-panel[data-managed="true"]', timeout=WAIT_MS)
+    assert "nobody" in page.locator("#ctl-holder").inner_text()
+    page.wait_for_selector("#btn-manual:enabled", timeout=WAIT_MS)  # the first command takes it
 
-    # another station holds control: no command but the stops; Take control is offered
-    link.block = {"holder": "remote", "holder_name": "rita", "request": None, "timeout_s": 30.0}
+    # another station takes control: no command but the stops; Take control is offered
+    code, ack = post(server.url, "control_take", {}, remote)
+    assert code == 200 and ack["accepted"], ack
     page.wait_for_selector('#control-panel[data-mine="false"]', timeout=WAIT_MS)
     assert "remote (rita)" in page.locator("#ctl-holder").inner_text()
     page.wait_for_selector("#btn-manual:disabled", timeout=WAIT_MS)
@@ -894,26 +862,33 @@ def test_who_holds_control_decides_which_commands_the_page_offers(
     for sel in ("#estop", "#btn-stop", "#btn-ctl-take"):
         assert page.locator(sel).is_enabled(), sel
     assert page.locator("#btn-ctl-release").is_disabled()
+    # a forced command from the page is refused by the runtime, named
+    code, ack = post(server.url, "operation", {"mode": "manual"}, cab)
+    assert code == 409 and "remote (rita)" in ack["detail"]
+
+    # the cab asks; the holder hands over: commands come alive on the page
     page.locator("#btn-ctl-take").click()
     page.wait_for_selector('#ack-last[data-command="control_take"]', timeout=WAIT_MS)
-    assert link.names()[-1] == "control_take"
-
-    # this station holds control: commands and jog come alive; Release is offered
-    link.block = {"holder": "cab", "holder_name": "anonymous", "request": None, "timeout_s": 30.0}
+    wait_for(lambda: (server.service.snapshot_data["control"]["request"] or {}).get("name")
+             == "olga", "the hand-over request")  # fmt: skip
+    code, ack = post(server.url, "control_accept", {}, remote)
+    assert code == 200 and ack["accepted"], ack
     page.wait_for_selector('#control-panel[data-mine="true"]', timeout=WAIT_MS)
     page.wait_for_selector("#btn-manual:enabled", timeout=WAIT_MS)
     assert page.locator("#btn-ctl-release").is_enabled()
     assert page.locator("#btn-ctl-take").is_disabled()
 
-    # another station asks: Hand over and Refuse are offered, with the time left
-    link.block = {"holder": "cab", "holder_name": "anonymous", "timeout_s": 30.0,
-                  "request": {"station": "office", "name": "otto", "t_left_s": 12.0}}  # fmt: skip
+    # the remote operator asks: Hand over and Refuse are offered, with the time left
+    code, ack = post(server.url, "control_take", {}, remote)
+    assert code == 200 and ack["accepted"], ack
     page.wait_for_selector("#btn-ctl-accept:enabled", timeout=WAIT_MS)
     assert page.locator("#btn-ctl-refuse").is_enabled()
-    assert "office (otto) asks for control · 12 s left" in page.locator("#ctl-request").inner_text()
+    assert "remote (rita) asks for control" in page.locator("#ctl-request").inner_text()
     page.locator("#btn-ctl-accept").click()
     page.wait_for_selector('#ack-last[data-command="control_accept"]', timeout=WAIT_MS)
-    assert link.names()[-1] == "control_accept"
+    wait_for(lambda: server.service.snapshot_data["control"]["holder"] == "remote",
+             "control at the remote station")  # fmt: skip
+    page.wait_for_selector('#control-panel[data-mine="false"]', timeout=WAIT_MS)
     assert not errors, errors
 
 

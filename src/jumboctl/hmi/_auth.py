@@ -93,7 +93,7 @@ class TokenStore:
             self._holders.append((name, Role(h[0]), bytes.fromhex(h[1]), station))
 
     @classmethod
-    def from_tokens(cls, tokens: dict[str, tuple[str, str]]) -> TokenStore:
+    def from_tokens(cls, tokens: dict[str, tuple[str, ...]]) -> TokenStore:
         """From clear tokens: name -> (role, token) (tests, a throw-away rig)."""
         out: dict[str, tuple[Role, str, str]] = {}
         for name, (role, tok, *rest) in tokens.items():

@@ -402,9 +402,10 @@ function controlInfo() {
   const c = S.status && S.status.control;
   if (!c || typeof c !== "object") return { managed: false, mine: true };
   const me = S.station;
-  const mine = c.holder != null && (me != null ? c.holder === me : c.holder_name === S.name);
+  // the runtime's holder is a station and a name: this page holds control when both are its own
+  const mine = c.holder != null && (me == null || c.holder === me) && c.holder_name === S.name;
   const req = c.request && typeof c.request === "object" ? c.request : null;
-  const reqMine = !!req && (me != null ? req.station === me : req.name === S.name);
+  const reqMine = !!req && (me == null || req.station === me) && req.name === S.name;
   const holderText = c.holder == null ? null : c.holder + (c.holder_name ? " (" + c.holder_name + ")" : "");
   return { managed: true, holder: c.holder, holderText, mine, req, reqMine, timeout: c.timeout_s };
 }
@@ -422,7 +423,7 @@ function renderControl() {
     rq.hidden = true;
     return;
   }
-  let text = ci.holderText ? ci.holderText : "nobody: take control to command";
+  let text = ci.holderText ? ci.holderText : "nobody: the first command takes control";
   if (ci.mine) text += " · this station";
   setText(h, text);
   h.dataset.level = ci.mine ? "mine" : ci.holder ? "other" : "free";
@@ -463,8 +464,9 @@ function whyDisabled(name, ci) {
   if (S.role !== "operator") return "read-only: the operator role is needed";
   if (!S.wsReady) return "no link to the rig server";
   if (S.stale) return `no status from the rig server for more than ${(S.staleMs / 1000).toFixed(1)} s`;
-  if (ci.managed && !CONTROL_FREE.has(name) && !ci.mine) {
-    return ci.holder ? "control is held by " + ci.holderText : "take control first";
+  // nobody holding control: the runtime gives it to the first operator command
+  if (ci.managed && !CONTROL_FREE.has(name) && !ci.mine && ci.holder) {
+    return "control is held by " + ci.holderText;
   }
   return "";
 }
