@@ -140,10 +140,10 @@ def serve_cmd(
             raise ParameterError("--cab", host, "a loopback --host: the cab kiosk is the rig's "
                                  "own screen, never a network client")  # fmt: skip
         first_token: str | None = None
-        if tokens is None:
+        made = False
+        if tokens is None:  # the default file, made on a first start on loopback only
             tokens = db.parent / "tokens.toml"
-            if not tokens.exists() and not cab:
-                first_token = _first_token(tokens)
+            made = not tokens.exists() and not cab and is_loopback(host)
         store = TokenStore.from_file(tokens) if tokens.exists() else None
         if anonymous not in ("none", "auto", "viewer", "operator"):
             raise ParameterError("--anonymous", anonymous, "none | viewer")
@@ -154,6 +154,9 @@ def serve_cmd(
         # every spelling of "every interface" ('', 0, ::0, [::]) is one: it needs --tokens
         # and --allow-host; a wildcard --allow-host ('*') is refused
         check_bind(host, store, anon, tuple(allow_host or ()))
+        if made:
+            first_token = _first_token(tokens)
+            store = TokenStore.from_file(tokens)
         host = canonical_host(host)
         allow_host = list(check_allow_hosts(allow_host or ()))
         cfg = HMIConfig(

@@ -91,9 +91,18 @@ def serve(
             on_estop(f"http://{host}:{estop.port}/api/v1/commands/estop")
     if on_ready is not None:
         on_ready(f"{'https' if tls else 'http'}://{host}:{port}/")
+    import signal
+
+    def _term(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    # uvicorn shuts down on SIGTERM, then raises the signal again under the handler it found:
+    # with this one, that ends here as SystemExit and the runtime is stopped below
+    old = signal.signal(signal.SIGTERM, _term)
     try:
         server.run(sockets=[sock])
     finally:
+        signal.signal(signal.SIGTERM, old)
         if estop is not None:
             estop.stop()
         svc.stop()

@@ -310,8 +310,13 @@ class RuntimeClient:
             self.sock.shutdown(socket.SHUT_RDWR)
         self.sock.close()
         self._reader.join(2.0)
-        if self._worker is not None:
+        if self._worker is not None:  # a worker busy with a plan is not waited for
+            procs = list(getattr(self._worker, "_processes", {}).values())
             self._worker.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.join(5.0)
             self._worker = None
         with contextlib.suppress(Exception):
             self.board.close()
