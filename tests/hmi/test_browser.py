@@ -666,7 +666,7 @@ def test_a_lost_link_disables_the_page_and_it_reconnects_by_itself(
     assert page.locator("#estop").is_disabled()
     assert page.locator("#estop-sub").inner_text().lower() == "no link"
     assert command_buttons_all_disabled(page)
-    assert page.get_attribute("#latency", "data-stale") == "true"
+    page.wait_for_selector('#latency[data-stale="true"]', timeout=WAIT_MS)
     page.wait_for_selector("#banner:not([hidden])", timeout=WAIT_MS)
     assert "No link" in page.locator("#banner").inner_text()
     page.wait_for_selector('#conn[data-state^="offline · retry"]', timeout=WAIT_MS)
