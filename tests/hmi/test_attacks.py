@@ -299,3 +299,16 @@ def test_the_estop_port_serves_the_estop_through_a_flood(hmi: Callable[..., Serv
         assert any("e-stop port" in t and "no valid token" in t for t in texts)
     finally:
         lst.stop()
+
+
+def test_a_body_that_does_not_come_is_given_up(hmi: Callable[..., Server]) -> None:
+    s = hmi(limits=Limits(body_idle_s=0.5))
+    with closing(_raw(s.url)) as c:  # headers, then 10 of the 100 bytes announced, then nothing
+        c.sendall(b"POST /api/v1/commands/acknowledge HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                  b"Authorization: Bearer %s\r\nContent-Length: 100\r\n\r\n{\"code\": "
+                  % OP_TOKEN.encode())  # fmt: skip
+        status, head = _read_reply(c)
+        assert status == 408 and b"connection: close" in head.lower()
+        assert _closed_by_server(c)
+    _armed(s)
+    _estop_is_served(s)

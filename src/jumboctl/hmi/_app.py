@@ -227,7 +227,7 @@ async def estop_request(gate: _Gate, method: str, path: str, headers: dict[str, 
     tok = _bearer(headers.get("authorization"))
     who = None if tok is False else gate.identify(tok)
     if who is None:
-        gate.log_unauthenticated(peer[0], f"POST {path} (e-stop port)")
+        gate.log_unauthenticated(peer[0], f"POST {_printable(path)} (e-stop port)")
         return 401, {"detail": "a valid token is needed (Authorization: Bearer <token>)"}
     origin = headers.get("origin")
     if not gate.origin_ok(origin, headers.get("host")):
@@ -354,12 +354,12 @@ class _Guard:
         state = scope.setdefault("state", {})
         peer = scope.get("client") or ("?", 0)
         api = path.startswith(f"{PREFIX}/") and path != f"{PREFIX}/openapi.json"
-        limit = g.limits.command_body
+        limit, total = g.limits.command_body, g.limits.body_total_s
         if api:
             tok = _bearer(headers.get("authorization"))
             who = None if tok is False else g.identify(tok)
             if who is None:
-                g.log_unauthenticated(str(peer[0]), f"{method} {path[:80]}")
+                g.log_unauthenticated(str(peer[0]), f"{method} {_printable(path)}")
                 if tok is False:
                     raise _RefusedError(401, "Authorization header must be 'Bearer <token>'")
                 raise _RefusedError(401, "a valid token is needed (Authorization: Bearer <token>)")
@@ -371,7 +371,8 @@ class _Guard:
                 name = path.rsplit("/", 1)[-1]
                 need = COMMANDS[name][1] if name in COMMANDS else None
             elif method == "PUT" and path == f"{PREFIX}/plan":
-                name, need, limit = "plan", "operator", g.limits.plan_body
+                name, need = "plan", "operator"
+                limit, total = g.limits.plan_body, g.limits.plan_total_s
             if name is not None and need is not None:
                 origin = headers.get("origin")
                 if not g.origin_ok(origin, headers.get("host")):
@@ -381,11 +382,12 @@ class _Guard:
                     g.log_refusal(who.source, f"{name}: refused (viewer)")
                     raise _RefusedError(403, f"{name}: needs the operator role (you are "
                                    f"{who.role.value})")  # fmt: skip
-        return await self._body(receive, headers, limit)
+        return await self._body(receive, headers, limit, total)
 
-    async def _body(self, receive: Any, headers: dict[str, str], limit: int) -> bytes:
+    async def _body(self, receive: Any, headers: dict[str, str], limit: int,
+                    total: float) -> bytes:  # fmt: skip
         """The request body, at most ``limit`` bytes, each piece within body_idle_s and the
-        whole within body_total_s."""
+        whole within ``total`` s."""
         lim = self.gate.limits
         cl = headers.get("content-length")
         if cl is not None:
@@ -394,7 +396,7 @@ class _Guard:
             if int(cl) > limit:
                 raise _RefusedError(413, f"body of {int(cl)} bytes: larger than {limit} bytes")
         data = bytearray()
-        t_end = time.monotonic() + lim.body_total_s
+        t_end = time.monotonic() + total
         while True:
             wait = min(lim.body_idle_s, t_end - time.monotonic())
             try:
@@ -408,6 +410,11 @@ class _Guard:
                 raise _RefusedError(413, f"body larger than {limit} bytes")
             if not msg.get("more_body", False):
                 return bytes(data)
+
+
+def _printable(text: str, n: int = 80) -> str:
+    """A client's text as it may go into a record: at most n characters, printable only."""
+    return "".join(c if c.isprintable() else "?" for c in text[:n])
 
 
 def _headers(scope: dict) -> dict[str, str]:
@@ -765,7 +772,7 @@ async def _ws_message(
         return {"type": "error", "id": mid, "detail": f"unknown message type {str(kind)[:40]!r}"}
     name = m.get("name")
     if not isinstance(name, str) or name not in COMMANDS:
-        gate.log_refusal(who.source, f"{str(name)[:40]}: refused (unknown command)")
+        gate.log_refusal(who.source, f"{_printable(str(name), 40)}: refused (unknown command)")
         detail = f"unknown command {str(name)[:40]!r}; allowed: {', '.join(COMMANDS)}"
         return {"type": "error", "id": mid, "status": 404, "detail": detail}
     model, need = COMMANDS[name]

@@ -64,7 +64,8 @@ class Limits:
     plan_body: int = 8 * 2**20  # bytes of an uploaded drill plan
     ws_message: int = 64 * 2**10  # bytes of one WebSocket message from a client
     body_idle_s: float = 5.0  # longest wait for the next piece of a request body
-    body_total_s: float = 60.0  # longest time to receive one whole request body
+    body_total_s: float = 10.0  # longest time to receive a whole (non-plan) request body
+    plan_total_s: float = 60.0  # longest time to receive an uploaded plan
 
 
 class _Idle:
