@@ -6,7 +6,8 @@
     create_app(service, tokens) -> FastAPI app          routes: jumboctl.hmi._app
     TokenStore, Identity, Role, check_bind, token_digest, new_token    jumboctl.hmi._auth
     COMMANDS             the commands: name -> (pydantic model, role) (jumboctl.hmi._commands)
-    serve(cfg, tokens)   run the service and the app under uvicorn until interrupted
+    serve(cfg, tokens)   run the service and the app under uvicorn until interrupted, with
+                         the limits of jumboctl.hmi._server and the e-stop's own port
 
 The API contract (routes, messages, the status snapshot) is in docs/hmi_api.md.
 """

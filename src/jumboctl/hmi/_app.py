@@ -23,9 +23,10 @@ never read. At most 128 requests in progress and 128 WebSockets (503 beyond), th
 never refused; the connection-level limits are jumboctl.hmi._server's.
 
 Commands are rate-limited per client (token bucket: per token holder; an anonymous client
-per connection; the stops are exempt) and recorded in the status memory with who sent them,
-refusals and 401s included: a repeated record (a flood of refusals, a held-down e-stop) is
-written once per second with the count of its repeats. The WebSocket's token travels in its
+per connection on loopback, per address from the network; the stops are exempt) and
+recorded in the status memory with who sent them, refusals and 401s included: a repeated
+record (a flood of refusals, a held-down e-stop) is written once per second with the count
+of its repeats. The WebSocket's token travels in its
 first message, never in a URL, and no secret is logged.
 """
 

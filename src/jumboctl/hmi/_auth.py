@@ -13,7 +13,11 @@ Checking a token hashes it and compares the digest with EVERY stored digest in c
 (hmac.compare_digest, no early exit), so the time taken does not depend on how much of a
 token matched. Secrets are never logged or echoed: errors name the file, line and holder.
 Without any token the server only binds a loopback address (`check_bind`), and an anonymous
-client gets the ``--anonymous`` role.
+client gets the ``--anonymous`` role. Every spelling of "every interface" ('', '0', '::0',
+'[::]', ...; `canonical_host`) is one; it needs the Host names clients use (--allow-host,
+names and addresses only: never a wildcard). `RateLimiter` is the commands' token bucket,
+`Throttle` what keeps a flood of records (refusals, 401s, e-stops) to one line a second with
+its count.
 """
 
 from __future__ import annotations
