@@ -334,3 +334,16 @@ def test_a_500_hole_plan_upload_does_not_stall_the_rig(hmi: Callable[..., Server
     assert code == 200 and body["holes"] == 500, box["reply"]
     assert wait(lambda: s.service.plan_view()["plan_id"] == "BIG-500")
     assert s.service.diagnostics()["overruns"] == 0
+
+
+def test_a_body_that_does_not_come_is_given_up(hmi: Callable[..., Server]) -> None:
+    s = hmi(limits=Limits(body_idle_s=0.5))
+    with closing(_raw(s.url)) as c:  # headers, then 10 of the 100 bytes announced, then nothing
+        c.sendall(b"POST /api/v1/commands/acknowledge HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                  b"Authorization: Bearer %s\r\nContent-Length: 100\r\n\r\n{\"code\": "
+                  % OP_TOKEN.encode())  # fmt: skip
+        status, head = _read_reply(c)
+        assert status == 408 and b"connection: close" in head.lower()
+        assert _closed_by_server(c)
+    _armed(s)
+    _estop_is_served(s)
