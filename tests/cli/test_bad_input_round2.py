@@ -67,6 +67,9 @@ def _files(d: Path) -> None:
 
     mem = StatusMemory(d / "norounds.db", rig="test")  # a status memory without a round
     mem.close()
+    with sqlite3.connect(d / "norounds.db") as conn:  # rollback journal: a read-only open
+        conn.execute("PRAGMA journal_mode=DELETE")  # then adds no -wal / -shm beside it
+    conn.close()
     for extra in ("norounds.db-wal", "norounds.db-shm"):
         (d / extra).unlink(missing_ok=True)
     rows = ["id,type,collar_x_m,collar_y_m,collar_z_m,toe_x_m,toe_y_m,toe_z_m,diameter_mm"]

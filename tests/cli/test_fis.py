@@ -410,8 +410,12 @@ def test_export_refusals_are_one_line(run, tmp_path: Path) -> None:  # type: ign
     f.write_text("x")
     err = run("export", "paper", "--format", "c", "-o", str(f), code=2).stderr
     assert f"{f}" in err and "not a directory" in err
-    err = run("export", "paper", "--format", "st", "--form", "exact", "-o", str(tmp_path), code=2)
-    assert "exact form is C only" in err.stderr
+    sugeno = str(DATA / "tippersg.fis")  # exact ST is Mamdani inference (issue 21)
+    err = run("export", sugeno, "--format", "st", "--form", "exact", "-o", str(tmp_path), code=2)
+    assert "Sugeno" in err.stderr
+    run("export", "paper", "--format", "st", "--form", "exact", "-o", str(tmp_path / "st"))
+    text = (tmp_path / "st" / "paper_fuzzy_pid.st").read_text()
+    assert "FUNCTION_BLOCK FB_paper_fuzzy_pid" in text
     err = run("export", "paper", "--format", "c", "--lut-points", "1", "-o", str(tmp_path), code=2)
     assert "--lut-points 1 is invalid" in err.stderr
     assert f.read_text() == "x"
