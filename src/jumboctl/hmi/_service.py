@@ -71,34 +71,17 @@ class HMIConfig:
     control_timeout: float = 10.0
 
     def __post_init__(self) -> None:
-        checks: list[tuple[str, float, float, float]] = [
-            ("speed", self.speed, 0.1, 20.0),
-            ("publish_hz", self.publish_hz, 1.0, 200.0),
-            ("stream_hz", self.stream_hz, 1.0, 50.0),
-            ("deadman", self.deadman, 0.05, 5.0),
-            ("drill_time_scale", self.drill_time_scale, 0.001, 1.0),
-        ]
-        for key, v, lo, hi in checks:
-            if not (isinstance(v, int | float) and math.isfinite(v) and lo <= v <= hi):
-                raise ParameterError(key, v, f"{lo} <= {key} <= {hi}")
-        if self.bus not in (None, "virtual"):
-            raise ParameterError("bus", self.bus, "none | virtual (CANopen on a virtual channel)")
-        if not (isinstance(self.rt_priority, int) and 0 <= self.rt_priority <= 99):
-            raise ParameterError("rt_priority", self.rt_priority, "0 (normal) .. 99 (SCHED_FIFO)")
+        # the rig's settings are the runtime's, checked there (speed, deadman, bus, db, ...)
+        self.runtime_config()
+        v = self.stream_hz
+        if not (isinstance(v, int | float) and math.isfinite(v) and 1.0 <= v <= 50.0):
+            raise ParameterError("stream_hz", v, "1 <= stream_hz <= 50")
         if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
             raise ParameterError("port", self.port, "0..65535 (0: any free port)")
-        if 2.0 * self.deadman * self.speed > 60.0:
-            why = (f"<= {30.0 / self.speed:g} s at speed {self.speed:g} (the program's jog "
-                   "hold, 2 x deadman x speed, is at most 60 s)")
-            raise ParameterError("deadman", self.deadman, why)
-        if self.plan is not None and self.plan != "none" and self.db is None:
-            raise ParameterError("db", None, "a status memory file when a plan is loaded (the "
-                                 "round records every hole there)")  # fmt: skip
         if self.anonymous not in (None, "auto", "viewer", "operator"):
             raise ParameterError("anonymous", self.anonymous, "auto | viewer | operator | none")
         if self.runtime_mode not in ("process", "thread"):
             raise ParameterError("runtime_mode", self.runtime_mode, "process | thread")
-        self.runtime_config()  # the runtime's own checks (cpus, control_timeout, ...)
 
     def runtime_config(self) -> RuntimeConfig:
         """The runtime this HMI starts."""
