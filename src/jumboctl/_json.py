@@ -28,9 +28,11 @@ def os_error_text(exc: OSError) -> str:
     'PATH: refused: REASON' for the output policy's refusals (an input as output, a symbolic
     link, a device or a suffix that does not match: EEXIST, ELOOP, EINVAL)."""
     import errno
+    import os
 
     if exc.filename is None:
         return str(exc)
-    if exc.errno in (errno.EEXIST, errno.ELOOP, errno.EINVAL) and exc.strerror:
+    ours = exc.errno is not None and exc.strerror and exc.strerror != os.strerror(exc.errno)
+    if ours and exc.errno in (errno.EEXIST, errno.ELOOP, errno.EINVAL):
         return f"{exc.filename}: refused: {exc.strerror}"
     return f"{exc.filename}: cannot access file: {exc.strerror or exc}"
