@@ -156,6 +156,9 @@ def test_every_reader_is_listed_and_importable() -> None:
         "jumboctl.hydraulics._pump", "jumboctl.hydraulics._thermal", "jumboctl.rig._config",
         "jumboctl.sim._scenario", "jumboctl.tune._study", "jumboctl.tune._tuned",
         "jumboctl.plan._round", "jumboctl.cli.serve",
+        # the runtime's launcher reads its child's own log; the OPC UA server certificates
+        # (size-capped, parsed by `cryptography`)
+        "jumboctl.runtime._launch", "jumboctl.opcua._security",
     }  # fmt: skip
     assert readers_in_src - listed - delegating == set()
 

@@ -25,11 +25,11 @@ def _run(*args: str, code: int = 0):  # type: ignore[no-untyped-def]
     ("scenario", "fmt", "files", "inference"),
     [
         ("paper", "c", ["fuzzy_pid.c", "fuzzy_pid.h", "fuzzy_pid_fis.c", "fuzzy_pid_fis.h"],
-         "lookup table 61 x 61"),
+         "exact inference"),
         ("jumbo_lift", "c", ["fuzzy_pid.c", "fuzzy_pid.h", "fuzzy_pid_fis.c", "fuzzy_pid_fis.h"],
          "exact inference"),
-        ("paper", "st", ["fuzzy_pid.st"], "lookup table 61 x 61"),
-        ("paper", "plcopen", ["fuzzy_pid.xml"], "lookup table 61 x 61"),
+        ("paper", "st", ["fuzzy_pid.st"], "exact inference"),
+        ("paper", "plcopen", ["fuzzy_pid.xml"], "exact inference"),
     ],
 )
 def test_export_controller_writes_the_scenario_controller(

@@ -286,9 +286,10 @@ def test_default_structured_text_export_parses_with_blark(tmp_path: Path) -> Non
 
     sc = load_scenario("paper")  # what `jumboctl sim export-controller paper` writes
     params = build_run(sc, "fuzzy").fuzzy
-    assert params.use_lookup_table and params.lut_points == 61  # the scenario's 61 x 61 table
+    # the scenario evaluates its fuzzy system exactly (issue 25); the ST is exact inference too
+    assert not params.use_lookup_table
     st = controller_files(params, rule_base(sc.controller.fuzzy_error), "st", "ctl")["ctl.st"]
-    assert "61 x 61 lookup table" in st and "ARRAY[0..11162]" not in st
+    assert "ARRAY[0..11162]" not in st
     src = tmp_path / "ctl.st"
     src.write_text(st)
     proc = subprocess.run([sys.executable, "-c", _BLARK_CHILD, str(src)], capture_output=True,

@@ -27,6 +27,7 @@ from typing import Any
 from asyncua import ua
 from asyncua.crypto.permission_rules import PermissionRuleset, User, UserRole
 
+from jumboctl._io import read_bytes_capped
 from jumboctl.hmi._auth import Identity, Role, TokenStore
 
 #: the identity of the session whose request is being processed (set per request)
@@ -138,7 +139,7 @@ def load_user_certificates(specs: list[tuple[str, str, Path]]) -> dict[bytes, Id
     for name, role, path in specs:
         if role not in ("viewer", "operator"):
             raise ParameterError("--user-cert", f"{name}:{role}", "NAME:viewer|operator:FILE")
-        data = Path(path).read_bytes()
+        data = read_bytes_capped(path, 1 << 20)  # a certificate is a few kB
         try:
             cert = (x509.load_pem_x509_certificate(data) if b"-----BEGIN" in data
                     else x509.load_der_x509_certificate(data))  # fmt: skip
@@ -177,7 +178,7 @@ def server_certificate(
     pki.mkdir(parents=True, exist_ok=True)
     cert_p, key_p = pki / "server_cert.der", pki / "server_key.pem"
     if cert_p.exists() and key_p.exists():
-        cert = x509.load_der_x509_certificate(cert_p.read_bytes())
+        cert = x509.load_der_x509_certificate(read_bytes_capped(cert_p, 1 << 20))
         try:
             san = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
             uris = san.get_values_for_type(x509.UniformResourceIdentifier)

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from jumboctl._io import load_json
 from jumboctl.runtime import _wire as wire
 from jumboctl.runtime._board import STATE_RUNNING, StatusBoard
 from jumboctl.runtime._host import MAX_HOLES, CommandError
@@ -36,7 +37,7 @@ class RuntimeClient:
     def __init__(self, run_dir: str | Path, *, timeout: float = 5.0) -> None:
         self.run_dir = Path(run_dir)
         self.board = StatusBoard.attach(self.run_dir / "board")
-        self._info = json.loads((self.run_dir / "info.json").read_text(encoding="utf-8"))
+        self._info = load_json(self.run_dir / "info.json")
         self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         self.sock.settimeout(timeout)
         try:
@@ -223,7 +224,7 @@ class RuntimeClient:
         seq = int(self.snapshot_data.get("plan_seq", 0))
         if seq != self._plan_view[0]:
             try:
-                d = json.loads((self.run_dir / "plan_view.json").read_text(encoding="utf-8"))
+                d = load_json(self.run_dir / "plan_view.json")
                 self._plan_view = (int(d["plan_seq"]), d["view"])
             except (OSError, ValueError, KeyError):
                 return {"plan_id": None, "holes": [], "profile_face_m": [], "order": []}

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from jumboctl._io import read_text_capped
 from jumboctl.runtime._board import STATE_RUNNING, STATE_STOPPED, BoardError, StatusBoard
 from jumboctl.runtime._client import RuntimeClient
 from jumboctl.runtime._config import RuntimeConfig, default_run_dir
@@ -139,7 +140,7 @@ def _wait_running(h: RuntimeHandle, timeout: float) -> None:
                 break
         time.sleep(0.05)
     tail = ""
-    with contextlib.suppress(OSError):
-        tail = (h.run_dir / "runtime.log").read_text(errors="replace")[-2000:]
+    with contextlib.suppress(OSError, ValueError):
+        tail = read_text_capped(h.run_dir / "runtime.log", 1 << 20)[-2000:]
     h.stop(5.0)
     raise RuntimeStartError(f"runtime in {h.run_dir} did not start: {tail.strip() or 'no output'}")
