@@ -7,6 +7,7 @@ import json
 import re
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -405,9 +406,9 @@ def test_floods_are_recorded_with_their_counts(hmi: tuple[TestClient, RigService
     office = "hmi:office(viewer)"
     # the e-stops: the first of each second executed and recorded, the repeats counted in
     estops = [t for s, t in texts if s == office and t.startswith("estop: accepted (and")]
-    firsts = [t for s, t in texts if s == office and t == "safe_stop: accepted (HMI e-stop "
-              "(office))"]  # fmt: skip
-    assert estops and firsts
+    firsts = [t for s, t in texts if s == office and t == "safe_stop: accepted (e-stop "
+              "(hmi:office(viewer)))"]  # fmt: skip
+    assert estops and firsts, [t for s, t in texts if s == office][:12]
     n = sum(int(re.search(r"and (\d+) more", t).group(1)) for t in estops)  # type: ignore[union-attr]
     assert n + len(firsts) == 300
     assert len(texts) < 60  # not a record per e-stop
@@ -489,15 +490,20 @@ def test_bodies_are_bounded(hmi: tuple[TestClient, RigService]) -> None:
     assert r.status_code == 400
 
 
-def test_the_host_name_testserver_is_a_test_setting(service: Callable[..., RigService]) -> None:
+def test_the_host_name_testserver_is_a_test_setting(
+    service: Callable[..., RigService], tmp_path: Path
+) -> None:
     svc = service(speed=5.0, plan=None)
+    svc.start()
     app = create_app(svc, TokenStore.from_tokens(TOKENS))
     with TestClient(app) as c:  # TestClient's own Host, not allowed in production
         assert c.get(f"{API}/info", headers=VW).status_code == 400
     for base in ("http://127.0.0.1:8750", "http://localhost", "http://[::1]:8750"):
         with TestClient(app, base_url=base) as c:
             assert c.get(f"{API}/info", headers=VW).status_code == 200, base
-    svc2 = service(speed=5.0, plan=None, host="0.0.0.0", allow_hosts=("rig-cab.local",))
+    svc2 = service(speed=5.0, plan=None, host="0.0.0.0", allow_hosts=("rig-cab.local",),
+                   db=str(tmp_path / "b.db"))  # fmt: skip
+    svc2.start()
     with TestClient(create_app(svc2, TokenStore.from_tokens(TOKENS)),
                     base_url="http://rig-cab.local:8750") as c:  # fmt: skip
         assert c.get(f"{API}/info", headers=VW).status_code == 200

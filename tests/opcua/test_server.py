@@ -13,12 +13,14 @@ from asyncua.common.events import Event
 
 import jumboctl
 from jumboctl.hmi import Identity, Role
-from jumboctl.hmi._commands import Empty, InjectFault
+from jumboctl.hmi._commands import InjectFault
 from jumboctl.opcua import DI_NS, MACHINERY_NS, RIG_NS
 
 from .conftest import OP_TOKEN, VIEW_TOKEN, Rig, await_until, connect
 
-TEST = Identity("test", Role.OPERATOR)
+# the test's own commands go as the OPC UA operator "cab" (its token holder, station remote):
+# one holder of the control location, so that neither refuses the other's commands
+TEST = Identity("cab", Role.OPERATOR)
 # UnitIds of the UNECE codes as the OPC Foundation's UNECE_to_OPCUA.csv lists them
 MTR, C81, PAL, VLT = 5067858, 4405297, 5259596, 5655636
 
@@ -224,9 +226,6 @@ def test_an_alarm_is_an_event_and_acknowledge_reaches_the_alarm_device(rig: Rig)
             await rig.svc.aexecute(
                 "inject_fault", InjectFault(actuator="extension", kind="open_wire"), TEST, "t"
             )
-            # the test's own command took the control location: hand it back, so that the
-            # OPC UA operator's acknowledge is not refused as coming from another station
-            await rig.svc.aexecute("control_release", Empty(), TEST, "t")
 
             def found(acked: bool) -> Event | None:
                 for e in h.events:

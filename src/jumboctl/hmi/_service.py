@@ -140,6 +140,11 @@ class RigService:
         return self.client
 
     @property
+    def error(self) -> str | None:
+        """The runtime loop's error (it stopped, the rig in safe stop), or None."""
+        return self.snapshot_data.get("error")
+
+    @property
     def running(self) -> bool:
         """True while the runtime's loop runs and answers."""
         return self.client is not None and self.client.running

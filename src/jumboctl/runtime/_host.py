@@ -67,6 +67,8 @@ from jumboctl.runtime._config import RuntimeConfig
 _log = logging.getLogger("jumboctl.runtime")
 #: the most holes a plan served by the runtime may have (a round of a large face has 150-250)
 MAX_HOLES = 500
+#: the scan watchdog's limit (wall s) of a host run on a thread (tests), at least
+THREAD_WATCHDOG = 0.5
 #: commands any station may send, holding control or not
 FREE = frozenset({"estop", "stop", "jog_stop", "control_take", "control_accept",
                   "control_refuse", "control_release"})  # fmt: skip
@@ -176,6 +178,8 @@ class RuntimeHost:
         self.runtime.speed = cfg.speed
         self.runtime.realtime = False  # the host paces (it serves commands while it waits)
         self.limit = rcfg.timing.watchdog_factor * rcfg.timing.supervision_period
+        if in_thread:  # a host on a thread shares its interpreter with a test: a looser watchdog
+            self.limit = max(self.limit, THREAD_WATCHDOG)
         # warm-up, unpaced: the first input image and every compiled kernel of a tick loaded
         for _ in range(5):
             self.runtime.tick()
@@ -459,14 +463,15 @@ class RuntimeHost:
         return True
 
     def _estop(self, reason: str, source: str) -> Any:
-        """Safe stop now; a repeated e-stop (the same reason: the board's word and its frame,
-        or a flood) is recorded once per second with a count."""
+        """Safe stop now; a repeated e-stop (the same source and reason: a flood) is recorded
+        once per second with a count."""
         now = time.monotonic()
-        rec = self._estops.get(reason)
+        key = f"{source}\0{reason}"
+        rec = self._estops.get(key)
         if rec is None or now - rec[0] >= 1.0:
             extra = f" (and {int(rec[1])} more within 1 s)" if rec and rec[1] > 0 else ""
             self.log_event("safety", source, f"e-stop taken: {reason}{extra}")
-            self._estops[reason] = [now, 0]
+            self._estops[key] = [now, 0]
             if len(self._estops) > 1000:
                 self._estops.clear()
         else:
@@ -737,7 +742,12 @@ class RuntimeHost:
             raise CommandError(403, f"{name}: needs the operator role (you are {who.role})")
         self._seen[who.key] = time.monotonic()
         if name == "estop":
-            ack = self._estop(f"e-stop ({who.source})", who.source)
+            pg = self.program
+            old, pg.command_source = pg.command_source, who.source
+            try:
+                ack = self._estop(f"e-stop ({who.source})", who.source)
+            finally:
+                pg.command_source = old
             return {"command": name, "accepted": ack.accepted, "reason": ack.reason,
                     "move_id": None}  # fmt: skip
         if name not in FREE:

@@ -6,7 +6,8 @@ asked, by `RuntimeHandle.stop`, `jumboctl runtime stop` or SIGTERM; a starter th
 leaves it running for ``orphan_grace`` s, for a new client to attach, after which it stops
 the rig safe and ends), waits until its loop runs, and returns a handle.
 ``mode='thread'`` runs the same host on a thread of this process: the
-same socket, board and commands, but sharing this process's interpreter (tests only).
+same socket, board and commands, but sharing this process's interpreter (tests only; its scan
+watchdog allows 0.5 s, jumboctl.runtime._host.THREAD_WATCHDOG).
 """
 
 from __future__ import annotations
