@@ -398,7 +398,10 @@ class RuntimeHost:
             if gc_ok and left > 0.004 and gc.get_count()[0] > 500:
                 gc.collect(0)
                 continue
-            events = self.sel.select(min(left, 0.05))
+            if left < 0.0015:  # epoll waits in whole milliseconds, rounded up: sleep the rest
+                time.sleep(left)
+                continue
+            events = self.sel.select(min(left - 0.001, 0.05))
             w = time.perf_counter()
             for key, mask in events:
                 if time.perf_counter() >= due:
