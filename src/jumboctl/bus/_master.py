@@ -74,6 +74,9 @@ log.addHandler(logging.NullHandler())  # a library: the application decides wher
 _NMT_START, _NMT_STOP, _NMT_RESET_COMM = 0x01, 0x02, 0x82
 CYCLE_STALL = 0.5  # s without a bus cycle after which the wall-clock master heartbeat stops
 
+#: an SDO request's answer time (s) before a retry, for the master's configuration reads
+SDO_TIMEOUT = 1.0
+
 
 class BootUpError(RuntimeError):
     """A node failed its boot-up check (absent, wrong device type or identity)."""
@@ -225,7 +228,13 @@ class BusMaster:
             self._log_notifier = can.Notifier(self._log_bus, [self._log_writer], 0.1)
         hb_ms = round(heartbeat_period * 1000)
         for s in self.specs:
-            self.net.add_node(canopen.RemoteNode(s.node_id, object_dictionary(s, hb_ms)))
+            rn = canopen.RemoteNode(s.node_id, object_dictionary(s, hb_ms))
+            # canopen's SDO client waits 0.3 s and retries once: a node (or a simulated one on
+            # a loaded machine) that answers later fails the start-up checks. Configuration
+            # traffic only: 1 s and 3 tries (CiA 301 leaves the SDO timeout to the client).
+            rn.sdo.RESPONSE_TIMEOUT = SDO_TIMEOUT
+            rn.sdo.MAX_RETRIES = 3
+            self.net.add_node(rn)
             self.net.subscribe(0x700 + s.node_id, self._on_heartbeat)
             self.net.subscribe(0x080 + s.node_id, self._on_emcy)
         for cob in self._tpdo:
