@@ -4,9 +4,9 @@ Usage: .venv/bin/python benchmarks/bench_opcua.py [--json] [--clients 20] [--sec
        [--rt-priority 20]
 
 What is measured: `jumboctl opcua --plan example` (the documented command, real time, speed
-1, Basic256Sha256 SignAndEncrypt, token-file users) runs in its own process on loopback; the
-rig and the OPC UA server share that process, as they do until the runtime process (issue 19)
-lands. This process drives it with asyncua clients:
+1, Basic256Sha256 SignAndEncrypt, token-file users) runs in its own process on loopback, a
+client of the rig's runtime, which it starts in a process of its own (jumboctl.runtime). This
+process drives it with asyncua clients:
 
 1. the rig is started (Reset, PumpStart) and kept moving between two holes (MoveToHole,
    re-issued when a move ends) for the whole run;
