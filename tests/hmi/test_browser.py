@@ -852,7 +852,8 @@ def test_who_holds_control_decides_which_commands_the_page_offers(
     # another station takes control: no command but the stops; Take control is offered
     code, ack = post(server.url, "control_take", {}, remote)
     assert code == 200 and ack["accepted"], ack
-    page.wait_for_selector('#control-panel[data-mine="false"]', timeout=WAIT_MS)
+    page.wait_for_selector('#control-panel[data-holder="remote"][data-mine="false"]',
+                           timeout=WAIT_MS)  # fmt: skip
     assert "remote (rita)" in page.locator("#ctl-holder").inner_text()
     page.wait_for_selector("#btn-manual:disabled", timeout=WAIT_MS)
     assert page.get_attribute("#btn-manual", "title") == "control is held by remote (rita)"
@@ -888,7 +889,8 @@ def test_who_holds_control_decides_which_commands_the_page_offers(
     page.wait_for_selector('#ack-last[data-command="control_accept"]', timeout=WAIT_MS)
     wait_for(lambda: server.service.snapshot_data["control"]["holder"] == "remote",
              "control at the remote station")  # fmt: skip
-    page.wait_for_selector('#control-panel[data-mine="false"]', timeout=WAIT_MS)
+    page.wait_for_selector('#control-panel[data-holder="remote"][data-mine="false"]',
+                           timeout=WAIT_MS)  # fmt: skip
     assert not errors, errors
 
 
