@@ -48,14 +48,11 @@ def test_serve_starts_and_answers_with_tokens(tmp_path: Path) -> None:
     f = tmp_path / "tokens.toml"
     r = runner.invoke(app, ["serve", "--new-token", "cab:operator", "--tokens", str(f), "--json"])
     tok = json.loads(r.output)["token"]
-    cmd = [sys.executable, "-m", "jumboctl.cli.main", "serve", "--port", "0", "--json",
-           "--plan", "none", "--tokens", str(f), "--db", str(tmp_path / "hmi.db")]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc, ready = _start(tmp_path, "--tokens", str(f))
+    err = ""
     try:
-        assert proc.stdout is not None
-        ready = json.loads(proc.stdout.readline())
         assert ready["tokens"] == 1
-        url = ready["url"]
+        url = str(ready["url"])
         try:
             urllib.request.urlopen(f"{url}api/v1/info", timeout=10)
             raise AssertionError("anonymous read allowed with tokens configured")
@@ -73,8 +70,7 @@ def test_serve_starts_and_answers_with_tokens(tmp_path: Path) -> None:
         with urllib.request.urlopen(req, timeout=10) as resp:
             assert json.loads(resp.read())["accepted"] is True
     finally:
-        proc.terminate()
-        _, err = proc.communicate(timeout=20)
+        err = _stop(proc)
     assert tok not in err  # no secret in the server's output
 
 

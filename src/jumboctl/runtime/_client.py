@@ -127,10 +127,15 @@ class RuntimeClient:
         try:
             return self._result(fut.result(timeout), key)
         except concurrent.futures.TimeoutError:
-            with self._plock:
-                self._pending.pop(next(iter([k for k, v in self._pending.items() if v is fut]),
-                                       None), None)  # fmt: skip
+            self._forget(fut)
             raise CommandError(503, f"runtime busy: no answer within {timeout:g} s") from None
+
+    def _forget(self, fut: concurrent.futures.Future[dict[str, Any]]) -> None:
+        """Drop a request nobody waits for any more (its late answer is then ignored)."""
+        with self._plock:
+            for k, v in list(self._pending.items()):
+                if v is fut:
+                    del self._pending[k]
 
     async def acall(self, obj: dict[str, Any], key: str = "ack", timeout: float = 5.0,
                     kind: bytes = b"C") -> Any:  # fmt: skip
@@ -139,6 +144,7 @@ class RuntimeClient:
         try:
             msg = await asyncio.wait_for(asyncio.wrap_future(fut), timeout)
         except TimeoutError:
+            self._forget(fut)
             raise CommandError(503, f"runtime busy: no answer within {timeout:g} s") from None
         return self._result(msg, key)
 
