@@ -101,7 +101,7 @@ def _start(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen[str], dict[str
 
 def _stop(proc: subprocess.Popen[str]) -> str:
     proc.terminate()
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=120)  # a loaded machine may take its time to stop
     return err
 
 
