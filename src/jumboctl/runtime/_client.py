@@ -317,13 +317,14 @@ class RuntimeClient:
             self.sock.shutdown(socket.SHUT_RDWR)
         self.sock.close()
         self._reader.join(2.0)
-        if self._worker is not None:  # a worker busy with a plan is not waited for
+        if self._worker is not None:  # a worker busy with a plan is not waited for: ended
             procs = list(getattr(self._worker, "_processes", {}).values())
-            self._worker.shutdown(wait=False, cancel_futures=True)
             for p in procs:
-                p.terminate()
+                p.kill()
             for p in procs:
                 p.join(5.0)
+            # the pool sees its worker gone and its manager thread ends: nothing left to join
+            self._worker.shutdown(wait=True, cancel_futures=True)
             self._worker = None
         with contextlib.suppress(Exception):
             self.board.close()
