@@ -55,6 +55,7 @@ class RuntimeClient:
         self._snap: tuple[int, float, dict[str, Any], str] = (0, 0.0, {}, "")
         self._snap_lock = threading.Lock()
         self._plan_view: tuple[int, dict[str, Any]] = (-1, {})
+        self._plan_seq_seen = 0  # the newest plan_seq an install reply named
         self._worker: concurrent.futures.ProcessPoolExecutor | None = None
         self._reader = threading.Thread(target=self._read_loop, name="jumboctl-rt-client",
                                         daemon=True)  # fmt: skip
@@ -223,11 +224,14 @@ class RuntimeClient:
         """Send a prepared plan (from `prepare_plan`) to the runtime; its summary."""
         frame = {"op": "plan", "who": who, "plan": prepared["plan"],
                  "prepared": prepared["prepared"], "view": prepared["view"]}  # fmt: skip
-        return self.call(frame, key="result", timeout=timeout, kind=b"P")  # type: ignore[no-any-return]
+        out: dict[str, Any] = self.call(frame, key="result", timeout=timeout, kind=b"P")
+        self._plan_seq_seen = max(self._plan_seq_seen, int(out.get("plan_seq", 0)))
+        return out
 
     def plan_view(self) -> dict[str, Any]:
         """The loaded plan's view (holes in the face and base frames), re-read on a new plan."""
-        seq = int(self.snapshot_data.get("plan_seq", 0))
+        # an install's reply may come before the next snapshot names its plan_seq
+        seq = max(int(self.snapshot_data.get("plan_seq", 0)), self._plan_seq_seen)
         if seq != self._plan_view[0]:
             try:
                 d = load_json(self.run_dir / "plan_view.json")
