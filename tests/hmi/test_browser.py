@@ -841,7 +841,9 @@ def test_who_holds_control_decides_which_commands_the_page_offers(
     """The runtime's control location, seen and used from the page (the cab) while another
     operator (remote, over HTTP) takes it, asks for it and is handed it."""
     cab, remote = "cab-token-0123456789abcdef", "remote-token-0123456789abcd"
-    server = live_server(speed=5.0, plan=None,
+    # a long control_timeout: on a loaded machine the steps below may outlast the default 10 s,
+    # and a holder silent that long yields control without a hand-over (tests/runtime tests that)
+    server = live_server(speed=5.0, plan=None, control_timeout=600.0,
                          tokens={"olga": ("operator", cab, "cab"),
                                  "rita": ("operator", remote, "remote")})  # fmt: skip
     page, errors = open_page(browser, server.url, token=cab)
