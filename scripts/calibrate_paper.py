@@ -37,11 +37,22 @@ check itself is only fuzzy < PID); and a run whose normalised output ripples by 
 RIPPLE_MAX about its 21-ms moving average (a chattering gain correction) costs
 w (ripple / RIPPLE_MAX - 1)^2 (w = --ripple-weight, default 1: a preference, not a band).
 
-Usage (re-runnable; seeded; one process; keep each run under ~15 min):
-    nice -n 19 .venv/bin/python scripts/calibrate_paper.py --scenario paper_linear \
-        --staged --inference table:201 --ring-weight 10 --inner 0.4 --seed 28 \
-        --stage1-time 480 --popsize 10 --stage2-members 4 --stage2-polish 80 --polish 800 \
-        --robust-polish 100 --robustness --checkpoint t28.json
+Usage (re-runnable; seeded; one process; keep each run under ~15 min). The current
+`paper_linear` values come from this one command (deterministic: Nelder-Mead from a fixed
+start, exact inference, one process; about 700 objective evaluations of 21 runs each for the
+robust polish):
+    nice -n 19 .venv/bin/python scripts/calibrate_paper.py --scenario paper_linear --no-de \
+        --inference exact --start-json scripts/calibration/paper_linear_b5482c4.json \
+        --start-scale plant.linear.leak_pole=3 --start-scale controller.pid.ki=3 \
+        --start-scale plant.linear.compliance=3 --ring-weight 10 --slope-weight 5 \
+        --slope-min 0.015 --inner 0.3 --polish 500 --robust-polish 150 --robust-mode margin \
+        --robust-step 0.01 --robust-weight 1 --robustness
+The start file holds the previous calibration (code b5482c4: leakage pole a = 0.193 1/s,
+Ki0/Kp0 = 0.200 1/s). Why the start moves a, Ki0 and the compliance by 3: with the PI zero
+Ki0/Kp0 on the leakage pole a, the slow closed-loop mode of both loops decays at about a, so
+each recovery left its 2 % band at a x 2 % = 0.4 %/s and 0.1 % of the step in the tail moved
+it by 0.25 s; x 3 puts the mode at ~0.58 1/s (the fastest that still lets a 0.13 peak
+need ~3 s to recover) with the same PI-zero/pole pair and the same impact path.
 Options: --dry-run (fit and print, write nothing), --start-from-file (DE population includes
 the values now in the files), --write-from best.json (write a checkpoint), --checkpoint PATH,
 --box B (search within the file values x/÷ B), --inner F (see Objective).
@@ -153,21 +164,17 @@ SLOPE_MIN = 0.01  # /s: the least |d(output)/dt| wanted where a recovery leaves 
 
 def crossing_slope(res: Any, sc: Any) -> float:
     """|d(output)/dt| (normalised, 1/s) where the output last leaves the recovery band after
-    the impact, averaged over 50 ms; inf when it never leaves it, NaN without an impact.
+    the impact (jumboctl.sim._analysis.exit_slope: the metric disturbance_exit_slope); inf when
+    it never leaves it, NaN without an impact.
 
     A recovery time read off a tail that creeps along the band edge is ill-conditioned: a
-    0.1 % change of the tail moves it by 0.1 % / slope (0.4 s at 0.25 %/s)."""
+    0.1 % change of the tail moves it by 0.1 % / slope (0.25 s at 0.4 %/s)."""
+    from jumboctl.sim._analysis import exit_slope
+
     if sc.t_dist is None:
         return math.nan
     xn = res.normalised(sc.metrics.signal)
-    t = res.t
-    k = np.nonzero((t >= sc.t_dist) & (np.abs(xn - 1.0) > sc.metrics.disturbance_band))[0]
-    if len(k) == 0:
-        return math.inf
-    i = int(k[-1])
-    n = max(1, round(0.05 / sc.controller.dt))
-    lo, hi = max(0, i - n), min(len(xn) - 1, i + n)
-    return float(abs(xn[hi] - xn[lo]) / (t[hi] - t[lo])) if hi > lo else math.nan
+    return exit_slope(xn, res.t, sc.t_dist, sc.metrics.disturbance_band)
 
 
 INNER = 0.6  # fraction of a band that is almost free (the objective pulls harder outside it)
@@ -254,6 +261,47 @@ def robust_objective(
     return base + weight * float(np.mean(around))
 
 
+MARGIN_EDGE = 0.85  # fraction of a band beyond which a neighbour is penalised (margin mode)
+
+
+def band_distances(sc: Any, metrics: dict[str, dict[str, float]]) -> list[float]:
+    """d = |m - target| / tol of every band, and 1 - (b - a) / ORDER_MARGIN of every ordering
+    (1 at a tie, 0 at the preferred gap); 10 for an undetermined metric."""
+    from jumboctl.sim._analysis import check_bands
+
+    out = []
+    for c in check_bands(metrics, sc):
+        if c["kind"] == "band":
+            v = c["value"]
+            out.append(abs(v - c["target"]) / c["tol"] if math.isfinite(v) else 10.0)
+        else:
+            a, b = c["value"], c["other"]
+            gap = ORDER_MARGIN.get(c["metric"], ORDER_SCALE[c["metric"]])
+            out.append(1.0 - (b - a) / gap if math.isfinite(a) and math.isfinite(b) else 10.0)
+    return out
+
+
+def robust_margin_objective(
+    problem: Problem, values: dict[str, float], weight: float, step: float = 0.05
+) -> float:
+    """evaluate() at values + weight x the sum over the single +-step changes of every fitted
+    value of 10 max(0, d - MARGIN_EDGE)^2 per check (band_distances): aims at the count of
+    changes that keep every band, each neighbour pulled inside 85 % of each band."""
+    base = problem.evaluate(values)[0]
+    extra = 0.0
+    for p in problem.params:
+        for sign in (-1.0, 1.0):
+            vals = dict(values)
+            vals[p.name] = values[p.name] * (1.0 + sign * step)
+            try:
+                sc, _, metrics = problem.run(vals)
+            except Exception:
+                extra += 100.0
+                continue
+            extra += sum(10.0 * max(0.0, d - MARGIN_EDGE) ** 2 for d in band_distances(sc, metrics))
+    return base + weight * extra
+
+
 def scenario_file(name: str) -> Path:
     """The scenario file of a calibrated scenario."""
     return SCEN_DIR / f"{name}.toml"
@@ -285,6 +333,7 @@ class Problem:
         self.ripple_weight = RIPPLE_WEIGHT
         self.ring_weight = 0.0  # sustained-ringing penalty (--ring-weight)
         self.slope_weight = 0.0  # recovery-crossing slope penalty (--slope-weight)
+        self.slope_min = SLOPE_MIN  # /s: the crossing slope below which it applies (--slope-min)
         self.inner = INNER
         self.path = scenario_file(name)
         self.file_scenario = load_scenario(self.path)
@@ -352,7 +401,7 @@ class Problem:
                 sl = crossing_slope(res, sc)
                 if math.isfinite(sl) or math.isinf(sl):
                     sl = min(sl, 1e3)
-                    cost += self.slope_weight * max(0.0, 1.0 - sl / SLOPE_MIN) ** 2
+                    cost += self.slope_weight * max(0.0, 1.0 - sl / self.slope_min) ** 2
         if self.ring_weight > 0.0:
             for m in metrics.values():
                 for key in ("ripple_step_pp", "ripple_impact_pp"):
@@ -370,6 +419,10 @@ class Problem:
             return self.evaluate(decode(self.params, z))[0]
         except Exception:  # invalid combination (rejected by validation, no steady motion)
             return 1e4
+
+    def param(self, name: str) -> Param:
+        """The fitted value called name."""
+        return next(p for p in self.params if p.name == name)
 
     def current_values(self) -> dict[str, float]:
         """The values now in the files (clipped to the bounds)."""
@@ -769,7 +822,20 @@ def main(argv: list[str] | None = None) -> None:
         "--slope-weight",
         type=float,
         default=0.0,
-        help="penalty w max(0, 1 - slope / 1 %%/s)^2 on each recovery's band crossing",
+        help="penalty w max(0, 1 - slope / slope_min)^2 on each recovery's band crossing",
+    )
+    ap.add_argument(
+        "--slope-min",
+        type=float,
+        default=SLOPE_MIN,
+        help="/s: the recovery-crossing slope below which --slope-weight applies (0.01 = 1 %%/s)",
+    )
+    ap.add_argument(
+        "--start-scale",
+        action="append",
+        default=[],
+        metavar="NAME=F",
+        help="multiply one start value by F (after --start-json / the file values)",
     )
     ap.add_argument("--stage1-time", type=float, default=240.0, help="s of stage 1 (--staged)")
     ap.add_argument("--stage2-members", type=int, default=4)
@@ -781,6 +847,19 @@ def main(argv: list[str] | None = None) -> None:
         help="Nelder-Mead evaluations of robust_objective after the search (search inference)",
     )
     ap.add_argument("--robust-weight", type=float, default=1.0)
+    ap.add_argument(
+        "--robust-mode",
+        choices=("mean", "margin"),
+        default="mean",
+        help="robust polish objective: robust_objective (mean) or robust_margin_objective",
+    )
+    ap.add_argument(
+        "--robust-step",
+        type=float,
+        default=0.0,
+        help="log10 step of the robust polish's first simplex (0: scipy's, 5 %% of each log10 "
+        "value; 0.01 = x 1.023, a local polish)",
+    )
     ap.add_argument(
         "--exact-polish",
         type=int,
@@ -820,6 +899,9 @@ def main(argv: list[str] | None = None) -> None:
     problem.ripple_weight = args.ripple_weight
     problem.ring_weight = args.ring_weight
     problem.slope_weight = args.slope_weight
+    if not args.slope_min > 0.0:
+        ap.error(f"--slope-min {args.slope_min}: must be > 0")
+    problem.slope_min = args.slope_min
     if not 0.0 <= args.inner <= 1.0:
         ap.error(f"--inner {args.inner}: must be in [0, 1]")
     problem.inner = args.inner
@@ -862,6 +944,14 @@ def main(argv: list[str] | None = None) -> None:
             loaded = json.loads(read_text_capped(args.start_json))
             current = {p.name: min(max(loaded[p.name], p.lo), p.hi) for p in params}
             method.append(f"start: the values of {args.start_json.name}")
+        for spec in args.start_scale:
+            name, _, f_s = spec.partition("=")
+            if name not in current or not float(f_s) > 0.0:
+                ap.error(f"--start-scale {spec}: NAME one of the fitted values, F > 0")
+            current[name] = min(
+                max(current[name] * float(f_s), problem.param(name).lo), problem.param(name).hi
+            )
+            method.append(f"start value {name} x {float(f_s):g}")
         if args.warm_start_from_linear:
             current = {
                 p.name: min(max(v, p.lo), p.hi)
@@ -915,20 +1005,37 @@ def main(argv: list[str] | None = None) -> None:
     if args.robust_polish > 0:
         lo = np.array([b[0] for b in bounds(params)])
         hi = np.array([b[1] for b in bounds(params)])
+        z0 = encode(params, values)
+        robust_fn = robust_margin_objective if args.robust_mode == "margin" else robust_objective
+        simplex: dict[str, Any] = {}
+        if args.robust_step > 0.0:
+            simplex["initial_simplex"] = np.vstack([z0, z0 + args.robust_step * np.eye(len(z0))])
         res = minimize(
-            lambda z: robust_objective(
-                problem, decode(params, np.clip(z, lo, hi)), args.robust_weight
-            ),
-            encode(params, values),
+            lambda z: robust_fn(problem, decode(params, np.clip(z, lo, hi)), args.robust_weight),
+            z0,
             method="Nelder-Mead",
-            options={"maxfev": args.robust_polish, "xatol": 1e-5, "fatol": 1e-6, "adaptive": True},
+            options={
+                "maxfev": args.robust_polish,
+                "xatol": 1e-5,
+                "fatol": 1e-6,
+                "adaptive": True,
+                **simplex,
+            },
         )
         values = decode(params, np.clip(res.x, lo, hi))
         nfev += int(res.nfev) * (1 + 2 * len(params))
         method.append(
-            f"Nelder-Mead (adaptive) on robust_objective (weight {args.robust_weight:g}, the "
-            f"mean objective over the 2 x {len(params)} single +-5 % changes), "
-            f"{int(res.nfev)} evaluations of it"
+            "Nelder-Mead (adaptive"
+            + (f", first simplex step {args.robust_step:g} in log10" if args.robust_step else "")
+            + (
+                f") on robust_margin_objective (weight {args.robust_weight:g}, the sum over the "
+                f"2 x {len(params)} single +-5 % changes of 10 max(0, d - {MARGIN_EDGE:g})^2 per "
+                "check), "
+                if args.robust_mode == "margin"
+                else f") on robust_objective (weight {args.robust_weight:g}, the "
+                f"mean objective over the 2 x {len(params)} single +-5 % changes), "
+            )
+            + f"{int(res.nfev)} evaluations of it"
         )
         print(f"robust polish: {res.fun:.4g}", flush=True)
         if args.checkpoint is not None:
@@ -940,6 +1047,7 @@ def main(argv: list[str] | None = None) -> None:
         problem.slope_weight,
         problem.inner,
     )
+    exact.slope_min = problem.slope_min
     exact.params = problem.params
     if args.exact_polish > 0:
         lo = np.array([b[0] for b in bounds(params)])
@@ -981,14 +1089,15 @@ def main(argv: list[str] | None = None) -> None:
             "overshoot gap (1 - (b - a)/0.5 %)^2; ripple penalty w*(ripple/0.003 - 1)^2 "
             f"with w = {args.ripple_weight:g}; sustained-ringing penalty per controller and "
             f"window wr*max(0, pp/(0.6*0.005) - 1)^2 + 5 if pp >= 0.005 with wr = "
-            f"{args.ring_weight:g}; recovery-crossing slope penalty ws*max(0, 1 - slope/(1 %/s))^2 "
-            f"per controller with ws = {args.slope_weight:g} "
+            f"{args.ring_weight:g}; recovery-crossing slope penalty ws*max(0, 1 - slope/"
+            f"({100 * args.slope_min:g} %/s))^2 per controller with ws = {args.slope_weight:g} "
             "(Problem.evaluate in the script)"
         ),
         "objective_value": round(float(cost), 5),
         "objective_inference": "exact",
         "ring_weight": args.ring_weight,
         "slope_weight": args.slope_weight,
+        "slope_min": args.slope_min,
         "ripple_weight": args.ripple_weight,
         "inner": args.inner,
         "fitted": [p.name for p in params]

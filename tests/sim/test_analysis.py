@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from jumboctl.sim._analysis import ripple_pp
+from jumboctl.sim._analysis import exit_slope, ripple_pp
 
 
 def test_monotone_settle_does_not_ring() -> None:
@@ -33,3 +33,16 @@ def test_ringing_is_the_peak_to_peak_between_extrema() -> None:
 
 def test_non_finite_signal_is_undetermined() -> None:
     assert math.isnan(ripple_pp(np.array([1.0, math.nan, 1.0, 2.0])))
+
+
+def test_exit_slope_is_the_tail_slope_where_it_leaves_the_band() -> None:
+    # a tail 1 + A exp(-r (t - t_d)) leaves the 2 % band with slope r x 0.02
+    t = np.arange(0.0, 10.0, 1e-3)
+    r, a = 0.6, 0.13
+    xn = np.where(t < 4.0, 1.0, 1.0 + a * np.exp(-r * (t - 4.0)))
+    assert exit_slope(xn, t, 4.0, 0.02) == pytest.approx(r * 0.02, rel=1e-3)
+    # a slow tail leaves the band flat: the ill-conditioned case
+    slow = np.where(t < 4.0, 1.0, 1.0 + 0.05 * np.exp(-0.2 * (t - 4.0)))
+    assert exit_slope(slow, t, 4.0, 0.02) == pytest.approx(0.2 * 0.02, rel=1e-3)
+    # never out of the band: inf
+    assert math.isinf(exit_slope(np.ones_like(t), t, 4.0, 0.02))

@@ -26,6 +26,7 @@ from jumboctl.sim.reproduce import (
 # the paper scenarios whose [calibration] reached every band (see the report's summary table);
 # the others are reported band by band (test_partial_scenario_reports_which_bands_hold)
 CALIBRATED = ("paper_linear",)
+ROBUST_KEPT = 17  # single +-5 % changes that keep every band (issue 25 asks for 18; README)
 PARTIAL = ("paper",)
 
 
@@ -84,9 +85,9 @@ def test_calibrated_plant_is_a_well_damped_boom_joint_that_does_not_ring(outcome
 @pytest.mark.parametrize("name", CALIBRATED)
 def test_single_five_percent_changes_as_recorded(outcomes, name: str) -> None:
     # issue 25 asks that >= 18 of the 20 single +-5 % changes of a fitted value keep every
-    # band; the calibration reached 12 (README, Known limits). This holds the recorded count to
-    # the runs (exact inference, the same runs as the report's sensitivity table), so a
-    # recalibration that changes it must record it, and it must not fall below 12
+    # band; the calibration reached ROBUST_KEPT (README, Known limits). This holds the recorded
+    # count to the runs (exact inference, the same runs as the report's sensitivity table), so
+    # a recalibration that changes it must record it, and it must not fall below ROBUST_KEPT
     import re
 
     o = outcomes[name]
@@ -96,10 +97,34 @@ def test_single_five_percent_changes_as_recorded(outcomes, name: str) -> None:
     m = re.match(r"(\d+) of (\d+) single", o.scenario.calibration["robustness"])
     assert m is not None and int(m.group(2)) == 20
     assert len(kept) == int(m.group(1))
-    assert len(kept) >= 12
+    assert len(kept) >= ROBUST_KEPT
     broken = {f"{r['parameter']} {'+' if r['change'] > 0 else '-'}" for r in rows if r not in kept}
     recorded = {b.split(":")[0] for b in o.scenario.calibration["robustness_broken"]}
     assert broken == recorded
+
+
+@pytest.mark.parametrize("name", CALIBRATED)
+def test_recoveries_leave_their_band_steeply(outcomes, name: str) -> None:
+    # issue 25: the earlier fit's tails crossed the 2 % band at 0.4 %/s (the slow mode of the
+    # leakage pole a = 0.19 1/s), so 0.1 % of the step in the tail moved a recovery by 0.25 s;
+    # the calibration now asks for >= 1.5 %/s (soft) and reaches 1.0 and 1.2 %/s; the report
+    # states the slope and the tail rate
+    o = outcomes[name]
+    for c, m in o.metrics.items():
+        assert m["disturbance_exit_slope"] >= 0.009, (c, m["disturbance_exit_slope"])
+    text = render_report(ReproduceOutcome({name: o}))
+    assert "Recovery tails: slope where the output last leaves the 2 % band" in text
+    # the measure sees a slow tail: the same loop with a 3 x slower leakage pole and PI zero
+    slow = run_scenario(
+        o.scenario.with_updates(
+            {
+                "plant.linear.leak_pole": o.scenario.plant.linear["leak_pole"] / 3.0,
+                "controller.pid.ki": o.scenario.controller.pid["ki"] / 3.0,
+                "plant.linear.compliance": o.scenario.plant.linear["compliance"] / 3.0,
+            }
+        )
+    )
+    assert max(m["disturbance_exit_slope"] for m in slow.metrics.values()) < 0.006
 
 
 @pytest.mark.parametrize("name", CALIBRATED)

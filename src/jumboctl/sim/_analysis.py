@@ -21,6 +21,10 @@ says so; x0 the start position, r_end = x0 + h the held setpoint):
   the largest difference between consecutive local extrema of the normalised signal from
   RIPPLE_DELAY = 1.5 s after the step to the impact, and from 1.5 s after the impact to the end
   (0 when the signal has fewer than two extrema there: a monotone settle does not ring).
+- disturbance_exit_slope (extra): |d(signal - x0)/h / dt| (1/s) where the signal last leaves
+  the recovery band after t_d, over +-EXIT_HALF_WINDOW; inf when it never leaves the band. It
+  conditions disturbance_settling_time: a change of the tail by d (fraction of the step) moves
+  the recovery by about d / slope (0.1 % at 0.4 %/s: 0.25 s).
 
 A metric that cannot be determined (never crossed, never settled) is NaN.
 """
@@ -37,6 +41,7 @@ from jumboctl.sim._scenario import METRIC_NAMES, Scenario
 
 SSE_WINDOW = 0.5  # s, averaging window of the steady-state error
 RIPPLE_DELAY = 1.5  # s after the step / the impact from which ringing counts as sustained
+EXIT_HALF_WINDOW = 0.05  # s, half the window of disturbance_exit_slope
 
 
 def ripple_pp(xn: np.ndarray) -> float:
@@ -106,7 +111,20 @@ def compute_metrics(result: SimResult, scenario: Scenario) -> dict[str, float]:
     out["disturbance_peak_time"] = di.peak_time
     after = t >= t_d + RIPPLE_DELAY - 1e-9
     out["ripple_impact_pp"] = ripple_pp((sig[after] - x0) / h)
+    out["disturbance_exit_slope"] = exit_slope((sig - x0) / h, t, t_d, sc.metrics.disturbance_band)
     return out
+
+
+def exit_slope(xn: np.ndarray, t: np.ndarray, t_d: float, band: float) -> float:
+    """|d xn / dt| where xn last leaves 1 +- band after t_d (+-EXIT_HALF_WINDOW); inf if never."""
+    k = np.nonzero((t >= t_d) & (np.abs(xn - 1.0) > band))[0]
+    if len(k) == 0:
+        return math.inf
+    i = int(k[-1])
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    n = max(1, round(EXIT_HALF_WINDOW / dt)) if dt > 0.0 else 1
+    lo, hi = max(0, i - n), min(len(xn) - 1, i + n)
+    return float(abs(xn[hi] - xn[lo]) / (t[hi] - t[lo])) if hi > lo else math.nan
 
 
 def check_bands(metrics: dict[str, dict[str, float]], scenario: Scenario) -> list[dict[str, Any]]:

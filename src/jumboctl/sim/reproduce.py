@@ -821,6 +821,56 @@ def _ringing_lines(o: ScenarioOutcome) -> list[str]:
     ]
 
 
+def tail_rate(res: SimResult, sc: Scenario, span: float = 0.5) -> float:
+    """Decay rate (1/s) of |output - 1| over the span s before it last leaves the recovery band
+    after the impact: -d ln|x_n - 1| / dt (NaN without an impact or a band exit)."""
+    if sc.t_dist is None:
+        return math.nan
+    xn, t = res.normalised(sc.metrics.signal), res.t
+    k = np.nonzero((t >= sc.t_dist) & (np.abs(xn - 1.0) > sc.metrics.disturbance_band))[0]
+    if len(k) == 0:
+        return math.nan
+    i = int(k[-1])
+    j = int(np.searchsorted(t, t[i] - span))
+    if t[j] < sc.t_dist or j >= i:
+        return math.nan
+    a, b = abs(xn[j] - 1.0), abs(xn[i] - 1.0)
+    return float(math.log(a / b) / (t[i] - t[j])) if a > 0.0 and b > 0.0 else math.nan
+
+
+def _tail_lines(o: ScenarioOutcome) -> list[str]:
+    """How steeply each recovery leaves its band: the conditioning of the recovery time."""
+    sc = o.scenario
+    if sc.t_dist is None:
+        return []
+    band = sc.metrics.disturbance_band
+    parts = []
+    for c, m in o.metrics.items():
+        slope = m.get("disturbance_exit_slope", math.nan)
+        rate = tail_rate(o.results[c], sc)
+        label = "fuzzy PID" if c == "fuzzy" else "PID"
+        if not (math.isfinite(slope) and slope > 0.0):
+            parts.append(f"{label}: no band exit")
+            continue
+        parts.append(
+            f"{label} {100 * slope:.3g} %/s (tail decay rate {rate:.3g} 1/s over the 0.5 s "
+            f"before; 0.1 % of the step in the tail moves its recovery by {0.001 / slope:.2g} s)"
+        )
+    extra = ""
+    if sc.plant.model == "linear" and "pid" in sc.controllers:
+        pid = sc.controller.pid
+        extra = (
+            f" The slow mode of both loops: the leakage pole a = {sc.plant.linear['leak_pole']:.3g}"
+            f" 1/s and the PI zero Ki0/Kp0 = {float(pid['ki']) / float(pid['kp']):.3g} 1/s (the "
+            "fuzzy PID's Ki stays near Ki0: Table 2's ΔKi is small near zero error, K2 = 0.5)."
+        )
+    return [
+        "",
+        f"Recovery tails: slope where the output last leaves the {100 * band:g} % band after "
+        f"the impact: {'; '.join(parts)}.{extra}",
+    ]
+
+
 def _assumptions(o: ScenarioOutcome) -> list[str]:
     """Assumptions of one scenario: stated ones from the file, then generated from the models."""
     from jumboctl.sim._run import build_run
@@ -1361,6 +1411,7 @@ def render_report(result: ReproduceOutcome) -> str:
             lines += ["", f"Largest |u| (controller output): {us}."]
         lines += _inference_lines(o)
         lines += _ringing_lines(o)
+        lines += _tail_lines(o)
         lines += ["", "Checks:", ""]
         for c in o.checks:
             mark = "pass" if c["passed"] else "**FAIL**"
