@@ -333,6 +333,7 @@ def test_scenario_file_records_its_calibration(name: str, monkeypatch) -> None: 
     problem.ripple_weight = cal.get("ripple_weight", cp.RIPPLE_WEIGHT)
     problem.ring_weight = cal.get("ring_weight", 0.0)
     problem.slope_weight = cal.get("slope_weight", 0.0)
+    problem.slope_min = cal.get("slope_min", cp.SLOPE_MIN)
     problem.inner = cal.get("inner", cp.INNER)
     assert cal.get("objective_inference") == "exact" and not uses_table(problem.base)
     assert fitted_names(problem.base) == [p.name for p in problem.params]
