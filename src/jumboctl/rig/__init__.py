@@ -20,6 +20,8 @@ Data set
 --------
 RigConfig, load_rig(name_or_path='default') -> (cfg, path)   rig TOML (boom, actuators, pump)
 with_controller(cfg, 'fuzzy'|'pid')         every drive on one controller (comparisons)
+CarrierConfig, load_carrier(name_or_path)   N booms (1-4) on one carrier: mounts, pump stations
+                                            (shared or one per boom), body box, proximity zones
 RigLayout, rig_layout(cfg)                  actuator order, hydraulic sets, s = s0 + ratio·x
 
 Simulated rig (the default I/O provider)
@@ -49,6 +51,7 @@ from jumboctl.rig._alarms import (
     AlarmView,
     Priority,
 )
+from jumboctl.rig._carrier import CarrierBoom, CarrierConfig, load_carrier
 from jumboctl.rig._config import RigConfig, load_rig, with_controller
 from jumboctl.rig._image import InputImage, IOMap, OutputImage, build_iomap
 from jumboctl.rig._layout import RigLayout, rig_layout
@@ -69,6 +72,8 @@ __all__ = [
     "AlarmState",
     "AlarmTransition",
     "AlarmView",
+    "CarrierBoom",
+    "CarrierConfig",
     "IOMap",
     "IOProvider",
     "InputImage",
@@ -85,6 +90,7 @@ __all__ = [
     "SimulatedRig",
     "StatusMemory",
     "build_iomap",
+    "load_carrier",
     "load_rig",
     "rig_layout",
     "with_controller",
