@@ -30,6 +30,10 @@ Placement
 Coverage
     coverage(boom, standoff, *, width, height, resolution, lookout) -> Coverage
     horseshoe_profile(width, height)
+Geometry (module jumboctl.boom.geometry)
+    CarrierGeometry(carrier, tunnel_profile, rig_pose)   capsules of links, feed, drill; carrier
+                                       body box; tunnel profile; distances(qs) -> Proximity;
+                                       path_clear(i, q_path, qs_others, stop_distance)
 Drawings (module jumboctl.boom.draw; imports matplotlib)
     draw_boom, draw_side, draw_top, draw_3d, draw_coverage -> Figure
 Compiled kernels (plain arrays in/out; callable from other @njit code)
