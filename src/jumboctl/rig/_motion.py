@@ -50,6 +50,15 @@ Each controller has the two modules of seed Figure 6(b):
     A following error |r - y| > following_error held for following_time is a fault.
     Output saturation held for saturation_time raises a flag (an alarm, not a stop).
 
+**Speed override** (PLCopen MC_SetOverride's velocity factor, per program): the supervision
+    task sets a speed reduction GS_OVR_SET in 0..1 (0: full speed, the default of a zeroed gs;
+    1: stop); the reduction in force GS_OVR follows it at _OVR_RATE per second (2/s: from full
+    speed to a stop in 0.5 s, the a_max = v_max/0.5 s of the data set, so the reference never
+    decelerates harder than a profile). With k = 1 - GS_OVR, AUTO profiles run on a clock that
+    advances k·dt per cycle (their start time moves on by GS_OVR·dt; the path is kept, only
+    slower) with velocity k·v, and MANUAL jogs at k times the lever speed. GS_OVR = 0 changes
+    nothing (the branch is skipped).
+
 **Safety in the fast task** (reacts within one fast period)
     e-stop (di estop_ok = 0): latched; every valve command 0 V and valve_enable 0 this cycle.
     not enabled, mode OFF or FAULT: valve command 0 V (neutral), the controller tracks y.
@@ -154,7 +163,11 @@ GS_T, GS_ESTOP, GS_WATCHDOG, GS_DEADLINE, GS_ENABLED, GS_CYCLES, GS_SUPPLY_OK = 
 #: GS_DUE: when the next supervision tick is due (s, written by it); GS_LATE: the largest
 #: lateness behind that (s) measured while the watchdog is tripped (the WATCHDOG alarm's value)
 GS_DUE, GS_LATE = 7, 8
-N_GS = 9
+#: GS_OVR_SET: the speed reduction the supervision task asks for (0 full speed .. 1 stop);
+#: GS_OVR: the reduction in force, ramped toward it at _OVR_RATE (module docstring)
+GS_OVR_SET, GS_OVR = 9, 10
+N_GS = 11
+_OVR_RATE = 2.0  # 1/s
 
 # fixed positions in the digital images (jumboctl.rig._image.build_iomap)
 DI_ESTOP_OK = 0
@@ -247,6 +260,12 @@ def motion_cycle_ref(
             gs[GS_LATE] = t - gs[GS_DUE]
     enabled = di[DI_ENABLE] >= 0.5 and gs[GS_ESTOP] == 0.0 and gs[GS_WATCHDOG] == 0.0
     gs[GS_ENABLED] = 1.0 if enabled else 0.0
+    red = gs[GS_OVR]
+    if red != gs[GS_OVR_SET]:
+        step = _OVR_RATE * dt
+        tgt = min(max(gs[GS_OVR_SET], 0.0), 1.0)
+        red = min(red + step, tgt) if tgt > red else max(red - step, tgt)
+        gs[GS_OVR] = red
     decay = math.exp(-dt / _REJ_TAU)
     for i in range(n):
         c = cs[i]
@@ -298,11 +317,17 @@ def motion_cycle_ref(
                     lever = c[CS_JOG]  # the cab lever at rest: the remote lever acts
                 lever = min(max(lever, -1.0), 1.0)
                 v_want = lever * p[MP_JOG]
+                if red != 0.0:
+                    v_want *= 1.0 - red
                 dv = p[MP_AMAX] * dt
                 v = min(max(v_want, c[CS_V] - dv), c[CS_V] + dv)
                 c[CS_R] = c[CS_R] + v * dt
             elif mode == MODE_AUTO and c[CS_PROF_ON] != 0.0:
+                if red != 0.0:  # the profile's clock runs at 1 - red (speed override)
+                    pr[i, PR_T0] += red * dt
                 xr, v, _a = profile_sample(t, pr[i])
+                if red != 0.0:
+                    v *= 1.0 - red
                 c[CS_R] = xr
                 if t >= pr[i, PR_T0] + pr[i, PR_T_END]:
                     c[CS_R] = c[CS_TARGET]

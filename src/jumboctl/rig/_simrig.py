@@ -11,7 +11,9 @@ Plant, per fast period dt (the PLC's scan), in this order:
    with p_s = p_block, the oil temperature, and the pose-dependent load: gravity force f_ext
    and equivalent mass m_eff per actuator (jumboctl.boom.actuator_loads_nb);
 4. the pump station: jumboctl.hydraulics.pump_step with the SUM of the joints' supply flows and
-   flow conductances (implicit coupling, see jumboctl.hydraulics._pump) plus the unloading flow;
+   flow conductances (implicit coupling, see jumboctl.hydraulics._pump) plus the unloading flow
+   (and, on a station shared by several booms, the other booms' flows: env E_Q_EXT, E_G_EXT;
+   a boom supplied by another rig's station skips this step, env E_PUMP_EXT);
 5. the sensors read the new state (jumboctl.sensors.sensor_measure, noise, quantisation and
    injected faults) and write their raw signals into the input image: analogue transmitters as
    mA or V (signal = sig_lo + (reading - range_min)·k_sig), encoders as counts.
@@ -103,7 +105,13 @@ SRC_ACTUATOR, SRC_JOINT, SRC_PA, SRC_PB, SRC_SUPPLY, SRC_OIL = range(6)
 E_T_OIL, E_P_BLOCK, E_Q_VALVES, E_G_LINE, E_G_DUMP = range(5)
 E_T_AMB, E_LOSS, E_LEVEL, E_PUMP_FAULT, E_LEAK = range(5, 10)
 E_T_VISC = 10  #: the oil temperature jpe was made for (K; NaN: make it again)
-N_ENV = 11
+#: a pump station shared by several booms (jumboctl.rig.CarrierRig): E_Q_EXT, E_G_EXT the
+#: other booms' valve flow (m^3/s) and flow conductance (m^3/(s Pa)) drawn from this rig's
+#: station, added to its own in the pump step; E_PUMP_EXT = 1: this rig's supply is another
+#: rig's station (ps shared with it), its own pump step is skipped; E_G_VALVES: the valves'
+#: summed flow conductance of the last step (what the station's owner adds as E_G_EXT)
+E_Q_EXT, E_G_EXT, E_PUMP_EXT, E_G_VALVES = 11, 12, 13, 14
+N_ENV = 15
 _G_DUMP = 2.0e-9  # m^3/(s Pa): unloading valve, ~250 L/min at 2 MPa [E]
 
 
@@ -174,12 +182,16 @@ def plant_cycle(
         g_sum += js[i, S_GS]
         loss += js[i, S_PLOSS]
     env[E_Q_VALVES] = q_sum
-    f_cmd = ao[io_fixed[0]] if (do[io_fixed[2]] >= 0.5 and env[E_PUMP_FAULT] == 0.0) else 0.0
-    g_dump = (env[E_G_DUMP] if do[io_fixed[3]] >= 0.5 else 0.0) + env[E_LEAK]
-    q_dump = g_dump * (p_pump - p_t)
-    g_tot = g_sum + g_dump
-    pump_step(ps, f_cmd, q_sum + q_dump, g_tot, pq, dt, n_sub)
-    env[E_LOSS] = loss + ps[PS_LOSS]
+    env[E_G_VALVES] = g_sum
+    if env[E_PUMP_EXT] == 0.0:
+        f_cmd = ao[io_fixed[0]] if (do[io_fixed[2]] >= 0.5 and env[E_PUMP_FAULT] == 0.0) else 0.0
+        g_dump = (env[E_G_DUMP] if do[io_fixed[3]] >= 0.5 else 0.0) + env[E_LEAK]
+        q_dump = g_dump * (p_pump - p_t)
+        g_tot = g_sum + g_dump + env[E_G_EXT]
+        pump_step(ps, f_cmd, q_sum + q_dump + env[E_Q_EXT], g_tot, pq, dt, n_sub)
+        env[E_LOSS] = loss + ps[PS_LOSS]
+    else:
+        env[E_LOSS] = loss
     # ---- sensors ----
     tn = t + dt
     q = q_guess
