@@ -30,6 +30,13 @@ SimulatedRig(cfg, q0=None, seed=0)          8 hydraulic actuators on one pump, l
                                             pose, sensors in the loop; set_panel, inject_fault,
                                             inject_pump_fault, clear_faults, truth()
 
+Several booms
+-------------
+CarrierRig(carrier, rig_pose, tunnel, seed) N booms on one carrier: a RigProgram + SimulatedRig
+                                            per boom, shared pump stations, collision avoidance
+                                            (speed override, BOOM_PROXIMITY), move_joints /
+                                            move_to_hole checked and replanned (OMPL RRT-Connect)
+
 Parts
 -----
 motion task        jumboctl.rig._motion: motion_cycle / motion_cycle_ref, MODE_*, FAULT_*
@@ -52,6 +59,7 @@ from jumboctl.rig._alarms import (
     Priority,
 )
 from jumboctl.rig._carrier import CarrierBoom, CarrierConfig, load_carrier
+from jumboctl.rig._carrier_rig import CarrierRig
 from jumboctl.rig._config import RigConfig, load_rig, with_controller
 from jumboctl.rig._image import InputImage, IOMap, OutputImage, build_iomap
 from jumboctl.rig._layout import RigLayout, rig_layout
@@ -74,6 +82,7 @@ __all__ = [
     "AlarmView",
     "CarrierBoom",
     "CarrierConfig",
+    "CarrierRig",
     "IOMap",
     "IOProvider",
     "InputImage",

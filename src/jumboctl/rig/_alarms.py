@@ -804,6 +804,19 @@ ALARM_CATALOGUE: tuple[AlarmDef, ...] = (
         "chattering around the threshold.",
     ),
     AlarmDef(
+        "BOOM_PROXIMITY",
+        "Boom {source} stopped short of another boom, the carrier or the tunnel ({value}).",
+        "Look at the booms; move the boom away (or the other boom first), then retry the move.",
+        Priority.HIGH,
+        off_delay=0.5,
+        safety=True,
+        unit="m",
+        reason="Collision avoidance of a multi-boom carrier (jumboctl.rig.CarrierRig): the boom "
+        "was stopped before the stop distance; HIGH because a boom, feed or drill would "
+        "otherwise hit; a safety function, so it cannot be shelved; not latched, the boom "
+        "may move away at once; 0.5 s off-delay against chatter at the zone's edge.",
+    ),
+    AlarmDef(
         "POSITION_TIMEOUT",
         "Move of {source} not finished in time (remaining error {value}).",
         "Check for an obstacle, a low supply pressure or a sticking valve; then retry.",

@@ -104,13 +104,16 @@ class Body(StrictModel):
 
 
 class ProximitySpec(StrictModel):
-    """Proximity zones (m): inside slow the speeds scale down linearly, the booms stop before
-    stop; boom-boom (and boom-carrier body) and boom-tunnel separately."""
+    """Proximity zones (m): inside slow the speeds scale down (the closing speed limited,
+    linearly from slow_speed_m_s at slow to 0 at stop), the booms stop before stop; boom-boom
+    (and boom-carrier body) and boom-tunnel separately."""
 
     slow_distance_m: float = Field(default=1.0, gt=0.0, le=10.0)
     stop_distance_m: float = Field(default=0.3, gt=0.0, le=5.0)
     tunnel_slow_distance_m: float = Field(default=0.3, gt=0.0, le=10.0)
     tunnel_stop_distance_m: float = Field(default=0.05, gt=0.0, le=5.0)
+    slow_speed_m_s: float = Field(default=0.5, gt=0.0, le=5.0)
+    tunnel_slow_speed_m_s: float = Field(default=0.3, gt=0.0, le=5.0)
 
     @model_validator(mode="after")
     def _order(self) -> ProximitySpec:

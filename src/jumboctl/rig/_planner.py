@@ -1,0 +1,124 @@
+"""Collision-free joint paths for one boom among the others: OMPL's RRT-Connect.
+
+The planning problem: boom i's 7 joints within their limits (the joint space, rad|m); a state
+is valid when boom i there keeps at least stop + margin from every other boom (held where it is
+and where its move in progress goes) and from the carrier body, and tunnel_stop + margin from
+the tunnel (jumboctl.boom.geometry.CarrierGeometry.path_distances, the compiled query); the
+motion between states is checked at a resolution of 0.5 % of the space's extent (OMPL's
+discrete motion validator). Planner: RRT-Connect (Kuffner & LaValle, ICRA 2000), from OMPL
+(Sucan, Moll & Kavraki, IEEE RAM 2012; its Python bindings, PyPI ``ompl``), then OMPL's path
+simplifier (shortcutting); of ``attempts`` runs the shortest chain is kept (`path_cost`; the
+first solutions of RRT-Connect vary). The result is checked again by the caller with path_clear
+before the move starts (jumboctl.rig.CarrierRig.move_joints).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from jumboctl.rig._carrier_rig import CarrierRig
+
+MARGIN = 0.05  #: m kept beyond the stop distances by a planned path [E]
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A planned joint path (k, 7) from start to goal, or None with the reason."""
+
+    path: NDArray[np.float64] | None
+    method: str
+    reason: str = ""
+    planning_time_s: float = 0.0
+
+
+def plan_path(
+    rig: CarrierRig, i: int, q_start: NDArray[np.float64], q_goal: NDArray[np.float64],
+    *, time_limit: float = 2.0, seed: int = 1, margin: float = MARGIN, attempts: int = 6,
+) -> PlanResult:  # fmt: skip
+    """A collision-free joint path of boom i from q_start to q_goal (module docstring)."""
+    import time
+
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(seed)
+    geo = rig.geometry
+    prox = rig.carrier.proximity
+    stop = prox.stop_distance_m + margin
+    t_stop = prox.tunnel_stop_distance_m + margin
+    others = rig._others(i)
+    travel = float(rig.programs[i].travel_meas)
+    boom = rig.programs[i].layout.boom
+    lo, hi = boom.params.lo, boom.params.hi
+    buf = np.empty((1, 7))
+
+    def valid_q(q: NDArray[np.float64]) -> bool:
+        buf[0] = q
+        for qs in others:
+            d = geo.path_distances(i, buf, qs, travel)
+            if d[0, 0] < stop or d[0, 1] < t_stop:
+                return False
+        return True
+
+    if not valid_q(q_goal):
+        return PlanResult(None, "ompl.RRTConnect", "the goal pose is inside a stop zone (+ margin)")
+    if not valid_q(q_start):  # starting inside the margin: plan with the bare stop distances
+        stop -= margin
+        t_stop -= margin
+        if not valid_q(q_start):
+            return PlanResult(None, "ompl.RRTConnect", "the start pose is inside a stop zone")
+    space = ob.RealVectorStateSpace(7)
+    bounds = ob.RealVectorBounds(7)
+    for k in range(7):
+        bounds.setLow(k, float(lo[k]))
+        bounds.setHigh(k, float(hi[k]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    q_arr = np.empty(7)
+
+    def valid(s: object) -> bool:
+        for k in range(7):
+            q_arr[k] = s[k]  # type: ignore[index]
+        return valid_q(q_arr)
+
+    ss.setStateValidityChecker(valid)
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(0.005)
+    start = space.allocState()
+    goal = space.allocState()
+    for k in range(7):
+        start[k] = float(np.clip(q_start[k], lo[k], hi[k]))
+        goal[k] = float(q_goal[k])
+    ss.setStartAndGoalStates(start, goal)
+    ss.setPlanner(og.RRTConnect(si))
+    w0 = time.perf_counter()
+    best: NDArray[np.float64] | None = None
+    best_cost = np.inf
+    for _attempt in range(attempts):  # RRT-Connect's first solutions vary: keep the shortest
+        ss.clear()
+        if not ss.solve(time_limit / attempts) or not ss.haveExactSolutionPath():
+            continue
+        ss.simplifySolution()
+        pts = np.array([[s[k] for k in range(7)] for s in ss.getSolutionPath().getStates()])
+        pts[0] = q_start
+        pts[-1] = q_goal
+        cost = path_cost(pts)
+        if cost < best_cost:
+            best, best_cost = pts, cost
+    w = time.perf_counter() - w0
+    if best is None:
+        return PlanResult(None, "ompl.RRTConnect", f"no exact solution within {time_limit:g} s", w)
+    return PlanResult(best, "ompl.RRTConnect", "", w)
+
+
+def path_cost(path: NDArray[np.float64]) -> float:
+    """A synchronised chain's length: the sum over legs of the largest joint change (rad|m;
+    a sync move's time grows with its slowest joint's travel)."""
+    return float(np.abs(np.diff(path, axis=0)).max(axis=1).sum())

@@ -1,0 +1,174 @@
+"""The N-boom rig: one boom == today's rig, a shared pump station, collision avoidance (a
+planted conflict ends with both booms stopped short), collision-free replanned moves."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jumboctl.hydraulics import PS_QP, PS_QR
+from jumboctl.rig import MemoryReader, RigProgram, Runtime, SimulatedRig, StatusMemory, load_carrier
+from jumboctl.rig import _motion as mo
+from jumboctl.rig._carrier_rig import CarrierRig
+from jumboctl.rig._simrig import E_Q_VALVES
+
+
+def test_one_boom_carrier_is_todays_rig() -> None:
+    """A carrier of one boom steps exactly as Runtime(RigProgram, SimulatedRig) does."""
+    c, _ = load_carrier("one_boom")
+    cfg = c.rig_config(0)
+    q = np.array(cfg.motion.q_park)
+    q[0], q[1] = 0.2, 0.15
+    # one after the other: the sensors' noise stream is seeded by each SimulatedRig
+    cr = CarrierRig(c, seed=3)
+    assert cr.start_up()
+    assert cr.move_joints(0, q).accepted
+    for _ in range(60):
+        cr.step()
+    sim = SimulatedRig(cfg, seed=3)
+    rt = Runtime(RigProgram(cfg), sim, record=False)
+    assert rt.start_up()
+    assert rt.program.move_joints(q).accepted
+    for _ in range(60):
+        rt.tick()
+    assert cr.t == pytest.approx(rt.t)
+    assert np.array_equal(cr.rigs[0].js, sim.js)
+    assert np.array_equal(cr.programs[0].cs, rt.program.cs)
+    assert cr.programs[0].gs[mo.GS_OVR] == 0.0
+
+
+def test_shared_station_sums_the_booms_flows() -> None:
+    """Two booms on one power pack: one pressure node; the pump's flow serves both booms'
+    valves (mass balance of the node), each boom plans its moves into half the station's flow
+    budget (twice the time of a boom with a station of its own), and both moves finish."""
+    planned = {}
+    for name in ("two_boom", "two_boom_shared"):
+        c, _ = load_carrier(name)
+        cr = CarrierRig(c)
+        assert cr.start_up()
+        q = np.array(c.rig_config(0).motion.q_park)
+        q[2], q[1] = 0.6, 0.1
+        acks = [cr.move_joints(i, q) for i in range(2)]
+        assert all(a.accepted for a in acks)
+        planned[name] = cr.programs[0].move.planned
+        if name == "two_boom":
+            assert cr.rigs[0].ps is not cr.rigs[1].ps
+            continue
+        assert cr.rigs[0].ps is cr.rigs[1].ps
+        flows = []
+        for _ in range(150):
+            cr.step()
+            a, b = cr.rigs
+            flows.append((a.ps[PS_QP] - a.ps[PS_QR], a.env[E_Q_VALVES], b.env[E_Q_VALVES]))
+        f = np.array(flows)
+        both = (f[:, 1] > 1e-4) & (f[:, 2] > 1e-4)
+        assert both.sum() > 20  # both booms drew from the station at once
+        # the pump's net delivery equals the two booms' draw (the residual is the node's
+        # storage C dp/dt in pressure transients); one boom's draw alone would be half of it
+        err = np.abs(f[both, 0] - f[both, 1] - f[both, 2]) / (f[both, 1] + f[both, 2])
+        assert np.median(err) < 0.03 and err.max() < 0.2
+        p = cr.programs
+        assert abs(p[0].readings.p_supply - p[1].readings.p_supply) < 0.2e6
+        assert cr.run_until(lambda r: r.idle(), 15.0)
+        assert [pg.moves[-1].state for pg in p] == ["done", "done"]
+    assert planned["two_boom_shared"] == pytest.approx(2.0 * planned["two_boom"], rel=0.05)
+
+
+@pytest.fixture(scope="module")
+def conflict(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> Iterator[tuple[CarrierRig, float, list[Path]]]:
+    """Two booms sent through each other (the commands go straight to the programs, past the
+    path check): run until both are held, recording the true minimum distance."""
+    c, _ = load_carrier("two_boom")
+    d = tmp_path_factory.mktemp("carrier")
+    dbs = [d / "left.sqlite", d / "right.sqlite"]
+    mems = [StatusMemory(p, rig=p.stem, snapshot_period=1.0) for p in dbs]
+    cr = CarrierRig(c, memories=mems, wait_limit=0.5)
+    assert cr.start_up()
+    qa = cr.programs[0].q_meas.copy()
+    qb = cr.programs[1].q_meas.copy()
+    qa[0], qb[0] = -0.6, 0.6  # left boom swings right, right boom swings left
+    assert cr.programs[0].move_joints(qa).accepted
+    assert cr.programs[1].move_joints(qb).accepted
+    d_min = np.inf
+    for _ in range(300):
+        cr.step()
+        d_min = min(d_min, cr.true_proximity().boom_boom_m)
+        if all(pg.move is None for pg in cr.programs):
+            break
+    for m in mems:
+        m.commit()
+    yield cr, d_min, dbs
+    for m in mems:
+        m.close()
+
+
+def test_conflict_ends_with_both_booms_stopped_short(
+    conflict: tuple[CarrierRig, float, list[Path]],
+) -> None:
+    cr, d_min, dbs = conflict
+    stop = cr.carrier.proximity.stop_distance_m
+    assert d_min >= stop  # never closer than the stop distance (true poses)
+    assert cr.min_seen["boom_boom_m"] >= stop
+    assert d_min < stop + 0.15  # and it did get close: stopped short, not far away
+    for i, pg in enumerate(cr.programs):
+        assert pg.moves[-1].state == "aborted" and "proximity" in pg.moves[-1].reason
+        assert pg.gs[mo.GS_OVR] == 1.0  # held at zero speed
+        assert abs(pg.q_meas[0]) < 0.3  # far from its target of +-0.6 rad
+        assert pg.alarms.any_active("BOOM_PROXIMITY")
+        with MemoryReader(dbs[i]) as rd:
+            ev = rd.query("events", kind="safety")
+        assert any("stopped short" in e["text"] for e in ev)
+    # held: the booms stay where they are
+    q0 = [q.copy() for q in cr.true_joints()]
+    cr.run(0.3)
+    for a, b in zip(q0, cr.true_joints(), strict=True):
+        assert np.max(np.abs(a - b)) < 2e-3
+
+
+def test_moving_away_is_never_slowed(conflict: tuple[CarrierRig, float, list[Path]]) -> None:
+    """From the stopped pose each boom may move away at once, at full speed."""
+    cr, _d, _dbs = conflict
+    for pg in cr.programs:
+        pg.reset()
+    cr.step()
+    q_back = [np.array(cr.cfgs[i].motion.q_park) for i in range(2)]
+    for i in range(2):
+        assert cr.move_joints(i, q_back[i]).accepted
+    cr.run(0.6)
+    for pg in cr.programs:
+        assert pg.gs[mo.GS_OVR_SET] == 0.0
+    assert cr.run_until(lambda r: r.idle(), 15.0)
+    assert all(pg.moves[-1].state == "done" for pg in cr.programs)
+
+
+def test_blocked_move_is_replanned_and_checked() -> None:
+    """A move whose direct path crosses the other boom is replanned (OMPL RRT-Connect), the
+    plan is clear before it starts, and the boom gets there without entering the stop zone."""
+    c, _ = load_carrier("two_boom")
+    q_park = np.array(c.rig_config(0).motion.q_park)
+    qr = q_park.copy()
+    qr[0] = -0.15  # the right boom swung to the right, at rest
+    cr = CarrierRig(c, q0=[None, qr])
+    assert cr.start_up()
+    target = np.array([-0.5, 0.201, 0.229, 0.0, -0.323, 0.0, 0.1])  # over it, to the right
+    ok, m = cr.path_clear(0, cr.direct_path(0, target))
+    assert not ok and m < c.proximity.stop_distance_m
+    ack = cr.move_joints(0, target, replan=False)
+    assert not ack.accepted and "blocked" in ack.reason
+    ack = cr.move_joints(0, target)
+    assert ack.accepted and "replanned" in ack.reason, ack.reason
+    plan = cr.plans[0]
+    assert plan is not None and len(plan.waypoints) >= 2
+    d_min = np.inf
+    while not cr.idle(0) and cr.t < 40.0:
+        cr.step()
+        d_min = min(d_min, cr.true_proximity().boom_boom_m)
+    assert plan.done and not plan.failed
+    assert cr.programs[0].moves[-1].state == "done"
+    assert np.max(np.abs(cr.programs[0].q_meas - target)) < 0.02
+    assert d_min >= c.proximity.stop_distance_m
