@@ -37,8 +37,8 @@ Collision avoidance (per boom i, every supervision tick; distances d from the me
   distance), and a stopped boom stays stopped while it would approach, until its distance
   exceeds stop + 0.25 (slow - stop) (hysteresis). k* = 0 stops the boom short:
   BOOM_PROXIMITY (value: d), a memory record ("safety"); the move's deadline is extended
-  by the time it is held back, and a move held stopped for wait_limit s is aborted ("stopped short") so that a planted conflict ends
-  with both booms at rest.
+  by the time it is held back, and a move held stopped for wait_limit s is aborted
+  ("stopped short") so that a planted conflict ends with both booms at rest.
 
 Moves (`move_joints`, `move_to_hole`): the direct joint path (sync: straight in actuator space;
 sequenced: its phases) is checked with `CarrierGeometry.path_clear` against the other booms
