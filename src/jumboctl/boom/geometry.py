@@ -448,6 +448,8 @@ class CarrierGeometry:
         self._bp = np.empty(n, dtype=np.int64)
         self._tun = np.empty(n)
         self._tp = np.empty(n, dtype=np.int64)
+        self._q1 = np.empty((1, 7))
+        self._out1 = np.empty((1, 2))
 
     # ---- reference path ------------------------------------------------------------------------
     def capsules(self, i: int, q: NDArray[np.float64], travel: float = 0.0) -> list[Capsule]:
@@ -507,26 +509,42 @@ class CarrierGeometry:
 
     def _proximity(self) -> Proximity:
         n = self.n
-        bb = self._bb
-        per = bb.min(axis=1) if n > 1 else np.full(n, math.inf)
+        bb = self._bb.tolist()  # small arrays: plain Python is faster than numpy reductions
+        per = [min(row) for row in bb]
         pair = None
         m_bb = math.inf
         if n > 1:
-            k = int(np.argmin(bb))
-            i, j = divmod(k, n)
-            m_bb = float(bb[i, j])
+            i = min(range(n), key=per.__getitem__)
+            j = min(range(n), key=bb[i].__getitem__)
+            m_bb = per[i]
             pair = (i, j, PART_NAMES[self._bbp[i, j, 0]], PART_NAMES[self._bbp[i, j, 1]])
-        ib = int(np.argmin(self._body))
-        it = int(np.argmin(self._tun))
-        m_t = float(self._tun[it])
+        body = self._body.tolist()
+        tun = self._tun.tolist()
+        ib = min(range(n), key=body.__getitem__)
+        it = min(range(n), key=tun.__getitem__)
+        m_t = tun[it]
         return Proximity(
             boom_boom_m=m_bb, pair=pair,
             boom_tunnel_m=m_t,
             boom_tunnel_part=(it, PART_NAMES[self._tp[it]]) if math.isfinite(m_t) else None,
-            boom_body_m=float(self._body[ib]), body_part=(ib, PART_NAMES[self._bp[ib]]),
-            per_boom_m=per.copy(), per_boom_body_m=self._body.copy(),
-            per_boom_tunnel_m=self._tun.copy(),
+            boom_body_m=body[ib], body_part=(ib, PART_NAMES[self._bp[ib]]),
+            per_boom_m=np.array(per), per_boom_body_m=np.array(body),
+            per_boom_tunnel_m=np.array(tun),
         )  # fmt: skip
+
+    def boom_distances(
+        self, i: int, q_i: NDArray[np.float64], qs: NDArray[np.float64],
+        travels: NDArray[np.float64],
+    ) -> tuple[float, float]:  # fmt: skip
+        """Boom i at q_i, the others at qs (N, 7) with travels (N,), checked arrays (no copies):
+        (distance to the nearest other boom or the body, distance to the tunnel) (m)."""
+        out = self._out1
+        self._q1[0] = q_i
+        path_min_distance_nb(
+            int(i), self._q1, float(travels[i]), qs, travels, self.geos, self.Ts, self.shapes,
+            self.radii, self.body_lo, self.body_hi, BODY_PARTS, self.T_NR, self.edges, 0.0, out,
+        )  # fmt: skip
+        return float(out[0, 0]), float(out[0, 1])
 
     def path_distances(
         self, i: int, q_path: NDArray[np.float64], qs_others: Sequence[NDArray[np.float64]],

@@ -58,7 +58,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from jumboctl.boom import RigPose, UnreachableError, ik, joints_to_actuators
+from jumboctl.boom import (
+    RigPose,
+    UnreachableError,
+    actuators_to_joints_nb,
+    ik,
+    joints_to_actuators,
+)
 from jumboctl.boom._placement import transform_holes, tunnel_to_base
 from jumboctl.boom.geometry import CarrierGeometry, Proximity
 from jumboctl.errors import ParameterError
@@ -290,24 +296,25 @@ class CarrierRig:
         """Boom i's commanded direction in actuator space (piston coordinates; None: at rest):
         the remaining path of its running profiles, else its jog velocity."""
         cs = self.programs[i].cs
-        on = (cs[:, mo.CS_MODE] == mo.MODE_AUTO) & (cs[:, mo.CS_PROF_ON] != 0.0)
-        if np.any(on):
-            d = np.where(on, cs[:, mo.CS_TARGET] - cs[:, mo.CS_R], 0.0)
-        else:
+        mode = cs[:, mo.CS_MODE].tolist()
+        on = cs[:, mo.CS_PROF_ON].tolist()
+        auto = [m == mo.MODE_AUTO and p != 0.0 for m, p in zip(mode, on, strict=True)]
+        if any(auto):
+            d = np.where(auto, cs[:, mo.CS_TARGET] - cs[:, mo.CS_R], 0.0)
+        elif mo.MODE_MANUAL in mode:
             d = np.where(cs[:, mo.CS_MODE] == mo.MODE_MANUAL, cs[:, mo.CS_V], 0.0)
-        m = float(np.max(np.abs(d)))
+        else:
+            return None
+        m = max(abs(x) for x in d.tolist())
         return None if m < 1e-6 else d / m
 
     def _probe_q(self, i: int, d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Boom i's joints a probe step along the actuator direction d from where it is."""
         pg = self.programs[i]
         lay = pg.layout
-        x = pg.cs[:, mo.CS_Y] + _PROBE * d
-        s = lay.s0 + lay.ratio * x
-        from jumboctl.boom import actuators_to_joints_nb
-
         nb = lay.n_boom
-        return np.asarray(actuators_to_joints_nb(s[:nb].copy(), lay.cyl, pg.q_meas.copy()))
+        s = lay.s0[:nb] + lay.ratio[:nb] * (pg.cs[:nb, mo.CS_Y] + _PROBE * d[:nb])
+        return np.asarray(actuators_to_joints_nb(s, lay.cyl, pg.q_meas.copy()))
 
     def _supervise_proximity(self) -> None:
         qs = self._q_meas()
@@ -327,21 +334,19 @@ class CarrierRig:
         app_t = np.zeros(n, dtype=bool)
         full_b = np.zeros(n)
         full_t = np.zeros(n)
+        qs_a = np.asarray(qs, dtype=float)
+        tr_a = np.asarray(tr, dtype=float)
         near = [d_b[i] < prox.slow_distance_m + 1.0 or d_t[i] < prox.tunnel_slow_distance_m + 1.0
                 for i in range(n)]  # fmt: skip
         for i in range(n):
             direction = self._direction(i) if near[i] else None
             if direction is None:
                 continue
-            qa = [q.copy() for q in qs]
-            qa[i] = self._probe_q(i, direction)
-            pa = geo.distances(qa, tr)
-            gb = (d_b[i] - min(float(pa.per_boom_m[i]), float(pa.per_boom_body_m[i]))) / _PROBE
-            gt = 0.0
-            if math.isfinite(d_t[i]):
-                gt = (d_t[i] - float(pa.per_boom_tunnel_m[i])) / _PROBE
+            db_a, dt_a = geo.boom_distances(i, self._probe_q(i, direction), qs_a, tr_a)
+            gb = (d_b[i] - db_a) / _PROBE
+            gt = (d_t[i] - dt_a) / _PROBE if math.isfinite(d_t[i]) else 0.0
             pg = self.programs[i]
-            speed = float(np.max(np.abs(pg.cs[:, mo.CS_V])))
+            speed = max(abs(x) for x in pg.cs[:, mo.CS_V].tolist())
             k_now = 1.0 - float(pg.gs[mo.GS_OVR])
             gd = self.guards[i]
             if k_now > 0.2 and speed > 0.0:
