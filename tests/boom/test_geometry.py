@@ -230,3 +230,13 @@ def test_path_clear_and_densify() -> None:
     d = densify(np.array([q_park, toward]), 0.01)
     assert np.max(np.abs(np.diff(d, axis=0))) <= 0.01 + 1e-12
     assert np.allclose(d[0], q_park) and np.allclose(d[-1], toward)
+
+
+def test_tunnel_offset_moves_every_wall_out() -> None:
+    c, _ = load_carrier("one_boom")
+    q = np.array(c.rig_config(0).motion.q_park)
+    g0 = CarrierGeometry(c, PROFILE, RigPose(x=-7.0))
+    g1 = CarrierGeometry(c, PROFILE, RigPose(x=-7.0), tunnel_offset=0.15)
+    d0 = g0.distances([q]).boom_tunnel_m
+    assert g1.distances([q]).boom_tunnel_m == pytest.approx(d0 + 0.15, abs=1e-12)
+    assert math.isinf(CarrierGeometry(c).distances([q]).boom_tunnel_m)

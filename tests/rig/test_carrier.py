@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from jumboctl.boom import RigPose
 from jumboctl.hydraulics import PS_QP, PS_QR
+from jumboctl.plan import TunnelProfile
 from jumboctl.rig import MemoryReader, RigProgram, Runtime, SimulatedRig, StatusMemory, load_carrier
 from jumboctl.rig import _motion as mo
 from jumboctl.rig._carrier_rig import CarrierRig
@@ -43,38 +45,41 @@ def test_one_boom_carrier_is_todays_rig() -> None:
 def test_shared_station_sums_the_booms_flows() -> None:
     """Two booms on one power pack: one pressure node; the pump's flow serves both booms'
     valves (mass balance of the node), each boom plans its moves into half the station's flow
-    budget (twice the time of a boom with a station of its own), and both moves finish."""
-    planned = {}
-    for name in ("two_boom", "two_boom_shared"):
-        c, _ = load_carrier(name)
-        cr = CarrierRig(c)
-        assert cr.start_up()
-        q = np.array(c.rig_config(0).motion.q_park)
-        q[2], q[1] = 0.6, 0.1
-        acks = [cr.move_joints(i, q) for i in range(2)]
-        assert all(a.accepted for a in acks)
-        planned[name] = cr.programs[0].move.planned
-        if name == "two_boom":
-            assert cr.rigs[0].ps is not cr.rigs[1].ps
-            continue
-        assert cr.rigs[0].ps is cr.rigs[1].ps
-        flows = []
-        for _ in range(150):
-            cr.step()
-            a, b = cr.rigs
-            flows.append((a.ps[PS_QP] - a.ps[PS_QR], a.env[E_Q_VALVES], b.env[E_Q_VALVES]))
-        f = np.array(flows)
-        both = (f[:, 1] > 1e-4) & (f[:, 2] > 1e-4)
-        assert both.sum() > 20  # both booms drew from the station at once
-        # the pump's net delivery equals the two booms' draw (the residual is the node's
-        # storage C dp/dt in pressure transients); one boom's draw alone would be half of it
-        err = np.abs(f[both, 0] - f[both, 1] - f[both, 2]) / (f[both, 1] + f[both, 2])
-        assert np.median(err) < 0.03 and err.max() < 0.2
-        p = cr.programs
-        assert abs(p[0].readings.p_supply - p[1].readings.p_supply) < 0.2e6
-        assert cr.run_until(lambda r: r.idle(), 15.0)
-        assert [pg.moves[-1].state for pg in p] == ["done", "done"]
-    assert planned["two_boom_shared"] == pytest.approx(2.0 * planned["two_boom"], rel=0.05)
+    budget (this move is flow-limited: twice the time of a boom with a station of its own),
+    and both moves finish."""
+    c, _ = load_carrier("two_boom_shared")
+    cr = CarrierRig(c)
+    assert cr.rigs[0].ps is cr.rigs[1].ps
+    assert cr.start_up()
+    q = np.array(c.rig_config(0).motion.q_park)
+    q[2], q[1] = 0.45, 0.06
+    assert all(cr.move_joints(i, q).accepted for i in range(2))
+    pg = cr.programs[0]
+    own = load_carrier("two_boom")[0].rig_config(0).motion.flow_share
+    assert pg.cfg.motion.flow_share == pytest.approx(own / 2)
+    x_from = pg.cs[:, mo.CS_R].copy()
+    idx = list(range(pg.layout.n))
+    t_shared = pg._durations(idx, x_from, pg.move.x_target)
+    pg.q_budget *= 2.0  # the budget of a boom with a station of its own
+    t_own = pg._durations(idx, x_from, pg.move.x_target)
+    pg.q_budget /= 2.0
+    assert t_shared == pytest.approx(2.0 * t_own, rel=0.02)
+    flows = []
+    for _ in range(120):
+        cr.step()
+        a, b = cr.rigs
+        flows.append((a.ps[PS_QP] - a.ps[PS_QR], a.env[E_Q_VALVES], b.env[E_Q_VALVES]))
+    f = np.array(flows)
+    both = (f[:, 1] > 1e-4) & (f[:, 2] > 1e-4)
+    assert both.sum() > 20  # both booms drew from the station at once
+    # the pump's net delivery equals the two booms' draw (the residual is the node's storage
+    # C dp/dt in pressure transients); one boom's draw alone would be half of it
+    err = np.abs(f[both, 0] - f[both, 1] - f[both, 2]) / (f[both, 1] + f[both, 2])
+    assert np.median(err) < 0.03 and err.max() < 0.2
+    p = cr.programs
+    assert abs(p[0].readings.p_supply - p[1].readings.p_supply) < 0.2e6
+    assert cr.run_until(lambda r: r.idle(), 12.0)
+    assert [pg.moves[-1].state for pg in p] == ["done", "done"]
 
 
 @pytest.fixture(scope="module")
@@ -172,3 +177,69 @@ def test_blocked_move_is_replanned_and_checked() -> None:
     assert cr.programs[0].moves[-1].state == "done"
     assert np.max(np.abs(cr.programs[0].q_meas - target)) < 0.02
     assert d_min >= c.proximity.stop_distance_m
+
+
+def test_a_boom_stops_short_of_the_tunnel_wall() -> None:
+    """One boom in a narrow tunnel swung into the wall: it stops at >= the tunnel stop distance
+    (the true pose), with BOOM_PROXIMITY."""
+    c, _ = load_carrier("one_boom")
+    cr = CarrierRig(c, tunnel=TunnelProfile("horseshoe", 5.5, 5.0), rig_pose=RigPose(x=-7.0))
+    assert cr.start_up()
+    q = cr.programs[0].q_meas.copy()
+    q[0] = 0.6  # the feed would swing 1 m into the left wall
+    assert cr.programs[0].move_joints(q).accepted
+    d_min = np.inf
+    for _ in range(280):
+        cr.step()
+        d_min = min(d_min, cr.true_proximity().boom_tunnel_m)
+    stop = c.proximity.tunnel_stop_distance_m
+    assert stop <= d_min < stop + 0.1
+    assert cr.guards[0].stopped and cr.programs[0].alarms.any_active("BOOM_PROXIMITY")
+    assert cr.proximity.boom_tunnel_part == (0, "feed")
+    # the collision-checked command refuses the same move outright (its goal is in the wall)
+    ack = cr.move_joints(0, q)
+    assert not ack.accepted and "goal pose" in ack.reason
+
+
+def test_speed_override_keeps_the_path_and_halves_the_speed() -> None:
+    """GS_OVR_SET = 0.5: the compiled fast task equals its reference with the override, and a
+    move takes twice its plan and ends at its target."""
+    c, _ = load_carrier("one_boom")
+    cfg = c.rig_config(0)
+    runs = []
+    for compiled in (True, False):
+        sim = SimulatedRig(cfg, seed=5)
+        pg = RigProgram(cfg)
+        rt = Runtime(pg, sim, record=False, compiled=compiled)
+        assert rt.start_up()
+        pg.gs[mo.GS_OVR_SET] = 0.5
+        q = pg.q_meas.copy()
+        q[2] = 0.5
+        assert pg.move_joints(q).accepted
+        rt.run(0.3)
+        runs.append(pg.cs.copy())
+        if compiled:
+            ok = rt.run_move(timeout=30.0)
+            mv = pg.moves[-1]
+            assert ok and mv.t_end - mv.t_start > 1.8 * mv.planned
+            assert abs(pg.q_meas[2] - 0.5) < 0.01
+    assert np.allclose(runs[0], runs[1], rtol=1e-9, atol=1e-9)
+
+
+def test_move_to_hole_in_the_tunnel_frame() -> None:
+    """A tunnel-frame hole is placed by the rig pose and boom i's mount before the IK."""
+    from jumboctl.boom import fk
+    from jumboctl.boom._placement import base_in_tunnel, transform_holes
+
+    c, _ = load_carrier("two_boom")
+    pose = RigPose(x=-8.0, y=0.2, heading=0.03)
+    cr = CarrierRig(c, rig_pose=pose)
+    assert cr.start_up()
+    collar, direction = np.array([0.0, -1.2, 2.0]), np.array([1.0, 0.0, 0.0])
+    ack = cr.move_to_hole(1, collar, direction, frame="tunnel")
+    assert ack.accepted, ack.reason
+    mv = cr.programs[1].move
+    p = fk(cr.programs[1].layout.boom, mv.q_target)
+    c_n, d_n = transform_holes(base_in_tunnel(pose, c.booms[1].mount), p.collar, p.direction)
+    assert np.allclose(c_n, collar, atol=1e-4) and np.allclose(d_n, direction, atol=1e-4)
+    assert not cr.move_to_hole(0, collar, direction, frame="face").accepted

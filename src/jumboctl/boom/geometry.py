@@ -405,14 +405,21 @@ class CarrierGeometry:
     """The geometric model of a carrier (module docstring).
 
     carrier: the data set (jumboctl.rig.CarrierConfig); tunnel_profile: the plan's profile
-    (None: no tunnel); rig_pose: the rig in the tunnel frame (jumboctl.boom.RigPose)."""
+    (None: no tunnel); rig_pose: the rig in the tunnel frame (jumboctl.boom.RigPose);
+    tunnel_offset (m): the walls the booms work between lie this far outside the profile (the
+    excavated section behind the face: for a round, the previous round's look-out, since its
+    contour holes were drilled outward; 0: the profile itself)."""
 
     def __init__(
         self,
         carrier: CarrierConfig,
         tunnel_profile: TunnelProfile | None = None,
         rig_pose: RigPose | None = None,
+        *,
+        tunnel_offset: float = 0.0,
     ) -> None:
+        if not (math.isfinite(tunnel_offset) and -1.0 < tunnel_offset <= 2.0):
+            raise ParameterError("tunnel_offset", tunnel_offset, "-1 < offset <= 2 m")
         self.carrier = carrier
         self.n = carrier.n
         self.profile = tunnel_profile
@@ -440,6 +447,7 @@ class CarrierGeometry:
         self.edges = (
             profile_edges(tunnel_profile) if tunnel_profile is not None else np.zeros((0, 3))
         )
+        self.edges[:, 2] += tunnel_offset  # every wall line moved outward: an exact offset
         n = self.n
         self._segs = np.empty((n, N_PARTS, 2, 3))
         self._bb = np.empty((n, n))

@@ -32,13 +32,14 @@ Collision avoidance (per boom i, every supervision tick; distances d from the me
   0, 1); the override factor k* = min(1, v_allow / v_f), v_f the closing speed at full
   override of every boom closing that gap (two booms share the allowance); motion along the
   gap (not closing it) keeps its speed; the smaller of the boom and tunnel zones' factors;
-  the program's fast task ramps to it
-  (GS_OVR_SET = 1 - k*); below K_MIN = 0.05 k* = 0 (no endless creep toward the stop
-  distance), and a stopped boom stays stopped while it would approach, until its distance
-  exceeds stop + 0.25 (slow - stop) (hysteresis). k* = 0 stops the boom short:
-  BOOM_PROXIMITY (value: d), a memory record ("safety"); the move's deadline is extended
-  by the time it is held back, and a move held stopped for wait_limit s is aborted
-  ("stopped short") so that a planted conflict ends with both booms at rest.
+  the program's fast task ramps to it (GS_OVR_SET = 1 - k*); below K_MIN = 0.05 k* = 0 (no
+  endless creep toward the stop distance), and a stopped boom stays stopped while it would
+  approach, until its distance exceeds stop + max(0.25 (slow - stop), 0.1 m) and the distance
+  at the stop + 0.1 m (hysteresis: the boom's own bounce after the stop does not release it).
+  k* = 0 stops the boom short: BOOM_PROXIMITY (value: d), a memory record ("safety"); the
+  move's deadline is extended by the time it is held back, and a move held stopped for
+  wait_limit s is aborted ("stopped short") so that a planted conflict ends with both booms
+  at rest.
 
 Moves (`move_joints`, `move_to_hole`): the direct joint path (sync: straight in actuator space;
 sequenced: its phases) is checked with `CarrierGeometry.path_clear` against the other booms
@@ -88,7 +89,7 @@ from jumboctl.rig._simrig import (
 TAU_LAG = 0.15  #: s, the joints' lag behind their reference in the stopping prediction [E]
 WAIT_LIMIT = 3.0  #: s a move may be held stopped by the proximity check before it is aborted
 K_MIN = 0.05  #: the smallest override factor; below it the boom stops (no endless creep)
-_RELEASE = 0.25  #: a stopped boom is released beyond stop + 0.25 (slow - stop) (hysteresis)
+_RELEASE = 0.25  #: a stopped boom is released beyond stop + max(0.25 (slow - stop), 0.1 m)
 _PROBE = 0.01  #: the probe step along a boom's commanded direction (m or rad, largest actuator)
 
 
@@ -113,6 +114,7 @@ class _BoomGuard:
     k_set: float = 1.0
     stopped: bool = False
     t_stopped: float = 0.0
+    d_stop: float = 0.0  #: the distance at which it was stopped (m)
     v_full: float = 0.2  #: the reference speed at full override (piston units/s), last seen
     moves_aborted: int = 0
     history: list[tuple[float, float, float]] = field(default_factory=list)
@@ -125,7 +127,8 @@ class CarrierRig:
     (jumboctl.plan.TunnelProfile) or None; seed: sensor noise (boom i uses seed + i); q0: start
     poses (default the park poses); memories: one StatusMemory per boom or None; record: keep
     each boom's Recorder; avoid: run the collision avoidance (False: the bare booms, for
-    comparisons); wait_limit: s a move may stay held before it is aborted.
+    comparisons); wait_limit: s a move may stay held before it is aborted; tunnel_offset (m):
+    the walls this far outside the profile (CarrierGeometry: the previous round's look-out).
     """
 
     def __init__(
@@ -140,11 +143,13 @@ class CarrierRig:
         record: bool = False,
         avoid: bool = True,
         wait_limit: float = WAIT_LIMIT,
+        tunnel_offset: float = 0.0,
     ) -> None:
         self.carrier = carrier
         self.n = carrier.n
         self.rig_pose = rig_pose if rig_pose is not None else RigPose()
-        self.geometry = CarrierGeometry(carrier, tunnel, self.rig_pose)
+        self.geometry = CarrierGeometry(carrier, tunnel, self.rig_pose,
+                                        tunnel_offset=tunnel_offset)  # fmt: skip
         n = self.n
         q0s = list(q0) if q0 is not None else [None] * n
         mems = list(memories) if memories is not None else [None] * n
@@ -374,13 +379,17 @@ class CarrierRig:
             z_b = (d_b[i] - vc * horizon - prox.stop_distance_m) / span_b
             z_t = (d_t[i] - own_t[i] * horizon - prox.tunnel_stop_distance_m) / span_t
             k_set = 1.0
-            if app_b[i] and vf > 0.0:
+            if app_b[i] and vf > 0.0 and z_b < 1.0:  # inside the slow zone (predicted)
                 k_set = min(k_set, prox.slow_speed_m_s * max(z_b, 0.0) / vf)
-                if gd.stopped and d_b[i] < prox.stop_distance_m + _RELEASE * span_b:
+                if gd.stopped and d_b[i] < max(
+                    prox.stop_distance_m + max(_RELEASE * span_b, 0.1), gd.d_stop + 0.1
+                ):
                     k_set = 0.0  # stopped: held until released (hysteresis)
-            if app_t[i] and full_t[i] > 0.0:
+            if app_t[i] and full_t[i] > 0.0 and z_t < 1.0:
                 k_set = min(k_set, prox.tunnel_slow_speed_m_s * max(z_t, 0.0) / full_t[i])
-                if gd.stopped and d_t[i] < prox.tunnel_stop_distance_m + _RELEASE * span_t:
+                if gd.stopped and d_t[i] < max(
+                    prox.tunnel_stop_distance_m + max(_RELEASE * span_t, 0.1), gd.d_stop + 0.1
+                ):
                     k_set = 0.0
             k_set = 0.0 if k_set < K_MIN else min(k_set, 1.0)  # no creeping: below K_MIN, stop
             gd.k_set = k_set
@@ -393,6 +402,7 @@ class CarrierRig:
             pg.alarms.update(self.t, "BOOM_PROXIMITY", self.carrier.booms[i].name, stopped, value)
             if stopped and not gd.stopped:
                 gd.t_stopped = self.t
+                gd.d_stop = value
                 what = "the tunnel" if tunnel else "another boom or the carrier"
                 pg._log(
                     "safety", "proximity",
