@@ -4,6 +4,7 @@ cross-checked against Pinocchio's GeometryModel (its own kinematic chain, coal c
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import coal
 import numpy as np
@@ -19,6 +20,7 @@ from jumboctl.boom.geometry import (
     segment_box_nb,
     segment_segment_nb,
 )
+from jumboctl.errors import ParameterError
 from jumboctl.plan import TunnelProfile
 from jumboctl.rig import load_carrier
 
@@ -240,3 +242,36 @@ def test_tunnel_offset_moves_every_wall_out() -> None:
     d0 = g0.distances([q]).boom_tunnel_m
     assert g1.distances([q]).boom_tunnel_m == pytest.approx(d0 + 0.15, abs=1e-12)
     assert math.isinf(CarrierGeometry(c).distances([q]).boom_tunnel_m)
+
+
+def test_four_booms_nothing_hard_codes_n(tmp_path: Path) -> None:
+    """A four-boom carrier (the largest allowed): every pair measured, symmetric, and each
+    boom's nearest distance the row minimum; a fifth boom is refused by the loader."""
+    from jumboctl.rig._carrier import CARRIER_DIR
+
+    text = (CARRIER_DIR / "two_boom.toml").read_text()
+    extra = "".join(
+        f'\n[[booms]]\nname = "b{k}"\nmount = {{ x = -0.2, y = {y}, z = 2.7 }}\npump = "pp_left"\n'
+        for k, y in ((2, 0.6), (3, -0.6))
+    )
+    p = tmp_path / "four.toml"
+    p.write_text(text + extra)
+    c, _ = load_carrier(p)
+    g = CarrierGeometry(c, PROFILE, RigPose(x=-8.0))
+    rng = np.random.default_rng(5)
+    qs = [_random_q(g, rng) for _ in range(4)]
+    prox = g.distances(qs)
+    bb = g._bb
+    assert bb.shape == (4, 4) and np.allclose(bb, bb.T)
+    assert np.allclose(prox.per_boom_m, bb.min(axis=1))
+    assert prox.boom_boom_m == pytest.approx(bb.min())
+    assert c.sharing(0) == [0, 2, 3]
+    with pytest.raises(ParameterError):
+        load_carrier(_write5(tmp_path, text + extra))
+
+
+def _write5(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "five.toml"
+    p.write_text(text + '\n[[booms]]\nname = "b4"\nmount = { x = -2.0, y = 0.0, z = 3.5 }\n'
+                 'pump = "pp_left"\n')  # fmt: skip
+    return p
