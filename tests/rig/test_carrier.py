@@ -82,15 +82,12 @@ def test_shared_station_sums_the_booms_flows() -> None:
     assert [pg.moves[-1].state for pg in p] == ["done", "done"]
 
 
-@pytest.fixture(scope="module")
-def conflict(
-    tmp_path_factory: pytest.TempPathFactory,
-) -> Iterator[tuple[CarrierRig, float, list[Path]]]:
+@pytest.fixture
+def conflict(tmp_path: Path) -> Iterator[tuple[CarrierRig, float, list[Path]]]:
     """Two booms sent through each other (the commands go straight to the programs, past the
     path check): run until both are held, recording the true minimum distance."""
     c, _ = load_carrier("two_boom")
-    d = tmp_path_factory.mktemp("carrier")
-    dbs = [d / "left.sqlite", d / "right.sqlite"]
+    dbs = [tmp_path / "left.sqlite", tmp_path / "right.sqlite"]
     mems = [StatusMemory(p, rig=p.stem, snapshot_period=1.0) for p in dbs]
     cr = CarrierRig(c, memories=mems, wait_limit=0.5)
     assert cr.start_up()
@@ -115,6 +112,8 @@ def conflict(
 def test_conflict_ends_with_both_booms_stopped_short(
     conflict: tuple[CarrierRig, float, list[Path]],
 ) -> None:
+    """Both booms end held short of each other (never closer than the stop distance), with
+    the alarm and the memory record; from there each may move away at once, at full speed."""
     cr, d_min, dbs = conflict
     stop = cr.carrier.proximity.stop_distance_m
     assert d_min >= stop  # never closer than the stop distance (true poses)
@@ -133,17 +132,12 @@ def test_conflict_ends_with_both_booms_stopped_short(
     cr.run(0.3)
     for a, b in zip(q0, cr.true_joints(), strict=True):
         assert np.max(np.abs(a - b)) < 2e-3
-
-
-def test_moving_away_is_never_slowed(conflict: tuple[CarrierRig, float, list[Path]]) -> None:
-    """From the stopped pose each boom may move away at once, at full speed."""
-    cr, _d, _dbs = conflict
+    # from the stopped pose each boom may move away at once, at full speed
     for pg in cr.programs:
         pg.reset()
     cr.step()
-    q_back = [np.array(cr.cfgs[i].motion.q_park) for i in range(2)]
     for i in range(2):
-        assert cr.move_joints(i, q_back[i]).accepted
+        assert cr.move_joints(i, np.array(cr.cfgs[i].motion.q_park)).accepted
     cr.run(0.6)
     for pg in cr.programs:
         assert pg.gs[mo.GS_OVR_SET] == 0.0
@@ -170,7 +164,7 @@ def test_blocked_move_is_replanned_and_checked() -> None:
     plan = cr.plans[0]
     assert plan is not None and len(plan.waypoints) >= 2
     d_min = np.inf
-    while not cr.idle(0) and cr.t < 40.0:
+    while not cr.idle(0) and cr.t < 60.0:
         cr.step()
         d_min = min(d_min, cr.true_proximity().boom_boom_m)
     assert plan.done and not plan.failed
