@@ -52,8 +52,9 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -117,7 +118,6 @@ class _BoomGuard:
     d_stop: float = 0.0  #: the distance at which it was stopped (m)
     v_full: float = 0.2  #: the reference speed at full override (piston units/s), last seen
     moves_aborted: int = 0
-    history: list[tuple[float, float, float]] = field(default_factory=list)
 
 
 class CarrierRig:
@@ -186,7 +186,7 @@ class CarrierRig:
         self.t = 0.0
         self.guards = [_BoomGuard() for _ in range(n)]
         self.plans: list[_Plan | None] = [None] * n
-        self.proximity: Proximity = self.geometry.distances(self._q_meas(), self._travels())
+        self.proximity: Proximity = self.true_proximity()  # until the programs have measured
         self.min_seen: dict[str, float] = {"boom_boom_m": math.inf, "boom_tunnel_m": math.inf,
                                            "boom_body_m": math.inf}  # fmt: skip
         self._note(self.proximity)
@@ -219,10 +219,8 @@ class CarrierRig:
     def step(self) -> None:
         """One supervision period of the carrier (module docstring): the proximity check, then
         every boom's supervision and its Ts/dt fast periods (the same 1 ms motion task each)."""
-        import time
-
         w0 = time.perf_counter()
-        if self.avoid:
+        if self.avoid and all(pg._have_all for pg in self.programs):  # every boom measured
             self._supervise_proximity()
         self._advance_plans()
         self.wall_proximity += time.perf_counter() - w0
