@@ -20,6 +20,8 @@ Data set
 --------
 RigConfig, load_rig(name_or_path='default') -> (cfg, path)   rig TOML (boom, actuators, pump)
 with_controller(cfg, 'fuzzy'|'pid')         every drive on one controller (comparisons)
+CarrierConfig, load_carrier(name_or_path)   N booms (1-4) on one carrier: mounts, pump stations
+                                            (shared or one per boom), body box, proximity zones
 RigLayout, rig_layout(cfg)                  actuator order, hydraulic sets, s = s0 + ratio·x
 
 Simulated rig (the default I/O provider)
@@ -27,6 +29,13 @@ Simulated rig (the default I/O provider)
 SimulatedRig(cfg, q0=None, seed=0)          8 hydraulic actuators on one pump, loads from the
                                             pose, sensors in the loop; set_panel, inject_fault,
                                             inject_pump_fault, clear_faults, truth()
+
+Several booms
+-------------
+CarrierRig(carrier, rig_pose, tunnel, seed) N booms on one carrier: a RigProgram + SimulatedRig
+                                            per boom, shared pump stations, collision avoidance
+                                            (speed override, BOOM_PROXIMITY), move_joints /
+                                            move_to_hole checked and replanned (OMPL RRT-Connect)
 
 Parts
 -----
@@ -49,6 +58,8 @@ from jumboctl.rig._alarms import (
     AlarmView,
     Priority,
 )
+from jumboctl.rig._carrier import CarrierBoom, CarrierConfig, load_carrier
+from jumboctl.rig._carrier_rig import CarrierRig
 from jumboctl.rig._config import RigConfig, load_rig, with_controller
 from jumboctl.rig._image import InputImage, IOMap, OutputImage, build_iomap
 from jumboctl.rig._layout import RigLayout, rig_layout
@@ -69,6 +80,9 @@ __all__ = [
     "AlarmState",
     "AlarmTransition",
     "AlarmView",
+    "CarrierBoom",
+    "CarrierConfig",
+    "CarrierRig",
     "IOMap",
     "IOProvider",
     "InputImage",
@@ -85,6 +99,7 @@ __all__ = [
     "SimulatedRig",
     "StatusMemory",
     "build_iomap",
+    "load_carrier",
     "load_rig",
     "rig_layout",
     "with_controller",
