@@ -36,6 +36,7 @@ SUFFIXES: dict[str, tuple[str, ...]] = {
     "toml": (".toml",),
     "plan": (".xml", ".json", ".csv"),
     "sqlite": (".db", ".sqlite", ".sqlite3", ""),
+    "urdf": (".urdf", ".xml"),
 }
 
 

@@ -215,3 +215,20 @@ def test_ik_huge_direction_is_normalised_without_overflow() -> None:
     assert pose.direction @ np.array([2**-0.5, 2**-0.5, 0.0]) == pytest.approx(1.0, abs=1e-9)
     tiny = _json(["ik", "--collar", "7.5", "1", "1.5", "--direction", "1e-300", "1e-300", "0"])
     assert tiny["q"] == unit["q"]
+
+
+def test_urdf_writes_a_file_pinocchio_loads_and_prints_json(tmp_path: Path) -> None:
+    import pinocchio as pin
+
+    f = tmp_path / "boom.urdf"
+    out = _json(["urdf", "-o", str(f)])
+    assert out["movable_joints"] == 8 and out["booms"] == ["boom"]
+    assert out["mass_kg"] == pytest.approx(BOOM.params.body_mass.sum() + BOOM.params.drill[0])
+    model = pin.buildModelFromUrdf(str(f))
+    assert model.nq == 8
+
+
+def test_urdf_bad_suffix_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+    line = error_line(invoke(["boom", "urdf", "-o", str(tmp_path / "boom.txt")]))
+    assert "suffix" in line
+    assert not (tmp_path / "boom.txt").exists()

@@ -487,3 +487,77 @@ def draw(
         typer.echo(_dump(out))  # the whole pose, as `boom fk --json` (without the joint table)
         return
     typer.echo(f"wrote {output}; collar point {out['collar_m']} m")
+
+
+@app.command()
+def urdf(
+    output: Annotated[Path, typer.Option("--output", "-o", help="URDF file (.urdf, .xml).")],
+    carrier: Annotated[
+        str | None,
+        typer.Option("--carrier", help="The whole carrier (a carrier data set name or TOML path)."),
+    ] = None,
+    name: Annotated[str, typer.Option("--name", help="Robot name and link prefix (one boom).")] = (
+        "boom"
+    ),
+    drill_joint: Annotated[
+        bool,
+        typer.Option(
+            "--drill-joint/--no-drill-joint",
+            help="The drill travel as a prismatic joint (else the drill sits at the collar).",
+        ),
+    ] = True,
+    boom_file: BoomOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Export the boom (or the whole carrier) as URDF with primitive geometry."""
+    from jumboctl._io import atomic_write_text
+    from jumboctl._outputs import check_suffix
+    from jumboctl.boom import urdf as boom_urdf_mod
+
+    with _clean_errors():
+        check_suffix(output, "urdf", "--output")
+        check_output_target(output)
+        if carrier is not None:
+            if boom_file is not None:
+                from jumboctl.errors import ParameterError
+
+                raise ParameterError("--boom", str(boom_file), "not with --carrier (its data set "
+                                     "names each boom's model)")  # fmt: skip
+            from jumboctl.rig import load_carrier  # type: ignore[attr-defined]
+
+            cfg, _path = load_carrier(carrier)
+            text = boom_urdf_mod.carrier_urdf(cfg, drill_joint=drill_joint)
+            booms = [b.name for b in cfg.booms]
+        else:
+            from jumboctl.rig import load_rig
+
+            boom = _load(boom_file)
+            rig = load_rig()[0] if boom_file is None else None
+            text = boom_urdf_mod.boom_urdf(boom, name, drill_joint=drill_joint, rig=rig)
+            booms = [name]
+        atomic_write_text(output, text)
+        out = _urdf_summary(text)
+        out.update(output=str(output), booms=booms, bytes=len(text.encode()))
+    if as_json:
+        typer.echo(_dump(out))
+        return
+    typer.echo(
+        f"wrote {output}: {len(booms)} boom(s), {out['links']} links, {out['joints']} joints "
+        f"({out['movable_joints']} movable), {out['mass_kg']:.1f} kg"
+    )
+
+
+def _urdf_summary(text: str) -> dict[str, Any]:
+    """Counts and the total mass of a URDF document we wrote."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    joints = root.findall("joint")
+    mass = sum(float(m.get("value", 0.0)) for m in root.iter("mass"))
+    return {
+        "robot": root.get("name"),
+        "links": len(root.findall("link")),
+        "joints": len(joints),
+        "movable_joints": sum(j.get("type") != "fixed" for j in joints),
+        "mass_kg": _r(mass, 3),
+    }
