@@ -922,3 +922,52 @@ def test_the_page_works_beside_a_cpu_hog(live_server: Any, browser: Browser) -> 
         for h in hogs:
             h.kill()
             h.wait(10)
+
+
+# ------------------------------------------------------------------------- the 3D view (23.7)
+def test_the_3d_view_renders_and_its_kinematics_match_the_servers(
+    live_server: Any, browser: Browser
+) -> None:
+    """The 3D tab loads the vendored three.js on demand, draws the boom, face and holes, and its
+    JavaScript kinematics puts the bit where the server does (the snapshot: 1 mm; jumboctl's
+    fk at random poses: 1 um). With JUMBOCTL_SCREENSHOT_3D=<path> it saves the view mid-round
+    (docs/img/hmi3d.png is made that way)."""
+    import numpy as np
+
+    from jumboctl.boom import fk, load_boom
+
+    shot = os.environ.get("JUMBOCTL_SCREENSHOT_3D")
+    server = live_server(speed=5.0, drill_time_scale=0.1 if shot else 1.0)
+    page, errors = open_page(browser, server.url)
+    loaded = "() => performance.getEntriesByType('resource').some(e => e.name.includes('three'))"
+    assert not page.evaluate(loaded)  # three.js waits for the tab
+    if shot:
+        start_rig(server)
+        save_round_screenshot(server, page, shot + ".2d.png")
+    page.locator("#tab-3d").click()
+    page.wait_for_function(
+        "() => { const s = window.jumboctl3D.stats(); return s.rendered > 0 || s.error; }",
+        timeout=WAIT_MS,
+    )
+    st = page.evaluate("window.jumboctl3D.stats()")
+    assert st["error"] is None and st["booms"] == 1, st
+    assert st["holes"] == len(get(server.url, "plan")["holes"]) > 0
+    assert page.evaluate(loaded)
+    box = page.locator("#view3d").bounding_box()
+    assert box is not None and box["width"] > 400 and box["height"] > 250, box
+    assert page.evaluate("window.jumboctl3D.drawnPixels()") > 0.05 * box["width"] * box["height"]
+    tip = page.evaluate("window.jumboctl3D.checkTip()")
+    assert math.dist(tip["js"], tip["server"]) < 1e-3, tip
+    boom, rng = load_boom(), np.random.default_rng(3)
+    for _ in range(5):
+        q, travel = rng.uniform(boom.lo, boom.hi), float(rng.uniform(0.0, boom.params.drill[3]))
+        js = page.evaluate("([q, t]) => window.jumboctl3D.fk(0, q, t)", [q.tolist(), travel])
+        assert math.dist(js, fk(boom, q, travel).bit) < 1e-6
+    check_layout(page)
+    if shot:
+        page.wait_for_timeout(500)
+        page.screenshot(path=shot)
+    page.locator("#tab-face").click()  # the 2D views stay
+    assert page.locator("#face-holes .hole").count() == st["holes"]
+    assert page.get_attribute("#boom-side", "points")
+    assert not errors, errors

@@ -450,6 +450,7 @@ def geometry_view(boom: Boom, name: str = "boom", base_T: Any = None) -> dict[st
                 "center": list(s.center),
                 "size": list(s.size),
                 "color": list(MATERIALS[s.material]),
+                "material": s.material,
             }
             for s in boom_shapes(boom)
         ],

@@ -114,6 +114,34 @@ def _info(svc: RigService, who: Identity) -> dict[str, Any]:
     }  # fmt: skip
 
 
+def _boom_geometry(svc: RigService) -> dict[str, Any]:
+    """GET /api/v1/boom/geometry: the runtime's rig data set (its name from /info's config)
+    read here for its ``boom`` key, that boom's chain and shapes (jumboctl.boom.urdf's
+    geometry_view). One boom today, in its own base frame B: the frame of the plan view's
+    ``collar_base_m``. The TOML is read directly: importing jumboctl.rig (the control
+    program, python-control) would cost this process seconds (the runtime validated it)."""
+    from pathlib import Path
+
+    from jumboctl._config import load_toml
+    from jumboctl.boom import load_boom
+    from jumboctl.boom.urdf import geometry_view
+
+    rig = str((svc.info().get("config") or {}).get("rig") or svc.cfg.rig)
+    path = Path(rig)
+    if not path.suffix and not path.exists():  # a bundled name, as jumboctl.rig.load_rig
+        path = Path(jumboctl.__file__).parent / "rig" / "data" / f"{rig}.toml"
+    name = load_toml(path).get("boom", "default")
+    boom = load_boom(None if name == "default" else name)
+    return {
+        "frame": "the base frame B of boom 0 (x toward the face, y left, z up, at the boom "
+                 "pivot): the frame of the plan view's collar_base_m / toe_base_m",
+        "joint_values": "status snapshot: q_measured (7, rad | m) and travel_measured_m "
+                        "(the drill_travel joint); a status with a list 'booms' gives boom i's "
+                        "in booms[i]",
+        "booms": [geometry_view(boom, "boom")],
+    }  # fmt: skip
+
+
 class _Gate:
     """Authentication, origin check, rate limits and the throttled records (shared by HTTP
     and WebSocket)."""
@@ -507,6 +535,7 @@ def create_app(svc: RigService, tokens: TokenStore | None = None,
         return who
 
     Who = Annotated[Identity, Depends(reader)]
+    geometry: dict[str, dict[str, Any]] = {}  # GET /boom/geometry, built on its first call
 
     # ---- reads ----------------------------------------------------------------------------
     @app.get(f"{PREFIX}/info", tags=["status"])
@@ -530,6 +559,16 @@ def create_app(svc: RigService, tokens: TokenStore | None = None,
     async def plan(who: Who) -> dict[str, Any]:
         """The loaded drill plan: holes in the face (tunnel) and boom base frames."""
         return svc.plan_view()
+
+    @app.get(f"{PREFIX}/boom/geometry", tags=["status"])
+    async def boom_geometry(who: Who) -> dict[str, Any]:
+        """The boom(s) as the page's 3D view draws them (static; read once): per boom its
+        joint chain (origin, axis, type, limits: the URDF's, jumboctl.boom.urdf), its primitive
+        shapes and its base transform in the view frame; the joint values are the status
+        snapshot's (``q_measured``, ``travel_measured_m`` for the joint ``drill_travel``)."""
+        if "geometry" not in geometry:
+            geometry["geometry"] = await asyncio.to_thread(_boom_geometry, svc)
+        return geometry["geometry"]
 
     @app.put(f"{PREFIX}/plan", tags=["plan"])
     async def put_plan(request: Request, who: Who, format: str = "xml") -> dict[str, Any]:

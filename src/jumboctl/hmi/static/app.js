@@ -725,6 +725,7 @@ function render(d) {
   renderPump(d.pump || {});
   renderAlarms(d.alarms || []);
   renderBoom(d.boom);
+  if (window.jumboctl3D) window.jumboctl3D.update(d);
   renderHoles(d);
   renderMoveRound(d);
   if (S.tab === "holes") renderHolesTable(d);
@@ -952,7 +953,8 @@ function showTab(tab) {
     b.classList.toggle("on", on);
     b.setAttribute("aria-selected", on ? "true" : "false");
   }
-  for (const p of ["face", "holes", "history"]) $("pane-" + p).hidden = p !== tab;
+  for (const p of ["face", "3d", "holes", "history"]) $("pane-" + p).hidden = p !== tab;
+  if (window.jumboctl3D) window.jumboctl3D.show(tab === "3d");   // view3d.js (a module)
   clearInterval(S.historyTimer);
   S.historyTimer = 0;
   if (tab === "face" && S.faceStale && S.plan) { buildFace(S.plan); if (S.status) renderHoles(S.status); }
