@@ -179,3 +179,34 @@ def test_bad_inputs_name_the_key() -> None:
         assembly_urdf("r", [("a", BOOM, np.eye(4)), ("a", BOOM, np.eye(4))])
     with pytest.raises(ParameterError, match="inertia"):
         boom_urdf(BOOM, "b", inertia=np.zeros((2, 3, 3)))
+
+
+@pytest.mark.parametrize("name", ["two_boom", "three_boom"])
+def test_carrier_urdf_of_the_data_set_places_every_boom_at_its_base(name: str) -> None:
+    """carrier_urdf: every boom of the carrier data set, each tip at base_T(i) · fk in R."""
+    from jumboctl.boom.urdf import carrier_urdf
+    from jumboctl.rig import load_carrier
+
+    carrier, _ = load_carrier(name)
+    text = carrier_urdf(carrier)
+    robot = URDF.from_xml_string(text)
+    assert robot.get_root() == "carrier"
+    assert {f"{b.name}_mount" for b in carrier.booms} <= {j.name for j in robot.joints}
+    m, d = _model(text)
+    assert m.nq == 8 * len(carrier.booms)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        qq = pin.neutral(m)
+        want = {}
+        for i, b in enumerate(carrier.booms):
+            boom = carrier.boom_model(i)
+            q, travel = _random_q(rng, boom)
+            for k, jn in enumerate([*JOINT_NAMES, "drill_travel"]):
+                qq[m.joints[m.getJointId(f"{b.name}_{jn}")].idx_q] = np.r_[q, travel][k]
+            T = carrier.base_T(i)
+            want[b.name] = T[:3, :3] @ fk(boom, q, travel).bit + T[:3, 3]
+        pin.framesForwardKinematics(m, d, qq)
+        for bn, tip in want.items():
+            np.testing.assert_allclose(
+                d.oMf[m.getFrameId(f"{bn}_bit_tip")].translation, tip, atol=TOL
+            )

@@ -226,9 +226,14 @@ def test_urdf_writes_a_file_pinocchio_loads_and_prints_json(tmp_path: Path) -> N
     assert out["mass_kg"] == pytest.approx(BOOM.params.body_mass.sum() + BOOM.params.drill[0])
     model = pin.buildModelFromUrdf(str(f))
     assert model.nq == 8
+    out = _json(["urdf", "--carrier", "two_boom", "-o", str(tmp_path / "rig.urdf")])
+    assert out["booms"] == ["left", "right"] and out["movable_joints"] == 16
+    assert pin.buildModelFromUrdf(str(tmp_path / "rig.urdf")).nq == 16
 
 
 def test_urdf_bad_suffix_exits_2_and_writes_nothing(tmp_path: Path) -> None:
     line = error_line(invoke(["boom", "urdf", "-o", str(tmp_path / "boom.txt")]))
     assert "suffix" in line
     assert not (tmp_path / "boom.txt").exists()
+    line = error_line(invoke(["boom", "urdf", "--carrier", "nope", "-o", str(tmp_path / "a.urdf")]))
+    assert "nope" in line and not (tmp_path / "a.urdf").exists()

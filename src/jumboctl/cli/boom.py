@@ -523,7 +523,7 @@ def urdf(
 
                 raise ParameterError("--boom", str(boom_file), "not with --carrier (its data set "
                                      "names each boom's model)")  # fmt: skip
-            from jumboctl.rig import load_carrier  # type: ignore[attr-defined]
+            from jumboctl.rig import load_carrier
 
             cfg, _path = load_carrier(carrier)
             text = boom_urdf_mod.carrier_urdf(cfg, drill_joint=drill_joint)
