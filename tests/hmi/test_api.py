@@ -57,6 +57,23 @@ def log_texts(c: TestClient) -> list[tuple[str, str]]:
     return [(r["source"], r["text"]) for r in recs]
 
 
+def _chain_tip(g: dict[str, Any], vals: list[float]) -> np.ndarray:
+    """The bit tip from the geometry's joint chain (URDF convention), evaluated here."""
+    T = {"base": np.asarray(g["base_T"], float)}
+    for j, v in zip(g["joints"], vals, strict=True):
+        a = np.asarray(j["axis"], float)
+        M = np.eye(4)
+        if j["type"] == "revolute":  # Rodrigues
+            K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+            M[:3, :3] = np.eye(3) + np.sin(v) * K + (1 - np.cos(v)) * K @ K
+        else:
+            M[:3, 3] = a * v
+        O = np.eye(4)
+        O[:3, 3] = j["xyz"]
+        T[j["child"]] = T[j["parent"]] @ O @ M
+    return T["drill"][:3, 3]
+
+
 def test_reads_need_a_token_and_follow_the_contract(hmi: tuple[TestClient, RigService]) -> None:
     c, svc = hmi
     assert c.get(f"{API}/status").status_code == 401
@@ -76,6 +93,17 @@ def test_reads_need_a_token_and_follow_the_contract(hmi: tuple[TestClient, RigSe
     spec = c.get(f"{API}/openapi.json").json()
     paths = set(spec["paths"])
     assert {f"{API}/commands/{n}" for n in COMMANDS} <= paths
+    # GET /boom/geometry (issue 23, additive): the URDF chain; at the snapshot's joint values
+    # it puts the bit where the runtime's own kinematics does (1e-9 m)
+    from jumboctl.boom import load_boom
+    from jumboctl.boom.urdf import geometry_view
+
+    assert f"{API}/boom/geometry" in paths
+    assert c.get(f"{API}/boom/geometry").status_code == 401
+    g = c.get(f"{API}/boom/geometry", headers=VW).json()
+    assert g["booms"] == [json.loads(json.dumps(geometry_view(load_boom(), "boom")))]
+    vals = [*d["q_measured"], max(0.0, d["travel_measured_m"])]
+    np.testing.assert_allclose(_chain_tip(g["booms"][0], vals), d["boom"]["bit_base_m"], atol=1e-9)
 
 
 def test_a_viewer_cannot_command_and_is_logged(hmi: tuple[TestClient, RigService]) -> None:
@@ -524,37 +552,3 @@ def test_the_api_page_loads_nothing_from_the_network(hmi: tuple[TestClient, RigS
     assert "/api/v1/openapi.json" in c.get("/api/docs/init.js").text
     assert c.get(f"{API}/openapi.json").json()["info"]["title"] == "jumboctl HMI"
 
-
-def _chain_tip(g: dict[str, Any], vals: list[float]) -> np.ndarray:
-    """The bit tip from the geometry's joint chain (URDF convention), evaluated here."""
-    T = {"base": np.asarray(g["base_T"], float)}
-    for j, v in zip(g["joints"], vals, strict=True):
-        a = np.asarray(j["axis"], float)
-        M = np.eye(4)
-        if j["type"] == "revolute":  # Rodrigues
-            K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-            M[:3, :3] = np.eye(3) + np.sin(v) * K + (1 - np.cos(v)) * K @ K
-        else:
-            M[:3, 3] = a * v
-        O = np.eye(4)
-        O[:3, 3] = j["xyz"]
-        T[j["child"]] = T[j["parent"]] @ O @ M
-    return T["drill"][:3, 3]
-
-
-def test_boom_geometry_is_the_urdf_chain_and_places_the_snapshots_bit(
-    hmi: tuple[TestClient, RigService],
-) -> None:
-    """GET /boom/geometry (additive, in the OpenAPI document): the chain at the snapshot's
-    joint values puts the bit where the runtime's own kinematics does (1e-9 m)."""
-    from jumboctl.boom import load_boom
-    from jumboctl.boom.urdf import geometry_view
-
-    c, _svc = hmi
-    assert c.get(f"{API}/boom/geometry").status_code == 401
-    g = c.get(f"{API}/boom/geometry", headers=VW).json()
-    assert g["booms"] == [json.loads(json.dumps(geometry_view(load_boom(), "boom")))]
-    assert f"{API}/boom/geometry" in c.get(f"{API}/openapi.json").json()["paths"]
-    d = c.get(f"{API}/status", headers=VW).json()["data"]
-    vals = [*d["q_measured"], max(0.0, d["travel_measured_m"])]
-    np.testing.assert_allclose(_chain_tip(g["booms"][0], vals), d["boom"]["bit_base_m"], atol=1e-9)

@@ -95,10 +95,10 @@ async function init() {
   scene.add(sun);
   const cam = new THREE.PerspectiveCamera(45, 1.5, 0.1, 300);
   cam.up.set(0, 0, 1);   // z up, as the rig's frames
-  cam.position.set(-3.5, -7.0, 4.0);   // behind the rig, on its right, above
+  cam.position.set(-2.5, -8.0, 5.0);   // behind the rig, on its right, above
   V.camera = cam;
   V.controls = new controls.OrbitControls(cam, canvas);
-  V.controls.target.set(5.5, 0, 0.3);
+  V.controls.target.set(6.0, 0, 0.0);
   V.controls.update();
   V.controls.addEventListener("change", () => { V.dirty = true; });
   const floorZ = -(geom.booms[0] ? geom.booms[0].pivot_height_m : 0);
