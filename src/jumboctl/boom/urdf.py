@@ -16,10 +16,12 @@ prismatic joint ``drill_travel`` (0 .. travel_max along the feed) carries the ro
 frame origin is the bit tip; ``{prefix}bit_tip`` is a fixed frame there (without the joint:
 at the collar, travel 0). Masses: every body of the boom data set is a fixed child link with
 its mass at its CoM (point masses, as jumboctl's dynamics; rotational inertia only when given,
-e.g. `slender_link_inertias`). Visuals and collisions: boxes and cylinders sized from the
-geometry (`boom_shapes`, shared with the HMI's 3D view). Joint ``velocity``: the joint's speed
-with its own actuator(s) at their v_max at the preferred pose, when a rig data set is given
-(else 0); ``effort`` 0: jumboctl models the hydraulic actuators, not joint torque limits.
+e.g. `slender_link_inertias`). Visuals and collisions: the same boxes and cylinders sized
+from the geometry (`boom_shapes`, shared with the HMI's 3D view; drawing estimates [E]: the
+control program's collision model is jumboctl.boom.geometry's capsules). Joint ``velocity``:
+the joint's speed with its own actuator(s) at their v_max at the preferred pose, when a rig
+data set is given (else 0); ``effort`` 0: jumboctl models the hydraulic actuators, not joint
+torque limits.
 """
 
 from __future__ import annotations
@@ -127,7 +129,7 @@ def boom_chain(boom: Boom, drill_joint: bool = True) -> list[ChainJoint]:
 
 
 def boom_shapes(boom: Boom) -> list[Shape]:
-    """Primitive geometry of the boom (m; estimates for drawing, not collision data [E])."""
+    """Primitive geometry of the boom in its link frames (m; drawing estimates [E])."""
     g = boom.spec.geometry
     L_b, a_f, f_len = g.boom_length_m, g.feed_offset_m, g.feed_length_m
     tele = float(boom.hi[2]) + 0.5  # overlaps the base section by 0.5 m at full stroke
