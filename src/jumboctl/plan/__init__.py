@@ -15,6 +15,10 @@ Sequencing
     MotionLimits (from_rig), plan_targets(plan, boom, pose) -> Targets (IK per hole)
     travel_time_matrix(targets, limits), sequence(targets, limits, method=...) -> Sequence
     METHODS: 'lkh' (LKH-3 via elkai), 'nearest', 'rows', 'plan'
+Several booms (jumboctl.plan._allocation; OR-Tools routing)
+    allocate_holes(plan, carrier, rig_pose) -> Allocation   who drills which hole, in order
+    split_holes(plan, carrier, rig_pose)     the simple split (left/right strips) for comparison
+    drill_estimate(hole), carrier_separation(carrier)       service time, keep-apart distance
 Laser positioning
     LaserSetup, LaserReading, laser_measure(pose, point, direction, setup, rng),
     estimate_pose(reading, point, direction) -> RigPose   rig pose from the reference line
@@ -100,6 +104,16 @@ __all__ += [
     "sequence",
     "travel_time_matrix",
 ]
+
+from jumboctl.plan._allocation import (  # noqa: E402
+    Allocation,
+    allocate_holes,
+    carrier_separation,
+    drill_estimate,
+    split_holes,
+)
+
+__all__ += ["Allocation", "allocate_holes", "carrier_separation", "drill_estimate", "split_holes"]
 
 from jumboctl.plan._positioning import LaserReading, LaserSetup, estimate_pose  # noqa: E402
 from jumboctl.plan._positioning import measure as laser_measure  # noqa: E402

@@ -1,0 +1,551 @@
+"""Hole allocation among the booms of one carrier: who drills which hole, in which order.
+
+1. Reach: every boom i maps the plan into its own base frame (the rig pose and its mount,
+   jumboctl.boom placement) and solves IK per hole inside its rig's software limits
+   (`plan_targets` with `rig_envelope`, as the single-boom round's prepare step does). A hole
+   no boom reaches is `unreachable`.
+2. Times (s): the service time of a hole is the drilling model's estimate (`drill_estimate`:
+   collaring, drilling and retract at the mean penetration rate of jumboctl.plan._drilling, no
+   fractured zone); the travel time between two holes is boom i's planned synchronised move
+   (`travel_time_matrix`: the rig program's three-phase profile durations, flow-budget stretch
+   and settle time) from the boom's park pose to the first hole and between holes.
+3. Keep-apart rule (the design, applied again at run time by the carrier round): two holes
+   whose collars lie closer than ``separation`` m on the face (the face plane y-z) are never
+   *occupied* at the same time by two booms. A boom occupies a hole from the moment it starts
+   its move there until it has retracted from it; the plan counts the occupation from
+   ``pad`` s before drilling starts (the shortest move into the hole, a lower bound of the
+   move). Default separation (`carrier_separation`): 2·feed_radius_m + slow_distance_m of the
+   carrier's data set (1.24 m for the packaged carriers: two feed beams side by side then stay
+   out of each other's slow-down zone). The cut's holes lie within that distance of each other,
+   so the cut is drilled by one boom at a time: a serial resource that bounds how much N booms
+   can gain. Arms crossing (a left boom at a hole right of its right neighbour's) is not in
+   this rule; the carrier rig's proximity supervision (jumboctl.rig.CarrierRig) guards it.
+4. Precedence per boom: cut (and relief) holes first, stoping and lifters next, contour last
+   (`TYPE_RANK`, the single-boom sequencer's ranks).
+5. Solver ('ortools'): OR-Tools routing, vehicles = booms (start at the park pose, free end),
+   one transit matrix per vehicle (service of the hole left + travel), a time dimension with
+   waiting slack, the makespan as the global span cost (plus the total time, 1/100 as much, to
+   break ties), the ranks as a second dimension whose cumul is fixed to the hole's rank with
+   non-negative slack (so ranks never decrease along a route), the allowed vehicles from
+   reach, and the keep-apart rule as precedences on the time cumuls: of two conflicting
+   holes, the one whose move starts first in the initial solution's `schedule` is left before
+   the other's occupation begins, c_j − pad_j ≥ c_i + d_i (a disjunction (either order) on
+   every pair made the search stall in the cumul assignment; fixed orders keep it a simple
+   temporal network). The initial solution is the better (by `schedule`) of the simple split
+   and `cut_first_routes` (the cut on one boom, the rest in strips of face y filled to equal
+   loads); guided local search then runs for ``time_limit`` s or ``solution_limit`` solutions.
+   One boom: the single-boom LKH-3 order itself (`sequence`), so a 1-boom allocation is
+   exactly the single-boom round's order.
+6. Comparison ('split'): the simple split, N vertical strips of equal hole counts by face y
+   (left strip to the leftmost boom; a hole its strip's boom cannot reach goes to the nearest
+   boom in y that can), each ordered by the single-boom LKH-3 sequencer.
+
+Both are judged by the same `schedule` (the run-time rule, so the comparison is fair): booms
+are advanced in time order; a boom that wants to start its move to a hole waits while another
+boom occupies a hole closer than the separation (first come, first served), then moves and
+drills. ``makespan_s`` is that schedule's end; per boom its busy (moving + drilling) and idle
+time. References: the vehicle-routing formulation with a makespan objective is OR-Tools'
+"global span" (Google OR-Tools routing documentation, "Vehicle routing with time windows");
+the keep-apart disjunction is the standard disjunctive (no-overlap) scheduling constraint
+(Baker, Introduction to Sequencing and Scheduling, 1974, ch. 7).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from jumboctl.boom import BoomMount, RigPose
+from jumboctl.errors import ParameterError
+from jumboctl.plan._drilling import DrillParams, penetration_rate
+from jumboctl.plan._model import TYPE_RANK, DrillPlan, Hole
+from jumboctl.plan._sequence import (
+    MotionLimits,
+    Targets,
+    piston_coords,
+    plan_targets,
+    rig_envelope,
+    sequence,
+    travel_time_matrix,
+)
+
+ALLOCATION_METHODS = ("ortools", "split")
+DEFAULT_SEPARATION = 1.2  # m, when the carrier data give no feed radius / slow-down distance
+
+
+def drill_estimate(hole: Hole, p: DrillParams | None = None) -> float:
+    """Expected collaring + drilling + retract time (s) of a hole: the penetration rate of
+    `penetration_rate` (Hustrulid & Fairhurst) at the rock's mean specific energy, collaring
+    at ``collar_feed`` of the feed pressure over ``collar_depth``, full feed to depth, retract
+    at ``v_retract``; no fractured zone (its chance is small and not known in advance)."""
+    p = p or DrillParams()
+    L = hole.length
+    v_col = penetration_rate(p.collar_feed * p.p_feed * p.feed_area, p.specific_energy,
+                             hole.diameter, p)  # fmt: skip
+    v_full = penetration_rate(p.p_feed * p.feed_area, p.specific_energy, hole.diameter, p)
+    dc = min(p.collar_depth, L)
+    return dc / v_col + (L - dc) / v_full + L / p.v_retract
+
+
+@dataclass(frozen=True)
+class BoomSite:
+    """One boom of the carrier as the allocation sees it: name, mount, the rig's software-limit
+    envelope boom, its motion limits, park pose and IK targets of the plan."""
+
+    name: str
+    mount: BoomMount
+    limits: MotionLimits
+    q_start: np.ndarray
+    targets: Targets
+
+    @property
+    def reach(self) -> dict[int, np.ndarray]:
+        """Plan hole index -> joint solution (rad|m) of the holes this boom reaches."""
+        return {int(i): self.targets.q[k] for k, i in enumerate(self.targets.index)}
+
+
+@dataclass(frozen=True)
+class Scheduled:
+    """One hole in a boom's schedule (s from the round start): move start, drilling start,
+    drilling end (retracted), the wait before the move (keep-apart rule) and the move time."""
+
+    hole_id: str
+    t_move: float
+    t_drill: float
+    t_end: float
+    wait: float
+    travel: float
+
+
+@dataclass
+class Allocation:
+    """Which boom drills which hole, in order (module docstring).
+
+    per_boom: hole ids per boom in drilling order (boom order of the carrier); unreachable:
+    hole id -> reason (no boom reaches it); makespan_s: the `schedule`'s end (s); schedule:
+    per boom its `Scheduled` holes; method: 'ortools' | 'split' | 'lkh' (one boom);
+    separation_m: the keep-apart distance; objective_s: the solver's own makespan (None for
+    the split); wall_s: the allocation's wall time.
+    """
+
+    method: str
+    boom_names: list[str]
+    per_boom: list[list[str]]
+    unreachable: dict[str, str]
+    makespan_s: float
+    schedule: list[list[Scheduled]]
+    separation_m: float
+    objective_s: float | None = None
+    wall_s: float = 0.0
+    reach: dict[str, list[int]] = field(default_factory=dict)
+
+    def busy_s(self) -> list[float]:
+        """Per boom: moving + drilling time (s) of the schedule."""
+        return [sum(s.t_end - s.t_move for s in sch) for sch in self.schedule]
+
+    def idle_s(self) -> list[float]:
+        """Per boom: makespan − busy time (s): waiting for a neighbour and done early."""
+        return [self.makespan_s - b for b in self.busy_s()]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able record."""
+        busy = self.busy_s()
+        return {
+            "method": self.method,
+            "makespan_s": round(self.makespan_s, 3),
+            "objective_s": None if self.objective_s is None else round(self.objective_s, 3),
+            "separation_m": self.separation_m,
+            "wall_s": round(self.wall_s, 3),
+            "unreachable": dict(self.unreachable),
+            "booms": [
+                {
+                    "name": name, "holes": len(ids), "order": list(ids),
+                    "busy_s": round(b, 3), "idle_s": round(self.makespan_s - b, 3),
+                    "wait_s": round(sum(s.wait for s in sch), 3),
+                    "end_s": round(sch[-1].t_end if sch else 0.0, 3),
+                    "utilisation": round(b / self.makespan_s, 4) if self.makespan_s else 0.0,
+                }
+                for name, ids, b, sch in zip(
+                    self.boom_names, self.per_boom, busy, self.schedule, strict=True
+                )
+            ],
+        }  # fmt: skip
+
+
+@dataclass(frozen=True)
+class AllocationProblem:
+    """The data both allocators share (built by `allocation_problem`)."""
+
+    plan: DrillPlan
+    sites: list[BoomSite]
+    holes: list[int]  # plan indices of the holes some boom reaches
+    service: np.ndarray  # (len(holes),) s
+    travel: list[np.ndarray]  # per boom (len(holes)+1)^2, row/col 0 the park pose; inf: no reach
+    allowed: list[list[int]]  # per hole: the booms that reach it
+    ranks: np.ndarray  # (len(holes),)
+    conflict: np.ndarray  # (len(holes), len(holes)) bool: closer than the separation
+    separation: float
+    pad: np.ndarray  # (len(holes),) s: the shortest move into each hole
+    unreachable: dict[str, str]
+
+    @property
+    def n(self) -> int:
+        """Number of booms."""
+        return len(self.sites)
+
+
+def carrier_separation(carrier: Any) -> float:
+    """The default keep-apart distance (m): 2·feed_radius_m + slow_distance_m of the carrier's
+    data set (two parallel feed beams then stay out of each other's slow-down zone)."""
+    env = getattr(carrier, "envelope", None)
+    prox = getattr(carrier, "proximity", None)
+    r_feed = getattr(env, "feed_radius_m", None)
+    slow = getattr(prox, "slow_distance_m", None)
+    if slow is None or r_feed is None:
+        return DEFAULT_SEPARATION
+    return float(2.0 * r_feed + slow)
+
+
+def boom_sites(
+    plan: DrillPlan, carrier: Any, rig_pose: RigPose, q_start: list[np.ndarray] | None = None
+) -> list[BoomSite]:
+    """IK of the plan for every boom of ``carrier`` (a jumboctl.rig CarrierConfig) inside its
+    rig's software limits, from its park pose (or ``q_start[i]``)."""
+    sites = []
+    for i, b in enumerate(carrier.booms):
+        cfg = carrier.rig_config(i)
+        env = rig_envelope(cfg)
+        q0 = np.asarray(cfg.motion.q_park if q_start is None else q_start[i], dtype=float)
+        tg = plan_targets(plan, env.boom, rig_pose, b.mount, q_start=q0, envelope=env)
+        sites.append(BoomSite(b.name, b.mount, MotionLimits.from_rig(cfg), q0, tg))
+    return sites
+
+
+def allocation_problem(
+    plan: DrillPlan,
+    sites: list[BoomSite],
+    *,
+    separation: float = DEFAULT_SEPARATION,
+    drill: DrillParams | None = None,
+) -> AllocationProblem:
+    """Reach, service and travel times and the keep-apart conflicts (module docstring)."""
+    if not (math.isfinite(separation) and 0.0 <= separation <= 10.0):
+        raise ParameterError("separation", separation, "0 .. 10 m")
+    reach = [s.reach for s in sites]
+    holes = [i for i in range(plan.n_holes) if any(i in r for r in reach)]
+    unreachable = {}
+    for i, h in enumerate(plan.holes):
+        if i not in holes:
+            why = "; ".join(f"{s.name}: {s.targets.skipped.get(h.hole_id, '?')}" for s in sites)
+            unreachable[h.hole_id] = f"no boom reaches it ({why})"
+    m = len(holes)
+    service = np.array([drill_estimate(plan.holes[i], drill) for i in holes])
+    travel = []
+    for s, r in zip(sites, reach, strict=True):
+        boom = s.targets.boom
+        ok = [k for k, i in enumerate(holes) if i in r]
+        q = np.array([s.q_start] + [r[holes[k]] for k in ok])
+        X = piston_coords(boom, q, s.limits)
+        C = travel_time_matrix(X, s.limits)
+        T = np.full((m + 1, m + 1), np.inf)
+        sel = np.array([0] + [k + 1 for k in ok])
+        T[np.ix_(sel, sel)] = C
+        travel.append(T)
+    ranks = np.array([TYPE_RANK[plan.holes[i].hole_type] for i in holes], dtype=np.int64)
+    yz = np.array([plan.holes[i].collar[1:] for i in holes]).reshape(m, 2)
+    d = np.hypot(yz[:, None, 0] - yz[None, :, 0], yz[:, None, 1] - yz[None, :, 1])
+    conflict = d < separation
+    np.fill_diagonal(conflict, False)
+    pad = np.array([min(_min_in(T, k) for T in travel) for k in range(m)])
+    allowed = [[b for b in range(len(sites)) if i in reach[b]] for i in holes]
+    return AllocationProblem(plan, sites, holes, service, travel, allowed, ranks, conflict,
+                             float(separation), pad, unreachable)  # fmt: skip
+
+
+def _min_in(T: np.ndarray, k: int) -> float:
+    """The shortest finite move into hole k (column k+1) from another hole or the park pose."""
+    col = np.delete(T[:, k + 1], k + 1)
+    col = col[np.isfinite(col)]
+    return float(col.min()) if len(col) else math.inf
+
+
+def _strip_bounds(ys: np.ndarray, n: int) -> np.ndarray:
+    """n + 1 face-y bounds (descending) of n strips with equal hole counts."""
+    s = np.sort(ys)[::-1]
+    b = [math.inf]
+    for k in range(1, n):
+        j = round(k * len(s) / n)
+        b.append(0.5 * (s[j - 1] + s[j]) if 0 < j < len(s) else (s[-1] if j >= len(s) else s[0]))
+    b.append(-math.inf)
+    return np.array(b)
+
+
+# ---------------------------------------------------------------- the common schedule
+def schedule(
+    prob: AllocationProblem, routes: list[list[int]]
+) -> tuple[list[list[Scheduled]], float]:
+    """The run-time rule applied to routes (per boom, positions into ``prob.holes``): booms in
+    time order, a move waits while another boom occupies a conflicting hole (module
+    docstring). Returns per boom its `Scheduled` holes and the makespan (s)."""
+    n = prob.n
+    t_free = [0.0] * n
+    at = [0] * n  # position in the travel matrix: 0 the park pose, k+1 hole k
+    nxt = [0] * n
+    out: list[list[Scheduled]] = [[] for _ in range(n)]
+    busy: list[tuple[int, float, float, int]] = []  # (hole, start, end, boom)
+    while True:
+        cand = [b for b in range(n) if nxt[b] < len(routes[b])]
+        if not cand:
+            break
+        b = min(cand, key=lambda v: (t_free[v], v))
+        k = routes[b][nxt[b]]
+        t = t_free[b]
+        while True:  # wait for every conflicting occupation by another boom to end
+            block = [e for (h, s0, e, ob) in busy
+                     if ob != b and e > t + 1e-9 and prob.conflict[k, h]]  # fmt: skip
+            if not block:
+                break
+            t = max(block)
+        tr = float(prob.travel[b][at[b], k + 1])
+        t_dr = t + tr
+        t_end = t_dr + float(prob.service[k])
+        out[b].append(Scheduled(prob.plan.holes[prob.holes[k]].hole_id, t, t_dr, t_end,
+                                t - t_free[b], tr))  # fmt: skip
+        busy.append((k, t, t_end, b))
+        t_free[b] = t_end
+        at[b] = k + 1
+        nxt[b] += 1
+    return out, max((s[-1].t_end for s in out if s), default=0.0)
+
+
+def _result(
+    prob: AllocationProblem, routes: list[list[int]], method: str, objective: float | None,
+    wall: float,
+) -> Allocation:  # fmt: skip
+    sch, mk = schedule(prob, routes)
+    ids = [[prob.plan.holes[prob.holes[k]].hole_id for k in r] for r in routes]
+    reach = {prob.plan.holes[i].hole_id: prob.allowed[k] for k, i in enumerate(prob.holes)}
+    return Allocation(method, [s.name for s in prob.sites], ids, dict(prob.unreachable), mk, sch,
+                      prob.separation, objective, wall, reach)  # fmt: skip
+
+
+# ---------------------------------------------------------------- the simple split
+def split_routes(prob: AllocationProblem, runs: int = 4) -> list[list[int]]:
+    """The simple split's routes (module docstring), positions into ``prob.holes``."""
+    n = prob.n
+    plan = prob.plan
+    order = sorted(range(n), key=lambda b: -prob.sites[b].mount.y)
+    ys = np.array([plan.holes[i].collar[1] for i in prob.holes])
+    bounds = _strip_bounds(ys, n)
+    mount_y = np.array([s.mount.y for s in prob.sites])
+    assign: list[list[int]] = [[] for _ in range(n)]
+    for k in range(len(prob.holes)):
+        strip = next(s for s in range(n) if bounds[s + 1] < ys[k] <= bounds[s]) if n > 1 else 0
+        b = order[strip]
+        if not np.isfinite(prob.travel[b][0, k + 1]):
+            can = [v for v in range(n) if np.isfinite(prob.travel[v][0, k + 1])]
+            b = min(can, key=lambda v: (abs(mount_y[v] - ys[k]), v))
+        assign[b].append(k)
+    return [_lkh_route(prob, b, assign[b], runs) for b in range(n)]
+
+
+def _lkh_route(prob: AllocationProblem, b: int, ks: list[int], runs: int = 4) -> list[int]:
+    """Boom b's holes ks ordered by the single-boom sequencer (LKH-3, ranks)."""
+    if not ks:
+        return []
+    s = prob.sites[b]
+    tg = s.targets
+    pos = {int(i): j for j, i in enumerate(tg.index)}
+    rows = [pos[prob.holes[k]] for k in ks]
+    sub = Targets(tg.plan, tg.boom, tg.collars, tg.directions, tg.q[rows],
+                  tg.index[rows], {})  # fmt: skip
+    seq = sequence(sub, s.limits, "lkh", q_start=s.q_start, runs=runs)
+    back = {prob.holes[k]: k for k in ks}
+    return [back[int(i)] for i in seq.order]
+
+
+def cut_first_routes(prob: AllocationProblem, runs: int = 4) -> list[list[int]]:
+    """A start for the search: every rank-0 (cut, relief) hole on the one boom nearest the
+    cut in face y that reaches them all (the cut holes lie within the separation of each
+    other, so two booms in the cut would wait on each other), the other holes in strips of
+    face y from left to right filled to equal estimated loads (service + mean move)."""
+    n, m = prob.n, len(prob.holes)
+    ys = np.array([prob.plan.holes[i].collar[1] for i in prob.holes])
+    cut = [k for k in range(m) if prob.ranks[k] == 0]
+    can = [b for b in range(n) if all(b in prob.allowed[k] for k in cut)]
+    if not cut or not can:
+        return split_routes(prob, runs)
+    yc = float(ys[cut].mean())
+    c = min(can, key=lambda b: (abs(prob.sites[b].mount.y - yc), b))
+    load = np.zeros(n)
+    assign: list[list[int]] = [[] for _ in range(n)]
+    mean_move = float(np.mean(prob.pad)) if m else 0.0
+    for k in cut:
+        assign[c].append(k)
+        load[c] += prob.service[k] + mean_move
+    rest = [k for k in np.argsort(-ys, kind="stable").tolist() if prob.ranks[k] != 0]
+    target = (float(prob.service.sum()) + m * mean_move) / n
+    order = sorted(range(n), key=lambda b: -prob.sites[b].mount.y)
+    s = 0
+    for k in rest:
+        while s < n - 1 and load[order[s]] + prob.service[k] > target + 0.5 * prob.service[k]:
+            s += 1
+        b = order[s] if order[s] in prob.allowed[k] else min(
+            prob.allowed[k], key=lambda v: (load[v], v))  # fmt: skip
+        assign[b].append(k)
+        load[b] += prob.service[k] + mean_move
+    return [_lkh_route(prob, b, assign[b], runs) for b in range(n)]
+
+
+# ---------------------------------------------------------------- OR-Tools
+_MS = 1000.0  # integer time unit of the routing model: ms
+
+
+def _ortools_routes(
+    prob: AllocationProblem, initial: list[list[int]], time_limit: float, solution_limit: int,
+) -> tuple[list[list[int]], float | None]:  # fmt: skip
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    n, m = prob.n, len(prob.holes)
+    sch0, _ = schedule(prob, initial)
+    t0 = {s.hole_id: s.t_move for b in sch0 for s in b}
+    key = [(t0[prob.plan.holes[i].hole_id], k) for k, i in enumerate(prob.holes)]
+    starts = list(range(n))
+    ends = list(range(n, 2 * n))
+    nodes = 2 * n + m
+    mgr = pywrapcp.RoutingIndexManager(nodes, n, starts, ends)
+    routing = pywrapcp.RoutingModel(mgr)
+    big = int(10 * _MS * (prob.service.sum() + 3600.0))
+    svc = np.rint(prob.service * _MS).astype(np.int64)
+
+    def pos(node: int) -> int:  # node -> row of the travel matrix (0 the park pose)
+        return 0 if node < 2 * n else node - 2 * n + 1
+
+    cbs = []
+    for b in range(n):
+        T = prob.travel[b]
+        Tm = np.where(np.isfinite(T), np.rint(T * _MS), big).astype(np.int64)
+
+        def transit(i: int, j: int, Tm: np.ndarray = Tm) -> int:
+            a, c = mgr.IndexToNode(i), mgr.IndexToNode(j)
+            s = int(svc[a - 2 * n]) if a >= 2 * n else 0
+            if n <= c < 2 * n:  # to the free end
+                return s
+            return s + int(Tm[pos(a), pos(c)])
+
+        cbs.append(routing.RegisterTransitCallback(transit))
+        routing.SetArcCostEvaluatorOfVehicle(cbs[-1], b)
+    horizon = big
+    routing.AddDimensionWithVehicleTransits(cbs, horizon, horizon, True, "time")
+    tdim = routing.GetDimensionOrDie("time")
+    tdim.SetGlobalSpanCostCoefficient(100)
+    zero = routing.RegisterTransitCallback(lambda i, j: 0)
+    rmax = int(prob.ranks.max(initial=0))
+    routing.AddDimension(zero, rmax, rmax, True, "rank")
+    rdim = routing.GetDimensionOrDie("rank")
+    solver = routing.solver()
+    rank_lr = [0] * n
+    for pos_lr, b in enumerate(sorted(range(n), key=lambda b: -prob.sites[b].mount.y)):
+        rank_lr[b] = pos_lr
+    for k in range(m):
+        idx = mgr.NodeToIndex(2 * n + k)
+        rdim.CumulVar(idx).SetValue(int(prob.ranks[k]))
+        if len(prob.allowed[k]) < n:
+            routing.VehicleVar(idx).SetValues([int(b) for b in prob.allowed[k]])
+    # the keep-apart rule as precedences: of two conflicting holes, the one earlier in
+    # ``key`` (its move's start in the initial schedule) is left before the other begins
+    pad = np.rint(prob.pad * _MS).astype(np.int64)
+    ii, jj = np.nonzero(np.triu(prob.conflict, 1))
+    for i, j in zip(ii.tolist(), jj.tolist(), strict=True):
+        a_, c_ = (i, j) if key[i] <= key[j] else (j, i)
+        ca = tdim.CumulVar(mgr.NodeToIndex(2 * n + a_))
+        cc = tdim.CumulVar(mgr.NodeToIndex(2 * n + c_))
+        solver.Add(cc >= ca + int(svc[a_]) + int(pad[c_]))
+    for b in range(n):
+        routing.AddVariableMinimizedByFinalizer(tdim.CumulVar(routing.End(b)))
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = (
+        routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
+    )
+    params.local_search_metaheuristic = (
+        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    )
+    params.time_limit.FromMilliseconds(int(time_limit * 1000))
+    params.solution_limit = int(solution_limit)
+    sol = None
+    init = [[mgr.NodeToIndex(2 * n + k) for k in r] for r in initial]
+    start = routing.ReadAssignmentFromRoutes(init, True)
+    if start is not None:
+        sol = routing.SolveFromAssignmentWithParameters(start, params)
+    if sol is None:
+        sol = routing.SolveWithParameters(params)
+    if sol is None:
+        return [], None
+    routes = []
+    ends_t = []
+    for b in range(n):
+        r = []
+        idx = routing.Start(b)
+        idx = sol.Value(routing.NextVar(idx))
+        while not routing.IsEnd(idx):
+            r.append(mgr.IndexToNode(idx) - 2 * n)
+            idx = sol.Value(routing.NextVar(idx))
+        routes.append(r)
+        ends_t.append(sol.Min(tdim.CumulVar(routing.End(b))) / _MS)
+    return routes, max(ends_t, default=0.0)
+
+
+def allocate_holes(
+    plan: DrillPlan,
+    carrier: Any,
+    rig_pose: RigPose | None = None,
+    *,
+    method: str = "ortools",
+    separation: float | None = None,
+    q_start: list[np.ndarray] | None = None,
+    drill: DrillParams | None = None,
+    time_limit: float = 5.0,
+    solution_limit: int = 400,
+    sites: list[BoomSite] | None = None,
+) -> Allocation:
+    """Allocate the plan's holes to the carrier's booms (module docstring).
+
+    carrier: a jumboctl.rig CarrierConfig; rig_pose: the carrier's pose in the tunnel frame
+    (default 7.5 m behind the face on the axis); method: 'ortools' | 'split'; separation: the
+    keep-apart distance (m; default from the carrier's data);
+    q_start: per boom the pose before the first move (default its park pose); time_limit (s)
+    and solution_limit bound the OR-Tools search; sites: `boom_sites` computed already."""
+    if method not in ALLOCATION_METHODS:
+        raise ParameterError("method", method, " | ".join(ALLOCATION_METHODS))
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise ParameterError("time_limit", time_limit, "> 0 s")
+    w0 = time.perf_counter()
+    pose = rig_pose or RigPose(x=-7.5)
+    if sites is None:
+        sites = boom_sites(plan, carrier, pose, q_start)
+    sep = carrier_separation(carrier) if separation is None else float(separation)
+    prob = allocation_problem(plan, sites, separation=sep, drill=drill)
+    if not prob.holes:
+        return _result(prob, [[] for _ in sites], method, None, time.perf_counter() - w0)
+    split = split_routes(prob)
+    if method == "split":
+        return _result(prob, split, "split", None, time.perf_counter() - w0)
+    if prob.n == 1:
+        return _result(prob, split, "lkh", None, time.perf_counter() - w0)
+    cut = cut_first_routes(prob)
+    initial = split if schedule(prob, split)[1] <= schedule(prob, cut)[1] else cut
+    routes, obj = _ortools_routes(prob, initial, time_limit, solution_limit)
+    if not routes:
+        raise RuntimeError("OR-Tools found no allocation (every hole has an allowed boom, so "
+                           "this is a solver limit: raise time_limit)")  # fmt: skip
+    return _result(prob, routes, "ortools", obj, time.perf_counter() - w0)
+
+
+def split_holes(plan: DrillPlan, carrier: Any, rig_pose: RigPose | None = None,
+                **kw: Any) -> Allocation:  # fmt: skip
+    """The simple split (module docstring): `allocate_holes` with method='split'."""
+    return allocate_holes(plan, carrier, rig_pose, method="split", **kw)

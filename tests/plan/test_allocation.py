@@ -1,0 +1,126 @@
+"""Hole allocation among the booms of a carrier (jumboctl.plan._allocation)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jumboctl.boom import RigPose
+from jumboctl.errors import ParameterError
+from jumboctl.plan import DrillPlan, Hole, allocate_holes, drill_estimate, example_plan
+from jumboctl.plan._allocation import allocation_problem, boom_sites, schedule
+from jumboctl.plan._drilling import DrillParams, drill_hole
+from jumboctl.plan._model import TYPE_RANK
+from jumboctl.plan._sequence import sequence
+from jumboctl.rig import load_carrier
+
+POSE = RigPose(x=-7.5)
+
+
+@pytest.fixture(scope="module")
+def plan() -> DrillPlan:
+    return example_plan()
+
+
+@pytest.fixture(scope="module")
+def two(plan: DrillPlan) -> dict:
+    carrier = load_carrier("two_boom")[0]
+    sites = boom_sites(plan, carrier, POSE)
+    kw = {"sites": sites, "time_limit": 1.5, "solution_limit": 100}
+    return {
+        "carrier": carrier, "sites": sites,
+        "ortools": allocate_holes(plan, carrier, POSE, **kw),
+        "split": allocate_holes(plan, carrier, POSE, method="split", **kw),
+    }  # fmt: skip
+
+
+def _ids(plan: DrillPlan) -> dict[str, object]:
+    return {h.hole_id: h for h in plan.holes}
+
+
+@pytest.mark.parametrize("method", ["ortools", "split"])
+def test_every_reachable_hole_exactly_once_and_reached(two: dict, plan: DrillPlan,
+                                                       method: str) -> None:  # fmt: skip
+    a = two[method]
+    flat = [h for r in a.per_boom for h in r]
+    assert len(flat) == len(set(flat))
+    assert set(flat) | set(a.unreachable) == {h.hole_id for h in plan.holes}
+    assert not set(flat) & set(a.unreachable)
+    for b, ids in enumerate(a.per_boom):
+        reach = {plan.holes[i].hole_id for i in two["sites"][b].targets.index}
+        assert set(ids) <= reach  # a boom only drills what its IK (soft limits) reaches
+
+
+@pytest.mark.parametrize("method", ["ortools", "split"])
+def test_cut_first_contour_last_per_boom(two: dict, plan: DrillPlan, method: str) -> None:
+    holes = _ids(plan)
+    for ids in two[method].per_boom:
+        ranks = [TYPE_RANK[holes[h].hole_type] for h in ids]  # type: ignore[attr-defined]
+        assert ranks == sorted(ranks)
+
+
+def test_allocation_beats_the_simple_split(two: dict) -> None:
+    a, s = two["ortools"], two["split"]
+    assert a.method == "ortools" and s.method == "split"
+    assert a.makespan_s <= s.makespan_s
+    # both booms work: the allocation is no single-boom order in disguise
+    assert all(len(r) >= 10 for r in a.per_boom)
+
+
+def test_keep_apart_rule_holds_in_the_schedule(two: dict, plan: DrillPlan) -> None:
+    a = two["ortools"]
+    sep = a.separation_m
+    assert sep == pytest.approx(2 * 0.12 + 1.0)  # 2 feed radii + the slow-down distance
+    c = {h.hole_id: h.collar[1:] for h in plan.holes}
+    occ = [(s.hole_id, s.t_move, s.t_end, b) for b, sch in enumerate(a.schedule) for s in sch]
+    for h1, s1, e1, b1 in occ:
+        for h2, s2, e2, b2 in occ:
+            if b1 < b2 and np.linalg.norm(c[h1] - c[h2]) < sep:
+                assert e1 <= s2 + 1e-6 or e2 <= s1 + 1e-6, (h1, h2)
+
+
+def test_one_boom_allocation_is_the_single_boom_order(plan: DrillPlan) -> None:
+    carrier = load_carrier("one_boom")[0]
+    a = allocate_holes(plan, carrier, POSE)
+    site = boom_sites(plan, carrier, POSE)[0]
+    seq = sequence(site.targets, site.limits, "lkh", q_start=site.q_start)
+    service = sum(drill_estimate(plan.holes[i]) for i in seq.order)
+    assert a.method == "lkh"
+    assert a.per_boom[0] == seq.hole_ids(plan)
+    assert a.makespan_s == pytest.approx(seq.total_time + service, rel=1e-9)
+
+
+def test_unreachable_holes_are_reported() -> None:
+    far = Hole("FAR", "stoping", [0.0, 9.0, 2.0], [4.5, 9.0, 2.0])  # type: ignore[arg-type]
+    near = Hole("N1", "cut", [0.0, 0.3, 2.0], [4.5, 0.3, 2.0])  # type: ignore[arg-type]
+    p = DrillPlan((far, near), round_length=4.5)
+    carrier = load_carrier("two_boom")[0]
+    a = allocate_holes(p, carrier, POSE, time_limit=1.0)
+    assert list(a.unreachable) == ["FAR"] and "no boom reaches it" in a.unreachable["FAR"]
+    assert [h for r in a.per_boom for h in r] == ["N1"]
+
+
+def test_drill_estimate_is_the_models_mean() -> None:
+    h = example_plan().hole("STO01")
+    p = DrillParams(jam_probability=0.0, drillability_spread=0.0, dt=1.0)
+    t = drill_hole(h.length, h.diameter, p, np.random.default_rng(3)).total
+    assert drill_estimate(h, p) == pytest.approx(t, rel=1e-6)
+
+
+def test_schedule_waits_for_a_neighbour(two: dict, plan: DrillPlan) -> None:
+    prob = allocation_problem(plan, two["sites"], separation=1.24)
+    k1 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT01"))
+    k2 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT02"))
+    sch, mk = schedule(prob, [[k1], [k2]])
+    assert sch[1][0].t_move == pytest.approx(sch[0][0].t_end)  # 0.38 m apart: waits
+    assert sch[1][0].wait > 100.0
+    far = schedule(allocation_problem(plan, two["sites"], separation=0.2), [[k1], [k2]])[0]
+    assert far[1][0].wait == 0.0
+
+
+def test_bad_arguments(plan: DrillPlan) -> None:
+    carrier = load_carrier("two_boom")[0]
+    with pytest.raises(ParameterError, match="method"):
+        allocate_holes(plan, carrier, POSE, method="greedy")
+    with pytest.raises(ParameterError, match="separation"):
+        allocate_holes(plan, carrier, POSE, separation=-1.0)
