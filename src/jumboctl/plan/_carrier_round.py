@@ -1,0 +1,499 @@
+"""A drilling round on the N booms of one carrier (jumboctl.rig.CarrierRig), at full fidelity.
+
+1. Laser positioning as the single-boom round (jumboctl.plan._runner.prepare_round): the
+   carrier stands at a true pose near the stand-off; the estimated pose maps the plan into
+   every boom's base frame (its mount).
+2. Allocation (`allocate_holes`, jumboctl.plan._allocation): who drills which hole, in which
+   order, from IK inside each boom's software limits; 'ortools' or the simple 'split'.
+3. Per boom, a small state machine advanced after every carrier tick (`on_tick`):
+   next -> (keep-apart wait) -> moving -> drilling -> next ... -> done.
+   - keep-apart (the allocation's run-time rule): a boom starts its move to a hole only when
+     no other boom occupies (is moving to or drilling) a hole whose collar lies closer than the
+     separation on the face; otherwise it waits (first come, first served);
+   - the move is `CarrierRig.move_joints` ('sync', to the IK target with the feed extension
+     inside the software limits): checked against the other booms and replanned around them
+     by the carrier rig; a refused move (no clear path now) waits `retry_s` and tries again,
+     up to `max_wait_s`; a move that fails (timeout, stopped short, fault) is re-issued up to
+     twice; a hole that still fails is skipped with the reason;
+   - drilling holds the boom for the coarse-step drilling model's time (jumboctl.plan._drilling)
+     of rig time, times ``drill_time_scale`` (0..1, a shorter wait for tests; the records keep
+     the model's times), while the other booms go on moving and drilling;
+   - the as-drilled data come from the TRUE joints and the TRUE carrier pose (as
+     `RoundRunner`), one 'hole' record per hole in the status memory (round id + boom name).
+4. Every tick the true distances (the plant's joints, `CarrierRig.true_proximity`) are kept:
+   the minimum boom-boom, boom-body and boom-tunnel distances over the round and the number of
+   ticks with a collision (a distance <= 0).
+
+The round time is the carrier's: from the start until the last boom has retracted from its
+last hole. Per boom: holes drilled, positioning, drilling, waiting (keep-apart and refused
+moves) and idle time (waiting + done early), utilisation = (positioning + drilling) / round
+time. Not here (single-boom round only): the simulated operator's fault recovery, e-stop and
+fault injection, resume, the CANopen bus.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jumboctl.boom import RigPose, base_in_tunnel, fk
+from jumboctl.boom._placement import transform_directions, transform_points
+from jumboctl.errors import ParameterError
+from jumboctl.plan._allocation import Allocation, allocate_holes, boom_sites
+from jumboctl.plan._drilling import DrillParams, drill_hole
+from jumboctl.plan._model import DrillPlan
+from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
+from jumboctl.plan._round import HoleLog, RoundResult, RoundSettings, alarm_activations
+
+BOOM_STATES = ("next", "waiting", "moving", "drilling", "done")
+
+
+@dataclass
+class BoomStats:
+    """One boom's round (s of rig time; drilling at the model's times)."""
+
+    name: str
+    holes_planned: int = 0
+    holes_drilled: int = 0
+    holes_skipped: int = 0
+    positioning_s: float = 0.0
+    drilling_s: float = 0.0
+    waiting_s: float = 0.0
+    end_s: float = 0.0
+    order: list[str] = field(default_factory=list)
+
+    def to_dict(self, round_time: float) -> dict[str, Any]:
+        """JSON-able, with idle time and utilisation against the round time."""
+        busy = self.positioning_s + self.drilling_s
+        return {
+            "name": self.name, "holes_planned": self.holes_planned,
+            "holes_drilled": self.holes_drilled, "holes_skipped": self.holes_skipped,
+            "positioning_s": round(self.positioning_s, 3), "drilling_s": round(self.drilling_s, 3),
+            "waiting_s": round(self.waiting_s, 3), "idle_s": round(max(round_time - busy, 0.0), 3),
+            "end_s": round(self.end_s, 3),
+            "utilisation": round(busy / round_time, 4) if round_time > 0 else 0.0,
+            "order": list(self.order),
+        }  # fmt: skip
+
+
+class _Boom:
+    """Per-boom state of the carrier round (module docstring, step 3)."""
+
+    def __init__(self, i: int, name: str, order: list[str]) -> None:
+        self.i = i
+        self.stats = BoomStats(name, holes_planned=len(order), order=list(order))
+        self.queue = list(order)
+        self.state = "next"
+        self.hole: str | None = None
+        self.log: HoleLog | None = None
+        self.tries = 0
+        self.t_mark = 0.0
+        self.t_wait0 = math.nan
+        self.t_retry = 0.0
+        self.t_end = 0.0
+        self.pending: tuple[Any, ...] | None = None
+
+
+class CarrierRoundRunner:
+    """A round on a `CarrierRig` (module docstring), advanced by `on_tick` after each
+    `rig.step()`.
+
+    plan, settings: as `RoundRunner` (seed, standoff, pose noise, round id); rig: the
+    CarrierRig (built on the TRUE pose: ``true_pose`` gives it); memory: the status memory or
+    None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: the
+    keep-apart distance (m, default the carrier's); drill_time_scale: 0..1 (module docstring);
+    time_limit: the OR-Tools search (s)."""
+
+    def __init__(
+        self,
+        plan: DrillPlan,
+        settings: RoundSettings,
+        rig: Any,
+        *,
+        memory: Any = None,
+        allocation: str | Allocation = "ortools",
+        separation: float | None = None,
+        drill_time_scale: float = 1.0,
+        time_limit: float = 5.0,
+        retry_s: float = 2.0,
+        max_wait_s: float = 600.0,
+    ) -> None:
+        if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
+            raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
+        self.plan = plan
+        self.settings = settings
+        self.round_id = settings.round_id or f"{plan.plan_id}-{int(time.time())}"
+        self.rig = rig
+        self.carrier = rig.carrier
+        self.memory = memory
+        self.alloc_in = allocation
+        self.separation = separation
+        self.drill_time_scale = float(drill_time_scale)
+        self.time_limit = float(time_limit)
+        self.retry_s = float(retry_s)
+        self.max_wait_s = float(max_wait_s)
+        self.rng = np.random.default_rng(settings.seed)
+        self.drill = DrillParams()
+        self.state = "idle"
+        self.allocation: Allocation | None = None
+        self.booms: list[_Boom] = []
+        self.logs: list[HoleLog] = []
+        self.q: list[dict[str, np.ndarray]] = []
+        self.true_pose, self.estimated_pose = true_pose(plan, settings)
+        self.t0 = math.nan
+        self.t_end = math.nan
+        self.min_true: dict[str, float] = {"boom_boom_m": math.inf, "boom_body_m": math.inf,
+                                           "boom_tunnel_m": math.inf}  # fmt: skip
+        self.collision_ticks = 0
+        self._yz = {h.hole_id: h.collar[1:].copy() for h in plan.holes}
+
+    # ---- planning ------------------------------------------------------------------------------
+    def prepare(self) -> None:
+        """Laser positioning, IK per boom, the allocation, the joint targets."""
+        from jumboctl.plan._runner import _soft_clip
+
+        rd = measure(self.true_pose, self.plan.reference_point, self.plan.reference_direction,
+                     LaserSetup(), self.rng)  # fmt: skip
+        self.estimated_pose = estimate_pose(rd, self.plan.reference_point,
+                                            self.plan.reference_direction)  # fmt: skip
+        q0 = [pg.q_meas.copy() for pg in self.rig.programs]
+        sites = boom_sites(self.plan, self.carrier, self.estimated_pose, q0)
+        if isinstance(self.alloc_in, Allocation):
+            self.allocation = self.alloc_in
+        else:
+            self.allocation = allocate_holes(
+                self.plan, self.carrier, self.estimated_pose, method=self.alloc_in,
+                separation=self.separation, sites=sites, time_limit=self.time_limit,
+            )  # fmt: skip
+        self.separation = self.allocation.separation_m
+        self.q = []
+        for b, site in enumerate(sites):
+            pg = self.rig.programs[b]
+            self.q.append({self.plan.holes[int(i)].hole_id: _soft_clip(pg, q)
+                           for i, q in site.reach.items()})  # fmt: skip
+        self.booms = [_Boom(b, self.carrier.booms[b].name, self.allocation.per_boom[b])
+                      for b in range(self.carrier.n)]  # fmt: skip
+        self.state = "prepared"
+
+    def start(self) -> None:
+        """Start the prepared round (the rig active); the 'start' record."""
+        if self.state != "prepared":
+            raise RuntimeError(f"round is {self.state}; prepare() first")
+        self.t0 = float(self.rig.t)
+        if self.memory is not None:
+            assert self.allocation is not None
+            self.memory.round(self.rig.t, self.round_id, "start", data={
+                "plan": self.plan.to_dict(), "settings": self.settings.to_dict(),
+                "carrier": self.carrier.name, "allocation": self.allocation.to_dict(),
+                "true_pose": self.true_pose.__dict__,
+                "estimated_pose": self.estimated_pose.__dict__,
+            })  # fmt: skip
+            self.memory.commit()
+        self.state = "running"
+
+    @property
+    def ended(self) -> bool:
+        """True once every boom is done."""
+        return self.state == "done"
+
+    # ---- the machine ---------------------------------------------------------------------------
+    def on_tick(self) -> None:
+        """Advance every boom after a carrier tick; keep the true distances."""
+        if self.state != "running":
+            return
+        p = self.rig.true_proximity()
+        m = self.min_true
+        m["boom_boom_m"] = min(m["boom_boom_m"], p.boom_boom_m)
+        m["boom_body_m"] = min(m["boom_body_m"], p.boom_body_m)
+        m["boom_tunnel_m"] = min(m["boom_tunnel_m"], p.boom_tunnel_m)
+        if p.boom_boom_m <= 0.0 or p.boom_body_m <= 0.0 or p.boom_tunnel_m <= 0.0:
+            self.collision_ticks += 1
+        for bm in self.booms:
+            while self._step(bm):
+                pass
+        if all(bm.state == "done" for bm in self.booms):
+            self.t_end = float(self.rig.t)
+            self.state = "done"
+            if self.memory is not None:
+                self.memory.round(self.rig.t, self.round_id, "done",
+                                  data={"holes": sum(len(r) for r in self.allocation.per_boom)
+                                        if self.allocation else 0})  # fmt: skip
+                self.memory.commit()
+
+    def _occupied(self, bm: _Boom) -> list[str]:
+        return [o.hole for o in self.booms
+                if o is not bm and o.hole is not None and o.state in ("moving", "drilling")]
+
+    def _step(self, bm: _Boom) -> bool:
+        """One transition of boom bm; False when it waits for rig time."""
+        rig = self.rig
+        t = float(rig.t)
+        if bm.state == "next":
+            if not bm.queue:
+                bm.state = "done"
+                bm.stats.end_s = bm.t_end - self.t0 if bm.stats.order else 0.0
+                return False
+            bm.hole = bm.queue.pop(0)
+            h = self.plan.hole(bm.hole)
+            bm.log = HoleLog(bm.hole, h.hole_type, "skipped", planned_collar=h.collar.tolist(),
+                             planned_toe=h.toe.tolist())  # fmt: skip
+            bm.tries = 0
+            bm.t_wait0 = t
+            bm.t_retry = t
+            bm.state = "waiting"
+            return True
+        if bm.state == "waiting":
+            assert bm.hole is not None and bm.log is not None
+            if t < bm.t_retry - 1e-9:
+                return False
+            c = self._yz[bm.hole]
+            sep = float(self.separation or 0.0)
+            if any(np.linalg.norm(c - self._yz[o]) < sep for o in self._occupied(bm)):
+                return self._wait_more(bm, t, "keep-apart")
+            ack = rig.move_joints(bm.i, self.q[bm.i][bm.hole], mode="sync")
+            if not ack.accepted:
+                return self._wait_more(bm, t, ack.reason)
+            bm.stats.waiting_s += t - bm.t_wait0
+            bm.tries += 1
+            bm.log.attempts += 1
+            bm.t_mark = t
+            bm.state = "moving"
+            return False
+        if bm.state == "moving":
+            if not rig.idle(bm.i):
+                return False
+            assert bm.log is not None
+            bm.log.t_position += t - bm.t_mark
+            bm.stats.positioning_s += t - bm.t_mark
+            pg = rig.programs[bm.i]
+            last = pg.moves[-1] if pg.moves else None
+            plan = rig.plans[bm.i]
+            ok = last is not None and last.state == "done" and (plan is None or not plan.failed)
+            if ok:
+                return self._drill_start(bm)
+            why = (plan.failed if plan is not None and plan.failed else
+                   (last.reason or last.state) if last is not None else "no move")  # fmt: skip
+            if bm.tries < 3 and pg.state == "active":
+                bm.t_wait0 = t
+                bm.t_retry = t
+                bm.state = "waiting"
+                return True
+            bm.log.reason = f"move failed: {why}"
+            return self._record(bm)
+        if bm.state == "drilling":
+            if t < bm.t_end - 1e-9:
+                return False
+            return self._drill_end(bm)
+        return False
+
+    def _wait_more(self, bm: _Boom, t: float, why: str) -> bool:
+        if t - bm.t_wait0 > self.max_wait_s:
+            assert bm.log is not None
+            bm.stats.waiting_s += t - bm.t_wait0
+            bm.log.reason = f"waited {t - bm.t_wait0:.0f} s: {why}"
+            return self._record(bm)
+        bm.t_retry = t + self.retry_s
+        return False
+
+    def _drill_start(self, bm: _Boom) -> bool:
+        assert bm.hole is not None
+        h = self.plan.hole(bm.hole)
+        mount = self.carrier.booms[bm.i].mount
+        boom = self.rig.programs[bm.i].layout.boom
+        T = base_in_tunnel(self.true_pose, mount)
+        pose = fk(boom, self.rig.rigs[bm.i].truth().q)
+        c = transform_points(T, pose.collar)
+        u = transform_directions(T, pose.direction)
+        u = u / np.linalg.norm(u)
+        res = drill_hole(h.length, h.diameter, self.drill, self.rng)
+        dev = self.rng.normal(0.0, self.drill.deviation * res.depth, 3)
+        dev -= dev.dot(u) * u
+        Te = base_in_tunnel(self.estimated_pose, mount)
+        c_meas = transform_points(Te, fk(boom, self.rig.programs[bm.i].q_meas).collar)
+        bm.pending = (c, u, res, c + res.depth * u + dev, c_meas)
+        bm.t_end = float(self.rig.t) + res.total * self.drill_time_scale
+        bm.state = "drilling"
+        return True
+
+    def _drill_end(self, bm: _Boom) -> bool:
+        assert bm.pending is not None and bm.log is not None and bm.hole is not None
+        c, u, res, toe, c_meas = bm.pending
+        bm.pending = None
+        h = self.plan.hole(bm.hole)
+        g = bm.log
+        g.status = "drilled"
+        g.actual_collar, g.actual_toe = c.tolist(), toe.tolist()
+        g.collar_error = float(np.linalg.norm((c - h.collar)[1:]))
+        g.collar_error_measured = float(np.linalg.norm((c_meas - h.collar)[1:]))
+        g.measurement_error = float(np.linalg.norm((c - c_meas)[1:]))
+        g.toe_error = float(np.linalg.norm(toe - h.toe))
+        g.direction_error = float(math.acos(min(1.0, float(u @ h.direction))))
+        g.t_collar, g.t_drill, g.t_retract = res.t_collar, res.t_drill, res.t_retract
+        g.anti_jams, g.depth = res.anti_jams, res.depth
+        g.mwd = np.round(res.mwd[:, 1:], 5).tolist()
+        bm.stats.drilling_s += res.total * self.drill_time_scale
+        return self._record(bm)
+
+    def _record(self, bm: _Boom) -> bool:
+        assert bm.log is not None
+        g = bm.log
+        self.logs.append(g)
+        if g.status == "drilled":
+            bm.stats.holes_drilled += 1
+        else:
+            bm.stats.holes_skipped += 1
+        if self.memory is not None:
+            self.memory.round(self.rig.t, self.round_id, "hole", hole=g.hole_id,
+                              data={**g.to_dict(), "boom": bm.stats.name})  # fmt: skip
+            self.memory.commit()
+        bm.t_end = float(self.rig.t)
+        bm.hole, bm.log = None, None
+        bm.state = "next"
+        return True
+
+    # ---- results -------------------------------------------------------------------------------
+    def result(self, *, wall_time: float = 0.0, db: str = "", alarms: list[Any] | None = None
+               ) -> CarrierRoundResult:  # fmt: skip
+        """The round (state 'done' or 'interrupted')."""
+        t_now = self.t_end if math.isfinite(self.t_end) else float(self.rig.t)
+        rt = t_now - self.t0 if math.isfinite(self.t0) else 0.0
+        for bm in self.booms:
+            if bm.state != "done":
+                bm.stats.end_s = rt
+        drill_time = sum(g.t_collar + g.t_drill + g.t_retract for g in self.logs)
+        res = RoundResult(
+            round_id=self.round_id, plan=self.plan, holes=list(self.logs),
+            state="done" if self.ended else "interrupted", true_pose=self.true_pose,
+            estimated_pose=self.estimated_pose, rig_time=rt, drill_time=drill_time, pauses=[],
+            alarms=alarms or [], wall_time=wall_time, db=db, settings=self.settings,
+            skipped_ik=dict(self.allocation.unreachable) if self.allocation else {},
+        )  # fmt: skip
+        assert self.allocation is not None
+        return CarrierRoundResult(
+            round=res, carrier=self.carrier.name, round_time=rt,
+            booms=[bm.stats for bm in self.booms], allocation=self.allocation,
+            min_true=dict(self.min_true), min_measured=dict(self.rig.min_seen),
+            collision_ticks=self.collision_ticks,
+            stop_distance=float(self.carrier.proximity.stop_distance_m),
+            tunnel_stop_distance=float(self.carrier.proximity.tunnel_stop_distance_m),
+            drill_time_scale=self.drill_time_scale,
+            proximity_stops=sum(int(g.moves_aborted) for g in getattr(self.rig, "guards", [])),
+        )  # fmt: skip
+
+
+def true_pose(plan: DrillPlan, s: RoundSettings) -> tuple[RigPose, RigPose]:
+    """The carrier's true pose (the settings' noise, as `prepare_round`) and a placeholder
+    estimate (the laser measurement in `prepare` replaces it)."""
+    nx, ny, nh = s.pose_noise
+    g = np.random.default_rng(s.seed + 1000)
+    true = RigPose(x=-s.standoff + float(g.normal(0, nx)), y=float(g.normal(0, ny)),
+                   heading=float(g.normal(0, nh)))  # fmt: skip
+    return true, true
+
+
+@dataclass
+class CarrierRoundResult:
+    """A round on N booms: the merged `RoundResult` (every hole, in completion order), the
+    per-boom statistics, the allocation and the distances over the round (m)."""
+
+    round: RoundResult
+    carrier: str
+    round_time: float
+    booms: list[BoomStats]
+    allocation: Allocation
+    min_true: dict[str, float]
+    min_measured: dict[str, float]
+    collision_ticks: int
+    stop_distance: float
+    tunnel_stop_distance: float
+    drill_time_scale: float = 1.0
+    proximity_stops: int = 0
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-able: the single-boom summary's fields plus the carrier's."""
+        s = self.round.summary()
+
+        def f(x: float) -> float | None:
+            return round(x, 4) if math.isfinite(x) else None
+
+        s["round_time_s"] = round(self.round_time, 3)  # the carrier's: start to last retract
+        s["carrier"] = {
+            "name": self.carrier, "booms": len(self.booms),
+            "round_time_s": round(self.round_time, 3),
+            "drill_time_scale": self.drill_time_scale,
+            "per_boom": [b.to_dict(self.round_time) for b in self.booms],
+            "allocation": {k: v for k, v in self.allocation.to_dict().items() if k != "booms"},
+            "min_distance_true_m": {k: f(v) for k, v in self.min_true.items()},
+            "min_distance_measured_m": {k: f(v) for k, v in self.min_measured.items()},
+            "stop_distance_m": self.stop_distance,
+            "tunnel_stop_distance_m": self.tunnel_stop_distance,
+            "collision_ticks": self.collision_ticks,
+            "moves_stopped_short": self.proximity_stops,
+        }  # fmt: skip
+        return s
+
+
+def run_carrier_round(
+    plan: DrillPlan,
+    carrier: Any,
+    settings: RoundSettings | None = None,
+    db: str | Path | None = "out/round.db",
+    *,
+    allocation: str | Allocation = "ortools",
+    separation: float | None = None,
+    drill_time_scale: float = 1.0,
+    time_limit: float = 5.0,
+    progress: Any = None,
+    max_rig_time: float | None = None,
+) -> CarrierRoundResult:
+    """Run a round on the carrier's booms (module docstring) on a CarrierRig of its own:
+    `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s)."""
+    from jumboctl.rig import CarrierRig, StatusMemory
+
+    s = settings or RoundSettings()
+    w0 = time.perf_counter()
+    rid = s.round_id or f"{plan.plan_id}-{int(time.time())}"
+    s = RoundSettings(**{**s.__dict__, "round_id": rid})
+    if s.controller != "fuzzy":
+        raise ParameterError("controller", s.controller, "fuzzy (the carrier's rig data)")
+    mem = None
+    if db is not None:
+        db = Path(db)
+        db.parent.mkdir(parents=True, exist_ok=True)
+        mem = StatusMemory(db, rig=carrier.name, config={"command": "round", **s.to_dict(),
+                                                         "carrier": carrier.name})  # fmt: skip
+    tp, _ = true_pose(plan, s)
+    rig = CarrierRig(carrier, rig_pose=tp, tunnel=plan.profile, seed=s.seed,
+                     memories=[mem] * carrier.n)  # fmt: skip
+    runner = CarrierRoundRunner(plan, s, rig, memory=mem, allocation=allocation,
+                                separation=separation, drill_time_scale=drill_time_scale,
+                                time_limit=time_limit)  # fmt: skip
+    try:
+        if not rig.start_up():
+            raise RuntimeError("the carrier's booms did not start: "
+                               + ", ".join(pg.state for pg in rig.programs))  # fmt: skip
+        runner.prepare()
+        runner.start()
+        runner.on_tick()
+        assert runner.allocation is not None
+        limit = max_rig_time if max_rig_time is not None else (
+            3.0 * runner.allocation.makespan_s * drill_time_scale + 1800.0)  # fmt: skip
+        n_done = 0
+        while not runner.ended and rig.t - runner.t0 < limit:
+            rig.step()
+            runner.on_tick()
+            if progress is not None and len(runner.logs) != n_done:
+                n_done = len(runner.logs)
+                progress(n_done, sum(len(r) for r in runner.allocation.per_boom), rig.t)
+        if mem is not None:
+            mem.commit()
+    finally:
+        if mem is not None:
+            mem.close()
+    alarms = alarm_activations(db, mem.run_id) if mem is not None and db is not None else []
+    return runner.result(wall_time=time.perf_counter() - w0, db=str(db or ""), alarms=alarms)
