@@ -20,9 +20,18 @@
      the model's times), while the other booms go on moving and drilling;
    - the as-drilled data come from the TRUE joints and the TRUE carrier pose (as
      `RoundRunner`), one 'hole' record per hole in the status memory (round id + boom name).
-4. Every tick the true distances (the plant's joints, `CarrierRig.true_proximity`) are kept:
-   the minimum boom-boom, boom-body and boom-tunnel distances over the round and the number of
-   ticks with a collision (a distance <= 0).
+4. Every ``sample_every`` ticks (default 5: 0.1 s) the true distances (the plant's joints and
+   the true pose against the plan's profile, `CarrierGeometry`) are kept: the minimum
+   boom-boom, boom-body and boom-tunnel distances over the round, the samples with a collision
+   (boom-boom or boom-body <= 0) and with tunnel contact (boom-tunnel <= 0), and which boom,
+   part and hole came closest to the tunnel. The carrier rig's own minima (from the measured
+   joints, every tick) are reported beside them.
+
+The carrier rig runs without the tunnel profile by default (``tunnel_check=False``): with the
+packaged boom and carriers the IK's feed roll of 0 puts the boom head above the feed, so at the
+roof contour holes of the example plan the boom capsule lies up to 0.3 m outside the profile,
+and the rig (rightly) refuses those moves. The boom-tunnel distance is still measured and
+reported; ``tunnel_check=True`` turns the rig's tunnel zones on.
 
 The round time is the carrier's: from the start until the last boom has retracted from its
 last hole. Per boom: holes drilled, positioning, drilling, waiting (keep-apart and refused
@@ -107,7 +116,8 @@ class CarrierRoundRunner:
     CarrierRig (built on the TRUE pose: ``true_pose`` gives it); memory: the status memory or
     None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: the
     keep-apart distance (m, default the carrier's); drill_time_scale: 0..1 (module docstring);
-    time_limit: the OR-Tools search (s)."""
+    time_limit: the OR-Tools search (s); sample_every: the true distances every that many
+    ticks."""
 
     def __init__(
         self,
@@ -122,6 +132,7 @@ class CarrierRoundRunner:
         time_limit: float = 5.0,
         retry_s: float = 2.0,
         max_wait_s: float = 600.0,
+        sample_every: int = 5,
     ) -> None:
         if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
             raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
@@ -149,7 +160,15 @@ class CarrierRoundRunner:
         self.t_end = math.nan
         self.min_true: dict[str, float] = {"boom_boom_m": math.inf, "boom_body_m": math.inf,
                                            "boom_tunnel_m": math.inf}  # fmt: skip
-        self.collision_ticks = 0
+        self.collision_samples = 0
+        self.tunnel_contact_samples = 0
+        self.samples = 0
+        self.current_tunnel: tuple[float, str, str, str] | None = (math.inf, "", "", "")
+        self.sample_every = int(sample_every)
+        self._ticks = 0
+        from jumboctl.boom.geometry import CarrierGeometry
+
+        self.geometry = CarrierGeometry(self.carrier, plan.profile, self.true_pose)
         self._yz = {h.hole_id: h.collar[1:].copy() for h in plan.holes}
 
     # ---- planning ------------------------------------------------------------------------------
@@ -206,17 +225,14 @@ class CarrierRoundRunner:
         """Advance every boom after a carrier tick; keep the true distances."""
         if self.state != "running":
             return
-        p = self.rig.true_proximity()
-        m = self.min_true
-        m["boom_boom_m"] = min(m["boom_boom_m"], p.boom_boom_m)
-        m["boom_body_m"] = min(m["boom_body_m"], p.boom_body_m)
-        m["boom_tunnel_m"] = min(m["boom_tunnel_m"], p.boom_tunnel_m)
-        if p.boom_boom_m <= 0.0 or p.boom_body_m <= 0.0 or p.boom_tunnel_m <= 0.0:
-            self.collision_ticks += 1
+        self._ticks += 1
+        if self._ticks % self.sample_every == 0 or self.state != "running":
+            self._sample()
         for bm in self.booms:
             while self._step(bm):
                 pass
         if all(bm.state == "done" for bm in self.booms):
+            self._sample()
             self.t_end = float(self.rig.t)
             self.state = "done"
             if self.memory is not None:
@@ -224,6 +240,26 @@ class CarrierRoundRunner:
                                   data={"holes": sum(len(r) for r in self.allocation.per_boom)
                                         if self.allocation else 0})  # fmt: skip
                 self.memory.commit()
+
+    def _sample(self) -> None:
+        """The true distances now (the plant's joints and drill travels, the true pose, the
+        plan's tunnel profile)."""
+        tr = [sim.truth() for sim in self.rig.rigs]
+        p = self.geometry.distances([x.q for x in tr], [x.travel for x in tr])
+        m = self.min_true
+        m["boom_boom_m"] = min(m["boom_boom_m"], p.boom_boom_m)
+        m["boom_body_m"] = min(m["boom_body_m"], p.boom_body_m)
+        m["boom_tunnel_m"] = min(m["boom_tunnel_m"], p.boom_tunnel_m)
+        if p.boom_boom_m <= 0.0 or p.boom_body_m <= 0.0:
+            self.collision_samples += 1
+        if p.boom_tunnel_m <= 0.0:
+            self.tunnel_contact_samples += 1
+        ct = self.current_tunnel
+        if ct is not None and p.boom_tunnel_part is not None and p.boom_tunnel_m < ct[0]:
+            b = p.boom_tunnel_part[0]
+            self.current_tunnel = (p.boom_tunnel_m, self.carrier.booms[b].name,
+                                   p.boom_tunnel_part[1], self.booms[b].hole or "")
+        self.samples += 1
 
     def _occupied(self, bm: _Boom) -> list[str]:
         return [o.hole for o in self.booms
@@ -378,7 +414,9 @@ class CarrierRoundRunner:
             round=res, carrier=self.carrier.name, round_time=rt,
             booms=[bm.stats for bm in self.booms], allocation=self.allocation,
             min_true=dict(self.min_true), min_measured=dict(self.rig.min_seen),
-            collision_ticks=self.collision_ticks,
+            collision_samples=self.collision_samples, samples=self.samples,
+            tunnel_contact_samples=self.tunnel_contact_samples,
+            closest_tunnel=self.current_tunnel,
             stop_distance=float(self.carrier.proximity.stop_distance_m),
             tunnel_stop_distance=float(self.carrier.proximity.tunnel_stop_distance_m),
             drill_time_scale=self.drill_time_scale,
@@ -408,7 +446,10 @@ class CarrierRoundResult:
     allocation: Allocation
     min_true: dict[str, float]
     min_measured: dict[str, float]
-    collision_ticks: int
+    collision_samples: int
+    samples: int
+    tunnel_contact_samples: int
+    closest_tunnel: tuple[float, str, str, str] | None
     stop_distance: float
     tunnel_stop_distance: float
     drill_time_scale: float = 1.0
@@ -432,7 +473,12 @@ class CarrierRoundResult:
             "min_distance_measured_m": {k: f(v) for k, v in self.min_measured.items()},
             "stop_distance_m": self.stop_distance,
             "tunnel_stop_distance_m": self.tunnel_stop_distance,
-            "collision_ticks": self.collision_ticks,
+            "distance_samples": self.samples,
+            "collision_samples": self.collision_samples,
+            "tunnel_contact_samples": self.tunnel_contact_samples,
+            "closest_to_tunnel": None if self.closest_tunnel is None else {
+                "distance_m": f(self.closest_tunnel[0]), "boom": self.closest_tunnel[1],
+                "part": self.closest_tunnel[2], "hole": self.closest_tunnel[3]},
             "moves_stopped_short": self.proximity_stops,
         }  # fmt: skip
         return s
@@ -450,9 +496,12 @@ def run_carrier_round(
     time_limit: float = 5.0,
     progress: Any = None,
     max_rig_time: float | None = None,
+    tunnel_check: bool = False,
 ) -> CarrierRoundResult:
     """Run a round on the carrier's booms (module docstring) on a CarrierRig of its own:
-    `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s)."""
+    `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s).
+    tunnel_check: give the carrier rig the plan's profile, so that its proximity check and
+    move planning keep the booms off the tunnel (off by default: module docstring)."""
     from jumboctl.rig import CarrierRig, StatusMemory
 
     s = settings or RoundSettings()
@@ -468,7 +517,8 @@ def run_carrier_round(
         mem = StatusMemory(db, rig=carrier.name, config={"command": "round", **s.to_dict(),
                                                          "carrier": carrier.name})  # fmt: skip
     tp, _ = true_pose(plan, s)
-    rig = CarrierRig(carrier, rig_pose=tp, tunnel=plan.profile, seed=s.seed,
+    rig = CarrierRig(carrier, rig_pose=tp, tunnel=plan.profile if tunnel_check else None,
+                     seed=s.seed,
                      memories=[mem] * carrier.n)  # fmt: skip
     runner = CarrierRoundRunner(plan, s, rig, memory=mem, allocation=allocation,
                                 separation=separation, drill_time_scale=drill_time_scale,
