@@ -39,7 +39,7 @@ def allocation_table(time_limit: float = 5.0) -> dict[str, object]:
     plan = example_plan()
     pose = RigPose(x=-7.5)
     out: dict[str, object] = {}
-    for n, name in CARRIERS.items():
+    for name in CARRIERS.values():
         carrier = load_carrier(name)[0]
         sites = boom_sites(plan, carrier, pose)
         row: dict[str, object] = {}

@@ -53,6 +53,22 @@ def round_cmd(
         str | None,
         typer.Option("--bus", help="virtual: run the rig over the CANopen bus (jumboctl bus)."),
     ] = None,
+    booms: Annotated[
+        int | None,
+        typer.Option("--booms", help="Drill on N booms (1, 2, 3: carriers one/two/three_boom)."),
+    ] = None,
+    carrier: Annotated[
+        str | None, typer.Option("--carrier", help="Drill on a carrier data set (name or TOML).")
+    ] = None,
+    allocation: Annotated[
+        str, typer.Option("--allocation", help="ortools | split (with --booms/--carrier).")
+    ] = "ortools",
+    drill_time_scale: Annotated[
+        float,
+        typer.Option("--drill-time-scale",
+                     help="With --booms/--carrier: hold each hole for this share of its drilling "
+                     "time (0 < S <= 1; records keep the model's times)."),
+    ] = 1.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")] = False,
 ) -> None:
     """Drill a round: laser positioning, IK, sequencing, moves, drilling, as-drilled report."""
@@ -71,6 +87,10 @@ def round_cmd(
             raise ParameterError("--max-holes", max_holes, ">= 0")
         faults = tuple(_parse_faults(inject_fault or []))
         check_seed(seed)
+        if booms is not None or carrier is not None:
+            _check_carrier_options(booms, carrier, allocation, drill_time_scale, resume=resume,
+                                   faults=faults, estop_at=estop_at, bus=bus, rig=rig,
+                                   max_holes=max_holes, controller=controller)  # fmt: skip
         from jumboctl._io import check_sqlite_file
         from jumboctl._outputs import check_outputs
         from jumboctl.plan._report import OUTPUT_FILES
@@ -93,7 +113,17 @@ def round_cmd(
             def tick(k: int, n: int, t: float) -> None:
                 prog.update(task, completed=k, total=n, t=t)
 
-            if resume is not None:
+            cres = None
+            if booms is not None or carrier is not None:
+                from jumboctl.plan._carrier_round import run_carrier_round
+
+                cfg = _carrier(booms, carrier)
+                p = load(plan)  # type: ignore[arg-type]
+                s = RoundSettings(seed=seed)
+                cres = run_carrier_round(p, cfg, s, db, allocation=allocation,
+                                         drill_time_scale=drill_time_scale, progress=tick)
+                res = cres.round
+            elif resume is not None:
                 res = resume_round(resume, progress=tick)
             else:
                 p = load(plan)  # type: ignore[arg-type]
@@ -102,8 +132,13 @@ def round_cmd(
                     rig=None if rig is None else str(rig), bus=bus,
                 )  # fmt: skip
                 res = run_round(p, s, db, progress=tick, max_holes=max_holes)
-        files = write_outputs(res, outdir)
-    out: dict[str, Any] = {**res.summary(), "files": files}
+        if cres is not None:
+            from jumboctl.plan._report import write_carrier_outputs
+
+            files = write_carrier_outputs(cres, outdir)
+        else:
+            files = write_outputs(res, outdir)
+    out: dict[str, Any] = {**(res.summary() if cres is None else cres.summary()), "files": files}
     if as_json:
         typer.echo(_dump(out))
     else:
@@ -115,7 +150,53 @@ def round_cmd(
             f"rig, {out['drilling_time_s']:.0f} s drilling); collar error mean "
             f"{ce.get('mean', math.nan) * 1000:.1f} mm, max {ce.get('max', math.nan) * 1000:.1f} mm"
         )
+        if cres is not None:
+            c = out["carrier"]
+            typer.echo(
+                f"carrier {c['name']}, {c['booms']} booms, allocation "
+                f"{c['allocation']['method']}: round time {c['round_time_s'] / 60:.1f} min; "
+                + "; ".join(f"{b['name']} {b['holes_drilled']} holes, "
+                            f"{b['utilisation'] * 100:.0f} % busy, idle {b['idle_s']:.0f} s"
+                            for b in c["per_boom"])
+                + f"; min boom-boom {_m(c['min_distance_true_m']['boom_boom_m'])}, "
+                f"boom-tunnel {_m(c['min_distance_true_m']['boom_tunnel_m'])}"
+            )  # fmt: skip
         typer.echo(f"report: {files['report']}; status memory: {out['db']}")
     caused = bool(faults) or estop_at is not None
     if res.state == "aborted" and not caused:
         raise typer.Exit(1)
+
+
+def _m(v: float | None) -> str:
+    return "-" if v is None else f"{v:.3f} m"
+
+
+def _check_carrier_options(
+    booms: int | None, carrier: str | None, allocation: str, scale: float, **others: Any
+) -> None:
+    """--booms / --carrier: one of them, and none of the single-boom round's options."""
+    if booms is not None and carrier is not None:
+        raise ParameterError("--booms / --carrier", f"{booms} / {carrier}", "one of them")
+    if booms is not None and booms not in (1, 2, 3):
+        raise ParameterError("--booms", booms, "1 | 2 | 3 (or --carrier NAME)")
+    if allocation not in ("ortools", "split"):
+        raise ParameterError("--allocation", allocation, "ortools | split")
+    if not (math.isfinite(scale) and 0.0 < scale <= 1.0):
+        raise ParameterError("--drill-time-scale", scale, "0 < S <= 1")
+    names = {"resume": "--resume", "faults": "--inject-fault", "estop_at": "--estop-at",
+             "bus": "--bus", "rig": "--rig", "max_holes": "--max-holes"}  # fmt: skip
+    for k, opt in names.items():
+        v = others[k]
+        if v not in (None, ()):
+            raise ParameterError(opt, str(v), "not with --booms/--carrier (single-boom round only)")
+    if others["controller"] != "fuzzy":
+        raise ParameterError("--controller", others["controller"],
+                             "fuzzy with --booms/--carrier (the carrier's rig data)")  # fmt: skip
+
+
+def _carrier(booms: int | None, carrier: str | None) -> Any:
+    from jumboctl.rig import load_carrier
+
+    if carrier is None:
+        carrier = {1: "one_boom", 2: "two_boom", 3: "three_boom"}[int(booms or 1)]
+    return load_carrier(carrier)[0]

@@ -33,6 +33,13 @@ roof contour holes of the example plan the boom capsule lies up to 0.3 m outside
 and the rig (rightly) refuses those moves. The boom-tunnel distance is still measured and
 reported; ``tunnel_check=True`` turns the rig's tunnel zones on.
 
+Holds (``fast_holds``, default on): while no boom moves (every boom drilling, waiting or done)
+the rig is not ticked: the round clock jumps to the next event (a drilling end, a wait's
+retry), as the single-boom round adds its drilling time without ticking (jumboctl.plan._round,
+step 4). The booms hold still then (no move in progress; the carrier rig is idle), so only
+their holding is left out; as soon as any boom has a move to make, every boom is ticked at
+full fidelity again. ``fast_holds=False`` ticks through the holds too.
+
 The round time is the carrier's: from the start until the last boom has retracted from its
 last hole. Per boom: holes drilled, positioning, drilling, waiting (keep-apart and refused
 moves) and idle time (waiting + done early), utilisation = (positioning + drilling) / round
@@ -117,7 +124,7 @@ class CarrierRoundRunner:
     None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: the
     keep-apart distance (m, default the carrier's); drill_time_scale: 0..1 (module docstring);
     time_limit: the OR-Tools search (s); sample_every: the true distances every that many
-    ticks."""
+    ticks; fast_holds: `skip_holds` (module docstring)."""
 
     def __init__(
         self,
@@ -133,6 +140,7 @@ class CarrierRoundRunner:
         retry_s: float = 2.0,
         max_wait_s: float = 600.0,
         sample_every: int = 5,
+        fast_holds: bool = True,
     ) -> None:
         if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
             raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
@@ -152,6 +160,7 @@ class CarrierRoundRunner:
         self.drill = DrillParams()
         self.state = "idle"
         self.allocation: Allocation | None = None
+        self.split: Allocation | None = None
         self.booms: list[_Boom] = []
         self.logs: list[HoleLog] = []
         self.q: list[dict[str, np.ndarray]] = []
@@ -165,6 +174,8 @@ class CarrierRoundRunner:
         self.samples = 0
         self.current_tunnel: tuple[float, str, str, str] | None = (math.inf, "", "", "")
         self.sample_every = int(sample_every)
+        self.fast_holds = bool(fast_holds)
+        self.skipped = 0.0
         self._ticks = 0
         from jumboctl.boom.geometry import CarrierGeometry
 
@@ -190,6 +201,8 @@ class CarrierRoundRunner:
                 separation=self.separation, sites=sites, time_limit=self.time_limit,
             )  # fmt: skip
         self.separation = self.allocation.separation_m
+        self.split = allocate_holes(self.plan, self.carrier, self.estimated_pose, method="split",
+                                    separation=self.separation, sites=sites)  # fmt: skip
         self.q = []
         for b, site in enumerate(sites):
             pg = self.rig.programs[b]
@@ -203,10 +216,10 @@ class CarrierRoundRunner:
         """Start the prepared round (the rig active); the 'start' record."""
         if self.state != "prepared":
             raise RuntimeError(f"round is {self.state}; prepare() first")
-        self.t0 = float(self.rig.t)
+        self.t0 = self.clock()
         if self.memory is not None:
             assert self.allocation is not None
-            self.memory.round(self.rig.t, self.round_id, "start", data={
+            self.memory.round(self.clock(), self.round_id, "start", data={
                 "plan": self.plan.to_dict(), "settings": self.settings.to_dict(),
                 "carrier": self.carrier.name, "allocation": self.allocation.to_dict(),
                 "true_pose": self.true_pose.__dict__,
@@ -214,6 +227,33 @@ class CarrierRoundRunner:
             })  # fmt: skip
             self.memory.commit()
         self.state = "running"
+
+    def clock(self) -> float:
+        """The round clock (s): rig time plus the time skipped while every boom held still."""
+        return float(self.rig.t) + self.skipped
+
+    def skip_holds(self) -> float:
+        """If no boom moves (each drills, waits or is done) and ``fast_holds`` is on, advance
+        the round clock to the next event (a drilling end, a wait's retry) without ticking the
+        rig, and return the time skipped (s; 0 when a boom moves or has a move to issue)."""
+        if not self.fast_holds or self.state != "running":
+            return 0.0
+        ev = []
+        for bm in self.booms:
+            if bm.state == "drilling":
+                ev.append(bm.t_end)
+            elif bm.state == "waiting":
+                ev.append(bm.t_retry)
+            elif bm.state != "done":
+                return 0.0
+        if not ev or not self.rig.idle():
+            return 0.0
+        dt = min(ev) - self.clock()
+        if dt <= self.rig.ts:
+            return 0.0
+        dt = math.floor(dt / self.rig.ts) * self.rig.ts  # whole ticks: events stay on the grid
+        self.skipped += dt
+        return dt
 
     @property
     def ended(self) -> bool:
@@ -233,10 +273,10 @@ class CarrierRoundRunner:
                 pass
         if all(bm.state == "done" for bm in self.booms):
             self._sample()
-            self.t_end = float(self.rig.t)
+            self.t_end = self.clock()
             self.state = "done"
             if self.memory is not None:
-                self.memory.round(self.rig.t, self.round_id, "done",
+                self.memory.round(self.clock(), self.round_id, "done",
                                   data={"holes": sum(len(r) for r in self.allocation.per_boom)
                                         if self.allocation else 0})  # fmt: skip
                 self.memory.commit()
@@ -268,7 +308,7 @@ class CarrierRoundRunner:
     def _step(self, bm: _Boom) -> bool:
         """One transition of boom bm; False when it waits for rig time."""
         rig = self.rig
-        t = float(rig.t)
+        t = self.clock()
         if bm.state == "next":
             if not bm.queue:
                 bm.state = "done"
@@ -352,7 +392,7 @@ class CarrierRoundRunner:
         Te = base_in_tunnel(self.estimated_pose, mount)
         c_meas = transform_points(Te, fk(boom, self.rig.programs[bm.i].q_meas).collar)
         bm.pending = (c, u, res, c + res.depth * u + dev, c_meas)
-        bm.t_end = float(self.rig.t) + res.total * self.drill_time_scale
+        bm.t_end = self.clock() + res.total * self.drill_time_scale
         bm.state = "drilling"
         return True
 
@@ -384,10 +424,10 @@ class CarrierRoundRunner:
         else:
             bm.stats.holes_skipped += 1
         if self.memory is not None:
-            self.memory.round(self.rig.t, self.round_id, "hole", hole=g.hole_id,
+            self.memory.round(self.clock(), self.round_id, "hole", hole=g.hole_id,
                               data={**g.to_dict(), "boom": bm.stats.name})  # fmt: skip
             self.memory.commit()
-        bm.t_end = float(self.rig.t)
+        bm.t_end = self.clock()
         bm.hole, bm.log = None, None
         bm.state = "next"
         return True
@@ -396,7 +436,7 @@ class CarrierRoundRunner:
     def result(self, *, wall_time: float = 0.0, db: str = "", alarms: list[Any] | None = None
                ) -> CarrierRoundResult:  # fmt: skip
         """The round (state 'done' or 'interrupted')."""
-        t_now = self.t_end if math.isfinite(self.t_end) else float(self.rig.t)
+        t_now = self.t_end if math.isfinite(self.t_end) else self.clock()
         rt = t_now - self.t0 if math.isfinite(self.t0) else 0.0
         for bm in self.booms:
             if bm.state != "done":
@@ -413,6 +453,7 @@ class CarrierRoundRunner:
         return CarrierRoundResult(
             round=res, carrier=self.carrier.name, round_time=rt,
             booms=[bm.stats for bm in self.booms], allocation=self.allocation,
+            split_estimate=None if self.split is None else self.split.makespan_s,
             min_true=dict(self.min_true), min_measured=dict(self.rig.min_seen),
             collision_samples=self.collision_samples, samples=self.samples,
             tunnel_contact_samples=self.tunnel_contact_samples,
@@ -444,6 +485,7 @@ class CarrierRoundResult:
     round_time: float
     booms: list[BoomStats]
     allocation: Allocation
+    split_estimate: float | None
     min_true: dict[str, float]
     min_measured: dict[str, float]
     collision_samples: int
@@ -469,6 +511,8 @@ class CarrierRoundResult:
             "drill_time_scale": self.drill_time_scale,
             "per_boom": [b.to_dict(self.round_time) for b in self.booms],
             "allocation": {k: v for k, v in self.allocation.to_dict().items() if k != "booms"},
+            "split_estimate_s": None if self.split_estimate is None else round(
+                self.split_estimate, 3),
             "min_distance_true_m": {k: f(v) for k, v in self.min_true.items()},
             "min_distance_measured_m": {k: f(v) for k, v in self.min_measured.items()},
             "stop_distance_m": self.stop_distance,
@@ -497,6 +541,7 @@ def run_carrier_round(
     progress: Any = None,
     max_rig_time: float | None = None,
     tunnel_check: bool = False,
+    fast_holds: bool = True,
 ) -> CarrierRoundResult:
     """Run a round on the carrier's booms (module docstring) on a CarrierRig of its own:
     `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s).
@@ -522,7 +567,7 @@ def run_carrier_round(
                      memories=[mem] * carrier.n)  # fmt: skip
     runner = CarrierRoundRunner(plan, s, rig, memory=mem, allocation=allocation,
                                 separation=separation, drill_time_scale=drill_time_scale,
-                                time_limit=time_limit)  # fmt: skip
+                                time_limit=time_limit, fast_holds=fast_holds)  # fmt: skip
     try:
         if not rig.start_up():
             raise RuntimeError("the carrier's booms did not start: "
@@ -534,12 +579,13 @@ def run_carrier_round(
         limit = max_rig_time if max_rig_time is not None else (
             3.0 * runner.allocation.makespan_s * drill_time_scale + 1800.0)  # fmt: skip
         n_done = 0
-        while not runner.ended and rig.t - runner.t0 < limit:
-            rig.step()
+        while not runner.ended and runner.clock() - runner.t0 < limit:
+            if runner.skip_holds() <= 0.0:
+                rig.step()
             runner.on_tick()
             if progress is not None and len(runner.logs) != n_done:
                 n_done = len(runner.logs)
-                progress(n_done, sum(len(r) for r in runner.allocation.per_boom), rig.t)
+                progress(n_done, sum(len(r) for r in runner.allocation.per_boom), runner.clock())
         if mem is not None:
             mem.commit()
     finally:

@@ -304,3 +304,66 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
     lines += ["", f"Status memory: `{res.db}`; as-drilled log: as_drilled.csv / .parquet, "
               "MWD: mwd.parquet, quality log: quality_log.xml.", ""]  # fmt: skip
     return "\n".join(lines)
+
+
+def carrier_markdown(cres: Any) -> list[str]:
+    """The carrier section of a round on N booms (a CarrierRoundResult): per boom holes,
+    utilisation, idle time; the allocation against the simple split; the distances."""
+    s = cres.summary()["carrier"]
+    al = s["allocation"]
+    lines = [
+        f"## Booms: carrier {md_text(s['name'])}, {s['booms']} booms",
+        "",
+        f"- round time (start to the last boom's last retract) **{s['round_time_s'] / 60:.1f} "
+        f"min** ({s['round_time_s']:.0f} s of rig time"
+        + (f"; drilling held for {s['drill_time_scale']:g} of the model's times"
+           if s["drill_time_scale"] != 1.0 else "") + ")",
+        f"- allocation **{al['method']}** (estimate {al['makespan_s']:.0f} s"
+        + (f"; the simple split's {s['split_estimate_s']:.0f} s"
+           if s.get("split_estimate_s") is not None else "")
+        + f"), keep-apart distance {al['separation_m']:.2f} m on the face",
+        "",
+        "| boom | holes drilled | skipped | positioning (s) | drilling (s) | waiting (s) | "
+        "idle (s) | utilisation |",
+        "|---|---|---|---|---|---|---|---|",
+    ]  # fmt: skip
+    for b in s["per_boom"]:
+        lines.append(
+            f"| {md_text(b['name'])} | {b['holes_drilled']} | {b['holes_skipped']} | "
+            f"{b['positioning_s']:.0f} | {b['drilling_s']:.0f} | {b['waiting_s']:.0f} | "
+            f"{b['idle_s']:.0f} | {b['utilisation'] * 100:.1f} % |"
+        )
+    t, mm = s["min_distance_true_m"], s["min_distance_measured_m"]
+
+    def f(v: float | None) -> str:
+        return "—" if v is None else f"{v:.3f} m"
+
+    ct = s.get("closest_to_tunnel") or {}
+    lines += [
+        "",
+        f"- minimum distances over the round (true joints, every 0.1 s): boom–boom "
+        f"{f(t['boom_boom_m'])}, boom–carrier {f(t['boom_body_m'])}, boom–tunnel "
+        f"{f(t['boom_tunnel_m'])}"
+        + (f" ({md_text(ct.get('boom', ''))} {ct.get('part', '')} at hole "
+           f"{md_text(ct.get('hole', ''))})" if ct.get("boom") else "")
+        + f"; the rig's own (measured joints, every tick): boom–boom {f(mm['boom_boom_m'])}, "
+        f"boom–tunnel {f(mm['boom_tunnel_m'])}; stop distances {s['stop_distance_m']:.2f} m "
+        f"(booms), {s['tunnel_stop_distance_m']:.2f} m (tunnel)",
+        f"- collisions (boom–boom or boom–carrier ≤ 0): {s['collision_samples']} of "
+        f"{s['distance_samples']} samples; tunnel contact: {s['tunnel_contact_samples']} "
+        f"samples; moves stopped short by the proximity check: {s['moves_stopped_short']}",
+        "",
+    ]  # fmt: skip
+    return lines
+
+
+def write_carrier_outputs(cres: Any, outdir: str | Path) -> dict[str, str]:
+    """`write_outputs` of a round on N booms (every hole), with the carrier's summary.json
+    (`CarrierRoundResult.summary`) and its section in report.md."""
+    files = write_outputs(cres.round, outdir)
+    d = Path(outdir)
+    atomic_write_text(d / "summary.json", dump_json(cres.summary(), indent=1) + "\n")
+    text = (d / "report.md").read_text(encoding="utf-8").split("\n")
+    text[4:4] = carrier_markdown(cres)
+    atomic_write_text(d / "report.md", "\n".join(text))
+    return files
