@@ -112,7 +112,7 @@ def test_schedule_waits_for_a_neighbour(two: dict, plan: DrillPlan) -> None:
     prob = allocation_problem(plan, two["sites"], separation=1.24)
     k1 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT01"))
     k2 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT02"))
-    sch, mk = schedule(prob, [[k1], [k2]])
+    sch, _mk = schedule(prob, [[k1], [k2]])
     assert sch[1][0].t_move == pytest.approx(sch[0][0].t_end)  # 0.38 m apart: waits
     assert sch[1][0].wait > 100.0
     far = schedule(allocation_problem(plan, two["sites"], separation=0.2), [[k1], [k2]])[0]

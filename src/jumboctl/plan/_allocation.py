@@ -18,8 +18,12 @@
    carrier's data set (1.24 m for the packaged carriers: two feed beams side by side then stay
    out of each other's slow-down zone). The cut's holes lie within that distance of each other,
    so the cut is drilled by one boom at a time: a serial resource that bounds how much N booms
-   can gain. Arms crossing (a left boom at a hole right of its right neighbour's) is not in
-   this rule; the carrier rig's proximity supervision (jumboctl.rig.CarrierRig) guards it.
+   can gain. Lanes keep arms from crossing: booms sorted by mount y from left to right, a boom
+   takes a hole only if its face y lies between the midpoints of its mount y with its
+   neighbours' (the outer booms: no outer bound), widened by ``lane_band`` m (default 1 m, so
+   the cut in the middle is open to the two central booms); a hole no lane admits goes to any
+   boom that reaches it. Inside the band two booms can still cross; the carrier rig checks
+   every move against the other booms and the round waits until the path is clear.
 4. Precedence per boom: cut (and relief) holes first, stoping and lifters next, contour last
    (`TYPE_RANK`, the single-boom sequencer's ranks).
 5. Solver ('ortools'): OR-Tools routing, vehicles = booms (start at the park pose, free end),
@@ -27,7 +31,7 @@
    waiting slack, the makespan as the global span cost (plus the total time, 1/100 as much, to
    break ties), the ranks as a second dimension whose cumul is fixed to the hole's rank with
    non-negative slack (so ranks never decrease along a route), the allowed vehicles from
-   reach, and the keep-apart rule as precedences on the time cumuls: of two conflicting
+   reach and lanes, and the keep-apart rule as precedences on the time cumuls: of two conflicting
    holes, the one whose move starts first in the initial solution's `schedule` is left before
    the other's occupation begins, c_j − pad_j ≥ c_i + d_i (a disjunction (either order) on
    every pair made the search stall in the cumul assignment; fixed orders keep it a simple
@@ -37,8 +41,8 @@
    One boom: the single-boom LKH-3 order itself (`sequence`), so a 1-boom allocation is
    exactly the single-boom round's order.
 6. Comparison ('split'): the simple split, N vertical strips of equal hole counts by face y
-   (left strip to the leftmost boom; a hole its strip's boom cannot reach goes to the nearest
-   boom in y that can), each ordered by the single-boom LKH-3 sequencer.
+   (left strip to the leftmost boom; a hole its strip's boom may not take goes to the nearest
+   boom in y that may), each ordered by the single-boom LKH-3 sequencer.
 
 Both are judged by the same `schedule` (the run-time rule, so the comparison is fair): booms
 are advanced in time order; a boom that wants to start its move to a hole waits while another
@@ -185,7 +189,7 @@ class AllocationProblem:
     holes: list[int]  # plan indices of the holes some boom reaches
     service: np.ndarray  # (len(holes),) s
     travel: list[np.ndarray]  # per boom (len(holes)+1)^2, row/col 0 the park pose; inf: no reach
-    allowed: list[list[int]]  # per hole: the booms that reach it
+    allowed: list[list[int]]  # per hole: the booms that may take it (reach and lane)
     ranks: np.ndarray  # (len(holes),)
     conflict: np.ndarray  # (len(holes), len(holes)) bool: closer than the separation
     separation: float
@@ -231,6 +235,7 @@ def allocation_problem(
     *,
     separation: float = DEFAULT_SEPARATION,
     drill: DrillParams | None = None,
+    lane_band: float = 1.0,
 ) -> AllocationProblem:
     """Reach, service and travel times and the keep-apart conflicts (module docstring)."""
     if not (math.isfinite(separation) and 0.0 <= separation <= 10.0):
@@ -261,9 +266,31 @@ def allocation_problem(
     conflict = d < separation
     np.fill_diagonal(conflict, False)
     pad = np.array([min(_min_in(T, k) for T in travel) for k in range(m)])
-    allowed = [[b for b in range(len(sites)) if i in reach[b]] for i in holes]
+    allowed = _lanes(plan, sites, holes, reach, lane_band)
     return AllocationProblem(plan, sites, holes, service, travel, allowed, ranks, conflict,
                              float(separation), pad, unreachable)  # fmt: skip
+
+
+def _lanes(
+    plan: DrillPlan, sites: list[BoomSite], holes: list[int], reach: list[dict[int, Any]],
+    band: float,
+) -> list[list[int]]:  # fmt: skip
+    """Allowed booms per hole (module docstring, step 3): reach, and the boom's lane of face
+    y: from the midpoint between its mount y and its right neighbour's, less ``band`` m, to the
+    midpoint with its left neighbour's, plus ``band`` (a hole no lane admits: every boom that
+    reaches it)."""
+    n = len(sites)
+    order = sorted(range(n), key=lambda b: -sites[b].mount.y)  # left (y > 0) first
+    my = [sites[b].mount.y for b in order]
+    hi = [math.inf] + [0.5 * (my[k - 1] + my[k]) + band for k in range(1, n)]
+    lo = [0.5 * (my[k] + my[k + 1]) - band for k in range(n - 1)] + [-math.inf]
+    out = []
+    for i in holes:
+        y = float(plan.holes[i].collar[1])
+        can = [b for b in range(n) if i in reach[b]]
+        lane = [order[k] for k in range(n) if lo[k] <= y <= hi[k]]
+        out.append([b for b in can if b in lane] or can)
+    return out
 
 
 def _min_in(T: np.ndarray, k: int) -> float:
@@ -346,8 +373,8 @@ def split_routes(prob: AllocationProblem, runs: int = 4) -> list[list[int]]:
     for k in range(len(prob.holes)):
         strip = next(s for s in range(n) if bounds[s + 1] < ys[k] <= bounds[s]) if n > 1 else 0
         b = order[strip]
-        if not np.isfinite(prob.travel[b][0, k + 1]):
-            can = [v for v in range(n) if np.isfinite(prob.travel[v][0, k + 1])]
+        if b not in prob.allowed[k]:
+            can = prob.allowed[k]
             b = min(can, key=lambda v: (abs(mount_y[v] - ys[k]), v))
         assign[b].append(k)
     return [_lkh_route(prob, b, assign[b], runs) for b in range(n)]
@@ -511,12 +538,14 @@ def allocate_holes(
     time_limit: float = 5.0,
     solution_limit: int = 400,
     sites: list[BoomSite] | None = None,
+    lane_band: float = 1.0,
 ) -> Allocation:
     """Allocate the plan's holes to the carrier's booms (module docstring).
 
     carrier: a jumboctl.rig CarrierConfig; rig_pose: the carrier's pose in the tunnel frame
     (default 7.5 m behind the face on the axis); method: 'ortools' | 'split'; separation: the
-    keep-apart distance (m; default from the carrier's data);
+    keep-apart distance (m; default from the carrier's data); lane_band: the lanes' widening
+    (m; inf: no lanes);
     q_start: per boom the pose before the first move (default its park pose); time_limit (s)
     and solution_limit bound the OR-Tools search; sites: `boom_sites` computed already."""
     if method not in ALLOCATION_METHODS:
@@ -528,7 +557,9 @@ def allocate_holes(
     if sites is None:
         sites = boom_sites(plan, carrier, pose, q_start)
     sep = carrier_separation(carrier) if separation is None else float(separation)
-    prob = allocation_problem(plan, sites, separation=sep, drill=drill)
+    if not (math.isfinite(lane_band) or lane_band == math.inf) or lane_band < 0:
+        raise ParameterError("lane_band", lane_band, ">= 0 m (inf: no lanes)")
+    prob = allocation_problem(plan, sites, separation=sep, drill=drill, lane_band=lane_band)
     if not prob.holes:
         return _result(prob, [[] for _ in sites], method, None, time.perf_counter() - w0)
     split = split_routes(prob)

@@ -112,6 +112,7 @@ class _Boom:
         self.t_wait0 = math.nan
         self.t_retry = 0.0
         self.t_end = 0.0
+        self.t_occ = math.nan
         self.pending: tuple[Any, ...] | None = None
 
 
@@ -163,6 +164,8 @@ class CarrierRoundRunner:
         self.split: Allocation | None = None
         self.booms: list[_Boom] = []
         self.logs: list[HoleLog] = []
+        # (boom, hole, from the first move's start, to the hole's record) s from the start
+        self.occupations: list[tuple[int, str, float, float]] = []
         self.q: list[dict[str, np.ndarray]] = []
         self.true_pose, self.estimated_pose = true_pose(plan, settings)
         self.t0 = math.nan
@@ -335,6 +338,8 @@ class CarrierRoundRunner:
             if not ack.accepted:
                 return self._wait_more(bm, t, ack.reason)
             bm.stats.waiting_s += t - bm.t_wait0
+            if bm.tries == 0:
+                bm.t_occ = t
             bm.tries += 1
             bm.log.attempts += 1
             bm.t_mark = t
@@ -428,6 +433,9 @@ class CarrierRoundRunner:
                               data={**g.to_dict(), "boom": bm.stats.name})  # fmt: skip
             self.memory.commit()
         bm.t_end = self.clock()
+        if math.isfinite(bm.t_occ):
+            self.occupations.append((bm.i, g.hole_id, bm.t_occ - self.t0, bm.t_end - self.t0))
+        bm.t_occ = math.nan
         bm.hole, bm.log = None, None
         bm.state = "next"
         return True
@@ -461,6 +469,7 @@ class CarrierRoundRunner:
             stop_distance=float(self.carrier.proximity.stop_distance_m),
             tunnel_stop_distance=float(self.carrier.proximity.tunnel_stop_distance_m),
             drill_time_scale=self.drill_time_scale,
+            occupations=list(self.occupations),
             proximity_stops=sum(int(g.moves_aborted) for g in getattr(self.rig, "guards", [])),
         )  # fmt: skip
 
@@ -495,6 +504,7 @@ class CarrierRoundResult:
     stop_distance: float
     tunnel_stop_distance: float
     drill_time_scale: float = 1.0
+    occupations: list[tuple[int, str, float, float]] = field(default_factory=list)
     proximity_stops: int = 0
 
     def summary(self) -> dict[str, Any]:

@@ -1,0 +1,77 @@
+"""A round on the booms of a carrier (jumboctl.plan._carrier_round) through CarrierRig."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jumboctl.plan import DrillPlan, example_plan
+from jumboctl.plan._carrier_round import CarrierRoundResult, run_carrier_round
+from jumboctl.plan._report import write_carrier_outputs
+from jumboctl.plan._round import RoundSettings
+from jumboctl.rig import MemoryReader, load_carrier
+
+IDS = ["CUT01", "CUT04", "STO01", "STO06", "CON03", "CON17"]
+
+
+@pytest.fixture(scope="module")
+def small() -> DrillPlan:
+    p = example_plan()
+    return p.with_holes([p.hole(i) for i in IDS])
+
+
+@pytest.fixture(scope="module")
+def done(small: DrillPlan, tmp_path_factory: pytest.TempPathFactory) -> tuple[
+        CarrierRoundResult, Path]:  # fmt: skip
+    d = tmp_path_factory.mktemp("carrier")
+    carrier = load_carrier("two_boom")[0]
+    res = run_carrier_round(small, carrier, RoundSettings(seed=2, round_id="c2"), d / "r.db",
+                            time_limit=1.0)  # fmt: skip
+    return res, d
+
+
+def test_two_booms_drill_every_hole_without_collision(done: tuple, small: DrillPlan) -> None:
+    res, _ = done
+    s = res.summary()
+    c = s["carrier"]
+    assert s["state"] == "done" and s["holes_drilled"] == len(IDS)
+    assert sorted(h.hole_id for h in res.round.holes) == sorted(IDS)  # each hole once
+    assert c["collision_samples"] == 0 and c["distance_samples"] > 100
+    assert c["min_distance_true_m"]["boom_boom_m"] >= c["stop_distance_m"]
+    assert c["min_distance_measured_m"]["boom_boom_m"] >= c["stop_distance_m"]
+    # both booms worked, in the allocation's order
+    for b, order in zip(c["per_boom"], res.allocation.per_boom, strict=True):
+        assert b["holes_drilled"] == len(order) >= 2
+        drilled = [o[1] for o in res.occupations if res.booms[o[0]].name == b["name"]]
+        assert drilled == order
+        assert 0.0 < b["utilisation"] <= 1.0
+    # in parallel: the round is shorter than the booms' work one after the other
+    work = sum(b["positioning_s"] + b["drilling_s"] for b in c["per_boom"])
+    assert res.round_time < 0.8 * work
+
+
+def test_keep_apart_rule_held_on_the_rig(done: tuple, small: DrillPlan) -> None:
+    res, _ = done
+    sep = res.allocation.separation_m
+    yz = {h.hole_id: h.collar[1:] for h in small.holes}
+    occ = res.occupations
+    for b1, h1, s1, e1 in occ:
+        for b2, h2, s2, e2 in occ:
+            if b1 < b2 and np.linalg.norm(yz[h1] - yz[h2]) < sep:
+                assert e1 <= s2 + 1e-6 or e2 <= s1 + 1e-6, (h1, h2)
+
+
+def test_records_and_report(done: tuple) -> None:
+    res, d = done
+    with MemoryReader(d / "r.db") as r:
+        rows = [x for x in r.query("rounds") if x["round_id"] == "c2"]
+    holes = [x for x in rows if x["phase"] == "hole"]
+    assert sorted(x["hole"] for x in holes) == sorted(IDS)
+    assert {x["data"]["boom"] for x in holes} == {"left", "right"}
+    assert [x["phase"] for x in rows][0] == "start" and rows[-1]["phase"] == "done"
+    files = write_carrier_outputs(res, d / "out")
+    text = Path(files["report"]).read_text()
+    assert "## Booms: carrier two_boom, 2 booms" in text and "| left |" in text
+    assert "simple split" in text
