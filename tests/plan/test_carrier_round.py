@@ -28,7 +28,7 @@ def done(small: DrillPlan, tmp_path_factory: pytest.TempPathFactory) -> tuple[
     d = tmp_path_factory.mktemp("carrier")
     carrier = load_carrier("two_boom")[0]
     res = run_carrier_round(small, carrier, RoundSettings(seed=2, round_id="c2"), d / "r.db",
-                            time_limit=1.0)  # fmt: skip
+                            time_limit=0.5)  # fmt: skip
     return res, d
 
 
@@ -73,5 +73,5 @@ def test_records_and_report(done: tuple) -> None:
     assert [x["phase"] for x in rows][0] == "start" and rows[-1]["phase"] == "done"
     files = write_carrier_outputs(res, d / "out")
     text = Path(files["report"]).read_text()
-    assert "## Booms: carrier two_boom, 2 booms" in text and "| left |" in text
+    assert "## Booms: carrier two\\_boom, 2 booms" in text and "| left |" in text
     assert "simple split" in text

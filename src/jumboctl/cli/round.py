@@ -69,6 +69,10 @@ def round_cmd(
                      help="With --booms/--carrier: hold each hole for this share of its drilling "
                      "time (0 < S <= 1; records keep the model's times)."),
     ] = 1.0,
+    time_limit: Annotated[
+        float, typer.Option("--time-limit", help="With --booms/--carrier: the allocation's "
+                            "OR-Tools search (s).")
+    ] = 5.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")] = False,
 ) -> None:
     """Drill a round: laser positioning, IK, sequencing, moves, drilling, as-drilled report."""
@@ -91,6 +95,8 @@ def round_cmd(
             _check_carrier_options(booms, carrier, allocation, drill_time_scale, resume=resume,
                                    faults=faults, estop_at=estop_at, bus=bus, rig=rig,
                                    max_holes=max_holes, controller=controller)  # fmt: skip
+            if not (math.isfinite(time_limit) and 0.0 < time_limit <= 600.0):
+                raise ParameterError("--time-limit", time_limit, "0 < T <= 600 s")
         from jumboctl._io import check_sqlite_file
         from jumboctl._outputs import check_outputs
         from jumboctl.plan._report import OUTPUT_FILES
@@ -121,7 +127,8 @@ def round_cmd(
                 p = load(plan)  # type: ignore[arg-type]
                 s = RoundSettings(seed=seed)
                 cres = run_carrier_round(p, cfg, s, db, allocation=allocation,
-                                         drill_time_scale=drill_time_scale, progress=tick)
+                                         drill_time_scale=drill_time_scale, progress=tick,
+                                         time_limit=time_limit)
                 res = cres.round
             elif resume is not None:
                 res = resume_round(resume, progress=tick)

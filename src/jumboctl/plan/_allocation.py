@@ -23,7 +23,11 @@
    neighbours' (the outer booms: no outer bound), widened by ``lane_band`` m (default 1 m, so
    the cut in the middle is open to the two central booms); a hole no lane admits goes to any
    boom that reaches it. Inside the band two booms can still cross; the carrier rig checks
-   every move against the other booms and the round waits until the path is clear.
+   every move against the other booms and the round waits until the path is clear. Besides,
+   two booms never occupy holes at once where their static poses at the two holes (the
+   capsules of jumboctl.boom.geometry at the IK solutions) come closer than the carrier's
+   stop distance + 0.1 m (`pose_conflicts`; closer, the rig would refuse the move): the same
+   rule, per pair of booms.
 4. Precedence per boom: cut (and relief) holes first, stoping and lifters next, contour last
    (`TYPE_RANK`, the single-boom sequencer's ranks).
 5. Solver ('ortools'): OR-Tools routing, vehicles = booms (start at the park pose, free end),
@@ -79,6 +83,7 @@ from jumboctl.plan._sequence import (
 
 ALLOCATION_METHODS = ("ortools", "split")
 DEFAULT_SEPARATION = 1.2  # m, when the carrier data give no feed radius / slow-down distance
+CLEARANCE_MARGIN = 0.1  # m beyond the carrier's stop distance: the static pose conflicts
 
 
 def drill_estimate(hole: Hole, p: DrillParams | None = None) -> float:
@@ -146,6 +151,7 @@ class Allocation:
     objective_s: float | None = None
     wall_s: float = 0.0
     reach: dict[str, list[int]] = field(default_factory=dict)
+    problem: Any = None  # the AllocationProblem (for the run-time rule; not in to_dict)
 
     def busy_s(self) -> list[float]:
         """Per boom: moving + drilling time (s) of the schedule."""
@@ -195,6 +201,27 @@ class AllocationProblem:
     separation: float
     pad: np.ndarray  # (len(holes),) s: the shortest move into each hole
     unreachable: dict[str, str]
+    pose_conflict: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+
+    def clash(self, k: int, b: int, h: int, ob: int) -> bool:
+        """May boom b not occupy hole k while boom ob occupies hole h?"""
+        if self.conflict[k, h]:
+            return True
+        if b == ob or not self.pose_conflict:
+            return False
+        return bool(self.pose_conflict[(b, ob)][k, h] if b < ob
+                    else self.pose_conflict[(ob, b)][h, k])  # fmt: skip
+
+    def any_clash(self) -> np.ndarray:
+        """(m, m) bool: holes that clash for some pair of different booms allowed there."""
+        out = self.conflict.copy()
+        for (a, b), C in self.pose_conflict.items():
+            ok_a = np.array([a in al for al in self.allowed])
+            ok_b = np.array([b in al for al in self.allowed])
+            M = C & ok_a[:, None] & ok_b[None, :]
+            out |= M | M.T
+        np.fill_diagonal(out, False)
+        return out
 
     @property
     def n(self) -> int:
@@ -236,6 +263,8 @@ def allocation_problem(
     separation: float = DEFAULT_SEPARATION,
     drill: DrillParams | None = None,
     lane_band: float = 1.0,
+    carrier: Any = None,
+    clearance: float | None = None,
 ) -> AllocationProblem:
     """Reach, service and travel times and the keep-apart conflicts (module docstring)."""
     if not (math.isfinite(separation) and 0.0 <= separation <= 10.0):
@@ -267,8 +296,48 @@ def allocation_problem(
     np.fill_diagonal(conflict, False)
     pad = np.array([min(_min_in(T, k) for T in travel) for k in range(m)])
     allowed = _lanes(plan, sites, holes, reach, lane_band)
+    pc = {} if carrier is None else pose_conflicts(carrier, sites, holes, clearance)
     return AllocationProblem(plan, sites, holes, service, travel, allowed, ranks, conflict,
-                             float(separation), pad, unreachable)  # fmt: skip
+                             float(separation), pad, unreachable, pc)  # fmt: skip
+
+
+def pose_conflicts(
+    carrier: Any, sites: list[BoomSite], holes: list[int], clearance: float | None = None
+) -> dict[tuple[int, int], np.ndarray]:
+    """Per pair of booms (a < b): C[k, h] = boom a at its IK pose of hole k and boom b at its
+    pose of hole h come closer than ``clearance`` (default the carrier's stop distance + 0.1 m,
+    where the carrier rig would refuse a move or stop a boom):
+    the capsules of jumboctl.boom.geometry, drill travel 0."""
+    from jumboctl.boom.geometry import CarrierGeometry, segment_segment_nb
+
+    n, m = len(sites), len(holes)
+    if n < 2:
+        return {}
+    geo = CarrierGeometry(carrier, None)
+    prox = carrier.proximity
+    clr = float(prox.stop_distance_m + CLEARANCE_MARGIN if clearance is None else clearance)
+    caps: list[list[Any]] = []
+    for b, s in enumerate(sites):
+        r = s.reach
+        caps.append([geo.capsules(b, r[i]) if i in r else None for i in holes])
+    out = {}
+    for a in range(n):
+        for b in range(a + 1, n):
+            C = np.zeros((m, m), dtype=bool)
+            for k in range(m):
+                ca = caps[a][k]
+                if ca is None:
+                    continue
+                for h in range(m):
+                    cb = caps[b][h]
+                    if cb is None:
+                        continue
+                    C[k, h] = any(
+                        segment_segment_nb(x.a, x.b, y.a, y.b) - x.radius - y.radius < clr
+                        for x in ca for y in cb
+                    )  # fmt: skip
+            out[(a, b)] = C
+    return out
 
 
 def _lanes(
@@ -333,7 +402,7 @@ def schedule(
         t = t_free[b]
         while True:  # wait for every conflicting occupation by another boom to end
             block = [e for (h, s0, e, ob) in busy
-                     if ob != b and e > t + 1e-9 and prob.conflict[k, h]]  # fmt: skip
+                     if ob != b and e > t + 1e-9 and prob.clash(k, b, h, ob)]  # fmt: skip
             if not block:
                 break
             t = max(block)
@@ -357,7 +426,7 @@ def _result(
     ids = [[prob.plan.holes[prob.holes[k]].hole_id for k in r] for r in routes]
     reach = {prob.plan.holes[i].hole_id: prob.allowed[k] for k, i in enumerate(prob.holes)}
     return Allocation(method, [s.name for s in prob.sites], ids, dict(prob.unreachable), mk, sch,
-                      prob.separation, objective, wall, reach)  # fmt: skip
+                      prob.separation, objective, wall, reach, prob)  # fmt: skip
 
 
 # ---------------------------------------------------------------- the simple split
@@ -486,7 +555,7 @@ def _ortools_routes(
     # the keep-apart rule as precedences: of two conflicting holes, the one earlier in
     # ``key`` (its move's start in the initial schedule) is left before the other begins
     pad = np.rint(prob.pad * _MS).astype(np.int64)
-    ii, jj = np.nonzero(np.triu(prob.conflict, 1))
+    ii, jj = np.nonzero(np.triu(prob.any_clash(), 1))
     for i, j in zip(ii.tolist(), jj.tolist(), strict=True):
         a_, c_ = (i, j) if key[i] <= key[j] else (j, i)
         ca = tdim.CumulVar(mgr.NodeToIndex(2 * n + a_))
@@ -539,13 +608,16 @@ def allocate_holes(
     solution_limit: int = 400,
     sites: list[BoomSite] | None = None,
     lane_band: float = 1.0,
+    poses: bool = True,
+    clearance: float | None = None,
 ) -> Allocation:
     """Allocate the plan's holes to the carrier's booms (module docstring).
 
     carrier: a jumboctl.rig CarrierConfig; rig_pose: the carrier's pose in the tunnel frame
     (default 7.5 m behind the face on the axis); method: 'ortools' | 'split'; separation: the
     keep-apart distance (m; default from the carrier's data); lane_band: the lanes' widening
-    (m; inf: no lanes);
+    (m; inf: no lanes); poses: the static pose conflicts (`pose_conflicts`, closer than
+    ``clearance`` m) in the rule;
     q_start: per boom the pose before the first move (default its park pose); time_limit (s)
     and solution_limit bound the OR-Tools search; sites: `boom_sites` computed already."""
     if method not in ALLOCATION_METHODS:
@@ -559,7 +631,8 @@ def allocate_holes(
     sep = carrier_separation(carrier) if separation is None else float(separation)
     if not (math.isfinite(lane_band) or lane_band == math.inf) or lane_band < 0:
         raise ParameterError("lane_band", lane_band, ">= 0 m (inf: no lanes)")
-    prob = allocation_problem(plan, sites, separation=sep, drill=drill, lane_band=lane_band)
+    prob = allocation_problem(plan, sites, separation=sep, drill=drill, lane_band=lane_band,
+                              carrier=carrier if poses else None, clearance=clearance)  # fmt: skip
     if not prob.holes:
         return _result(prob, [[] for _ in sites], method, None, time.perf_counter() - w0)
     split = split_routes(prob)

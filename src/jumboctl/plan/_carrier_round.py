@@ -9,11 +9,13 @@
    next -> (keep-apart wait) -> moving -> drilling -> next ... -> done.
    - keep-apart (the allocation's run-time rule): a boom starts its move to a hole only when
      no other boom occupies (is moving to or drilling) a hole whose collar lies closer than the
-     separation on the face; otherwise it waits (first come, first served);
+     separation on the face, or where the two booms' poses clash (`pose_conflicts`);
+     otherwise it waits (first come, first served);
    - the move is `CarrierRig.move_joints` ('sync', to the IK target with the feed extension
      inside the software limits): checked against the other booms and replanned around them
      by the carrier rig; a refused move (no clear path now) waits `retry_s` and tries again,
-     up to `max_wait_s`; a move that fails (timeout, stopped short, fault) is re-issued up to
+     up to `max_wait_s`, then the hole goes to the end of the boom's queue once (then it is
+     skipped); a move that fails (timeout, stopped short, fault) is re-issued up to
      twice; a hole that still fails is skipped with the reason;
    - drilling holds the boom for the coarse-step drilling model's time (jumboctl.plan._drilling)
      of rig time, times ``drill_time_scale`` (0..1, a shorter wait for tests; the records keep
@@ -114,6 +116,7 @@ class _Boom:
         self.t_end = 0.0
         self.t_occ = math.nan
         self.pending: tuple[Any, ...] | None = None
+        self.deferred: set[str] = set()
 
 
 class CarrierRoundRunner:
@@ -139,7 +142,7 @@ class CarrierRoundRunner:
         drill_time_scale: float = 1.0,
         time_limit: float = 5.0,
         retry_s: float = 2.0,
-        max_wait_s: float = 600.0,
+        max_wait_s: float = 300.0,
         sample_every: int = 5,
         fast_holds: bool = True,
     ) -> None:
@@ -204,6 +207,9 @@ class CarrierRoundRunner:
                 separation=self.separation, sites=sites, time_limit=self.time_limit,
             )  # fmt: skip
         self.separation = self.allocation.separation_m
+        pr = self.allocation.problem
+        self._pos = {} if pr is None else {
+            self.plan.holes[i].hole_id: k for k, i in enumerate(pr.holes)}  # fmt: skip
         self.split = allocate_holes(self.plan, self.carrier, self.estimated_pose, method="split",
                                     separation=self.separation, sites=sites)  # fmt: skip
         self.q = []
@@ -304,9 +310,22 @@ class CarrierRoundRunner:
                                    p.boom_tunnel_part[1], self.booms[b].hole or "")
         self.samples += 1
 
-    def _occupied(self, bm: _Boom) -> list[str]:
-        return [o.hole for o in self.booms
-                if o is not bm and o.hole is not None and o.state in ("moving", "drilling")]
+    def _clashes(self, bm: _Boom) -> bool:
+        """The keep-apart rule: another boom occupies (moves to or drills) a hole too close on
+        the face, or whose pose clashes with bm's pose at its hole (the allocation's rule)."""
+        assert bm.hole is not None
+        prob = self.allocation.problem if self.allocation is not None else None
+        pos = self._pos
+        sep = float(self.separation or 0.0)
+        for o in self.booms:
+            if o is bm or o.hole is None or o.state not in ("moving", "drilling"):
+                continue
+            if prob is not None and bm.hole in pos and o.hole in pos:
+                if prob.clash(pos[bm.hole], bm.i, pos[o.hole], o.i):
+                    return True
+            elif np.linalg.norm(self._yz[bm.hole] - self._yz[o.hole]) < sep:
+                return True
+        return False
 
     def _step(self, bm: _Boom) -> bool:
         """One transition of boom bm; False when it waits for rig time."""
@@ -330,9 +349,7 @@ class CarrierRoundRunner:
             assert bm.hole is not None and bm.log is not None
             if t < bm.t_retry - 1e-9:
                 return False
-            c = self._yz[bm.hole]
-            sep = float(self.separation or 0.0)
-            if any(np.linalg.norm(c - self._yz[o]) < sep for o in self._occupied(bm)):
+            if self._clashes(bm):
                 return self._wait_more(bm, t, "keep-apart")
             ack = rig.move_joints(bm.i, self.q[bm.i][bm.hole], mode="sync")
             if not ack.accepted:
@@ -374,7 +391,14 @@ class CarrierRoundRunner:
 
     def _wait_more(self, bm: _Boom, t: float, why: str) -> bool:
         if t - bm.t_wait0 > self.max_wait_s:
-            assert bm.log is not None
+            assert bm.log is not None and bm.hole is not None
+            if bm.hole not in bm.deferred and bm.queue:  # try it again after the others
+                bm.deferred.add(bm.hole)
+                bm.stats.waiting_s += t - bm.t_wait0
+                bm.queue.append(bm.hole)
+                bm.hole, bm.log = None, None
+                bm.state = "next"
+                return True
             bm.stats.waiting_s += t - bm.t_wait0
             bm.log.reason = f"waited {t - bm.t_wait0:.0f} s: {why}"
             return self._record(bm)
