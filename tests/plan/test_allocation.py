@@ -100,8 +100,8 @@ def test_unreachable_holes_are_reported() -> None:
     assert [h for r in a.per_boom for h in r] == ["N1"]
 
 
-def test_drill_estimate_is_the_models_mean() -> None:
-    h = example_plan().hole("STO01")
+def test_drill_estimate_is_the_models_mean(plan: DrillPlan) -> None:
+    h = plan.hole("STO01")
     p = DrillParams(jam_probability=0.0, drillability_spread=0.0, dt=1.0)
     t = drill_hole(h.length, h.diameter, p, np.random.default_rng(3)).total
     # the model collars for the whole step that crosses collar_depth: a step of 1 s longer
