@@ -32,6 +32,8 @@ Round (on jumboctl.rig; imports the rig layer on first use)
     HoleLog, RoundResult                     the as-drilled record of a hole, of a round
     DrillParams, drill_hole, penetration_rate   coarse-step drilling model (jumboctl.plan._drilling)
     write_outputs(result, outdir)            report.md, PNGs, CSV, Parquet, quality log (_report)
+    run_carrier_round(plan, carrier, settings, db) -> CarrierRoundResult   the round on N booms
+        (CarrierRoundRunner on a jumboctl.rig.CarrierRig; _carrier_round); write_carrier_outputs
 """
 
 from jumboctl.plan._design import (
@@ -133,6 +135,10 @@ _LAZY = {
     "drill_hole": "jumboctl.plan._drilling",
     "penetration_rate": "jumboctl.plan._drilling",
     "write_outputs": "jumboctl.plan._report",
+    "write_carrier_outputs": "jumboctl.plan._report",
+    "run_carrier_round": "jumboctl.plan._carrier_round",
+    "CarrierRoundRunner": "jumboctl.plan._carrier_round",
+    "CarrierRoundResult": "jumboctl.plan._carrier_round",
 }
 __all__ += list(_LAZY)
 
