@@ -42,6 +42,8 @@
    temporal network). The initial solution is the better (by `schedule`) of the simple split
    and `cut_first_routes` (the cut on one boom, the rest in strips of face y filled to equal
    loads); guided local search then runs for ``time_limit`` s or ``solution_limit`` solutions.
+   The search's makespan (its cumuls with the fixed precedences) is not the schedule's; if its
+   routes do worse in `schedule` than the start, the start is returned (``improved`` False).
    One boom: the single-boom LKH-3 order itself (`sequence`), so a 1-boom allocation is
    exactly the single-boom round's order.
 6. Comparison ('split'): the simple split, N vertical strips of equal hole counts by face y
@@ -152,6 +154,7 @@ class Allocation:
     wall_s: float = 0.0
     reach: dict[str, list[int]] = field(default_factory=dict)
     problem: Any = None  # the AllocationProblem (for the run-time rule; not in to_dict)
+    improved: bool = True  # 'ortools': its routes beat its start in the schedule (else the start)
 
     def busy_s(self) -> list[float]:
         """Per boom: moving + drilling time (s) of the schedule."""
@@ -170,6 +173,7 @@ class Allocation:
             "objective_s": None if self.objective_s is None else round(self.objective_s, 3),
             "separation_m": self.separation_m,
             "wall_s": round(self.wall_s, 3),
+            "improved": self.improved,
             "unreachable": dict(self.unreachable),
             "booms": [
                 {
@@ -643,9 +647,11 @@ def allocate_holes(
     cut = cut_first_routes(prob)
     initial = split if schedule(prob, split)[1] <= schedule(prob, cut)[1] else cut
     routes, obj = _ortools_routes(prob, initial, time_limit, solution_limit)
-    if not routes:
-        raise RuntimeError("OR-Tools found no allocation (every hole has an allowed boom, so "
-                           "this is a solver limit: raise time_limit)")  # fmt: skip
+    if not routes or schedule(prob, routes)[1] > schedule(prob, initial)[1]:
+        # the search's own makespan is not the schedule's: keep the start when it is better
+        out = _result(prob, initial, "ortools", obj, time.perf_counter() - w0)
+        out.improved = False
+        return out
     return _result(prob, routes, "ortools", obj, time.perf_counter() - w0)
 
 
