@@ -26,7 +26,7 @@ def plan() -> DrillPlan:
 def two(plan: DrillPlan) -> dict:
     carrier = load_carrier("two_boom")[0]
     sites = boom_sites(plan, carrier, POSE)
-    kw = {"sites": sites, "time_limit": 1.5, "solution_limit": 100}
+    kw = {"sites": sites, "time_limit": 1.0, "solution_limit": 60}
     return {
         "carrier": carrier, "sites": sites,
         "ortools": allocate_holes(plan, carrier, POSE, **kw),
@@ -38,9 +38,18 @@ def _ids(plan: DrillPlan) -> dict[str, object]:
     return {h.hole_id: h for h in plan.holes}
 
 
-@pytest.mark.parametrize("method", ["ortools", "split"])
-def test_every_reachable_hole_exactly_once_and_reached(two: dict, plan: DrillPlan,
-                                                       method: str) -> None:  # fmt: skip
+def test_two_boom_allocation(two: dict, plan: DrillPlan) -> None:
+    """Coverage, reach, ranks per boom, the split beaten, the keep-apart rule (one test: the
+    fixture's IK and searches run once per worker)."""
+    for method in ("ortools", "split"):
+        _covers_reachable_once(two, plan, method)
+        _cut_first_contour_last(two, plan, method)
+        _keep_apart(two[method], plan)
+    _beats_split(two)
+    _schedule_waits(two, plan)
+
+
+def _covers_reachable_once(two: dict, plan: DrillPlan, method: str) -> None:
     a = two[method]
     flat = [h for r in a.per_boom for h in r]
     assert len(flat) == len(set(flat))
@@ -51,32 +60,44 @@ def test_every_reachable_hole_exactly_once_and_reached(two: dict, plan: DrillPla
         assert set(ids) <= reach  # a boom only drills what its IK (soft limits) reaches
 
 
-@pytest.mark.parametrize("method", ["ortools", "split"])
-def test_cut_first_contour_last_per_boom(two: dict, plan: DrillPlan, method: str) -> None:
+def _cut_first_contour_last(two: dict, plan: DrillPlan, method: str) -> None:
     holes = _ids(plan)
     for ids in two[method].per_boom:
         ranks = [TYPE_RANK[holes[h].hole_type] for h in ids]  # type: ignore[attr-defined]
         assert ranks == sorted(ranks)
 
 
-def test_allocation_beats_the_simple_split(two: dict) -> None:
+def _beats_split(two: dict) -> None:
     a, s = two["ortools"], two["split"]
     assert a.method == "ortools" and s.method == "split"
+    # the search's routes are kept only if they beat its start (the better of the split and
+    # the cut-on-one-boom start) in the common schedule
     assert a.makespan_s <= s.makespan_s
-    # both booms work: the allocation is no single-boom order in disguise
-    assert all(len(r) >= 10 for r in a.per_boom)
+    assert isinstance(a.improved, bool)
+    assert all(len(r) >= 10 for r in a.per_boom)  # both booms work
 
 
-def test_keep_apart_rule_holds_in_the_schedule(two: dict, plan: DrillPlan) -> None:
-    a = two["ortools"]
-    sep = a.separation_m
+def _keep_apart(a: object, plan: DrillPlan) -> None:
+    sep = a.separation_m  # type: ignore[attr-defined]
     assert sep == pytest.approx(2 * 0.12 + 1.0)  # 2 feed radii + the slow-down distance
     c = {h.hole_id: h.collar[1:] for h in plan.holes}
-    occ = [(s.hole_id, s.t_move, s.t_end, b) for b, sch in enumerate(a.schedule) for s in sch]
+    occ = [(s.hole_id, s.t_move, s.t_end, b)
+           for b, sch in enumerate(a.schedule) for s in sch]  # type: ignore[attr-defined]
     for h1, s1, e1, b1 in occ:
         for h2, s2, e2, b2 in occ:
             if b1 < b2 and np.linalg.norm(c[h1] - c[h2]) < sep:
                 assert e1 <= s2 + 1e-6 or e2 <= s1 + 1e-6, (h1, h2)
+
+
+def _schedule_waits(two: dict, plan: DrillPlan) -> None:
+    prob = allocation_problem(plan, two["sites"], separation=1.24)
+    k1 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT01"))
+    k2 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT02"))
+    sch, _mk = schedule(prob, [[k1], [k2]])
+    assert sch[1][0].t_move == pytest.approx(sch[0][0].t_end)  # 0.38 m apart: waits
+    assert sch[1][0].wait > 100.0
+    far = schedule(allocation_problem(plan, two["sites"], separation=0.2), [[k1], [k2]])[0]
+    assert far[1][0].wait == 0.0
 
 
 def test_one_boom_allocation_is_the_single_boom_order(plan: DrillPlan) -> None:
@@ -106,17 +127,6 @@ def test_drill_estimate_is_the_models_mean(plan: DrillPlan) -> None:
     t = drill_hole(h.length, h.diameter, p, np.random.default_rng(3)).total
     # the model collars for the whole step that crosses collar_depth: a step of 1 s longer
     assert drill_estimate(h, p) == pytest.approx(t, rel=5e-3)
-
-
-def test_schedule_waits_for_a_neighbour(two: dict, plan: DrillPlan) -> None:
-    prob = allocation_problem(plan, two["sites"], separation=1.24)
-    k1 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT01"))
-    k2 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT02"))
-    sch, _mk = schedule(prob, [[k1], [k2]])
-    assert sch[1][0].t_move == pytest.approx(sch[0][0].t_end)  # 0.38 m apart: waits
-    assert sch[1][0].wait > 100.0
-    far = schedule(allocation_problem(plan, two["sites"], separation=0.2), [[k1], [k2]])[0]
-    assert far[1][0].wait == 0.0
 
 
 def test_bad_arguments(plan: DrillPlan) -> None:

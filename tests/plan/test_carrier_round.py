@@ -22,18 +22,18 @@ def small() -> DrillPlan:
     return p.with_holes([p.hole(i) for i in IDS])
 
 
-@pytest.fixture(scope="module")
-def done(small: DrillPlan, tmp_path_factory: pytest.TempPathFactory) -> tuple[
-        CarrierRoundResult, Path]:  # fmt: skip
-    d = tmp_path_factory.mktemp("carrier")
+def test_two_booms_round_through_carrier_rig(small: DrillPlan, tmp_path: Path) -> None:
+    """One short round (6 holes, two booms): every hole once, 0 collisions, the keep-apart rule
+    held on the rig, the records and the report (one test: the round runs once per worker)."""
     carrier = load_carrier("two_boom")[0]
-    res = run_carrier_round(small, carrier, RoundSettings(seed=2, round_id="c2"), d / "r.db",
-                            time_limit=0.5)  # fmt: skip
-    return res, d
+    res = run_carrier_round(small, carrier, RoundSettings(seed=2, round_id="c2"),
+                            tmp_path / "r.db", time_limit=0.5)  # fmt: skip
+    _every_hole_without_collision(res)
+    _keep_apart(res, small)
+    _records_and_report(res, tmp_path)
 
 
-def test_two_booms_drill_every_hole_without_collision(done: tuple, small: DrillPlan) -> None:
-    res, _ = done
+def _every_hole_without_collision(res: CarrierRoundResult) -> None:
     s = res.summary()
     c = s["carrier"]
     assert s["state"] == "done" and s["holes_drilled"] == len(IDS)
@@ -52,8 +52,7 @@ def test_two_booms_drill_every_hole_without_collision(done: tuple, small: DrillP
     assert res.round_time < 0.8 * work
 
 
-def test_keep_apart_rule_held_on_the_rig(done: tuple, small: DrillPlan) -> None:
-    res, _ = done
+def _keep_apart(res: CarrierRoundResult, small: DrillPlan) -> None:
     sep = res.allocation.separation_m
     yz = {h.hole_id: h.collar[1:] for h in small.holes}
     occ = res.occupations
@@ -63,14 +62,13 @@ def test_keep_apart_rule_held_on_the_rig(done: tuple, small: DrillPlan) -> None:
                 assert e1 <= s2 + 1e-6 or e2 <= s1 + 1e-6, (h1, h2)
 
 
-def test_records_and_report(done: tuple) -> None:
-    res, d = done
+def _records_and_report(res: CarrierRoundResult, d: Path) -> None:
     with MemoryReader(d / "r.db") as r:
         rows = [x for x in r.query("rounds") if x["round_id"] == "c2"]
     holes = [x for x in rows if x["phase"] == "hole"]
     assert sorted(x["hole"] for x in holes) == sorted(IDS)
     assert {x["data"]["boom"] for x in holes} == {"left", "right"}
-    assert [x["phase"] for x in rows][0] == "start" and rows[-1]["phase"] == "done"
+    assert rows[0]["phase"] == "start" and rows[-1]["phase"] == "done"
     files = write_carrier_outputs(res, d / "out")
     text = Path(files["report"]).read_text()
     assert "## Booms: carrier two\\_boom, 2 booms" in text and "| left |" in text

@@ -628,6 +628,8 @@ def allocate_holes(
         raise ParameterError("method", method, " | ".join(ALLOCATION_METHODS))
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise ParameterError("time_limit", time_limit, "> 0 s")
+    if separation is not None and not (math.isfinite(separation) and 0 <= separation <= 10):
+        raise ParameterError("separation", separation, "0 .. 10 m")
     w0 = time.perf_counter()
     pose = rig_pose or RigPose(x=-7.5)
     if sites is None:
