@@ -32,13 +32,14 @@ Collision avoidance (per boom i, every supervision tick; distances d from the me
   0, 1); the override factor k* = min(1, v_allow / v_f), v_f the closing speed at full
   override of every boom closing that gap (two booms share the allowance); motion along the
   gap (not closing it) keeps its speed; the smaller of the boom and tunnel zones' factors;
-  the program's fast task ramps to it
-  (GS_OVR_SET = 1 - k*); below K_MIN = 0.05 k* = 0 (no endless creep toward the stop
-  distance), and a stopped boom stays stopped while it would approach, until its distance
-  exceeds stop + 0.25 (slow - stop) (hysteresis). k* = 0 stops the boom short:
-  BOOM_PROXIMITY (value: d), a memory record ("safety"); the move's deadline is extended
-  by the time it is held back, and a move held stopped for wait_limit s is aborted
-  ("stopped short") so that a planted conflict ends with both booms at rest.
+  the program's fast task ramps to it (GS_OVR_SET = 1 - k*); below K_MIN = 0.05 k* = 0 (no
+  endless creep toward the stop distance), and a stopped boom stays stopped while it would
+  approach, until its distance exceeds stop + max(0.25 (slow - stop), 0.1 m) and the distance
+  at the stop + 0.1 m (hysteresis: the boom's own bounce after the stop does not release it).
+  k* = 0 stops the boom short: BOOM_PROXIMITY (value: d), a memory record ("safety"); the
+  move's deadline is extended by the time it is held back, and a move held stopped for
+  wait_limit s is aborted ("stopped short") so that a planted conflict ends with both booms
+  at rest.
 
 Moves (`move_joints`, `move_to_hole`): the direct joint path (sync: straight in actuator space;
 sequenced: its phases) is checked with `CarrierGeometry.path_clear` against the other booms
@@ -51,14 +52,21 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from jumboctl.boom import RigPose, UnreachableError, ik, joints_to_actuators
+from jumboctl.boom import (
+    RigPose,
+    UnreachableError,
+    actuators_to_joints_nb,
+    ik,
+    joints_to_actuators,
+)
 from jumboctl.boom._placement import transform_holes, tunnel_to_base
 from jumboctl.boom.geometry import CarrierGeometry, Proximity
 from jumboctl.errors import ParameterError
@@ -82,7 +90,7 @@ from jumboctl.rig._simrig import (
 TAU_LAG = 0.15  #: s, the joints' lag behind their reference in the stopping prediction [E]
 WAIT_LIMIT = 3.0  #: s a move may be held stopped by the proximity check before it is aborted
 K_MIN = 0.05  #: the smallest override factor; below it the boom stops (no endless creep)
-_RELEASE = 0.25  #: a stopped boom is released beyond stop + 0.25 (slow - stop) (hysteresis)
+_RELEASE = 0.25  #: a stopped boom is released beyond stop + max(0.25 (slow - stop), 0.1 m)
 _PROBE = 0.01  #: the probe step along a boom's commanded direction (m or rad, largest actuator)
 
 
@@ -107,9 +115,9 @@ class _BoomGuard:
     k_set: float = 1.0
     stopped: bool = False
     t_stopped: float = 0.0
+    d_stop: float = 0.0  #: the distance at which it was stopped (m)
     v_full: float = 0.2  #: the reference speed at full override (piston units/s), last seen
     moves_aborted: int = 0
-    history: list[tuple[float, float, float]] = field(default_factory=list)
 
 
 class CarrierRig:
@@ -119,7 +127,8 @@ class CarrierRig:
     (jumboctl.plan.TunnelProfile) or None; seed: sensor noise (boom i uses seed + i); q0: start
     poses (default the park poses); memories: one StatusMemory per boom or None; record: keep
     each boom's Recorder; avoid: run the collision avoidance (False: the bare booms, for
-    comparisons); wait_limit: s a move may stay held before it is aborted.
+    comparisons); wait_limit: s a move may stay held before it is aborted; tunnel_offset (m):
+    the walls this far outside the profile (CarrierGeometry: the previous round's look-out).
     """
 
     def __init__(
@@ -134,11 +143,13 @@ class CarrierRig:
         record: bool = False,
         avoid: bool = True,
         wait_limit: float = WAIT_LIMIT,
+        tunnel_offset: float = 0.0,
     ) -> None:
         self.carrier = carrier
         self.n = carrier.n
         self.rig_pose = rig_pose if rig_pose is not None else RigPose()
-        self.geometry = CarrierGeometry(carrier, tunnel, self.rig_pose)
+        self.geometry = CarrierGeometry(carrier, tunnel, self.rig_pose,
+                                        tunnel_offset=tunnel_offset)  # fmt: skip
         n = self.n
         q0s = list(q0) if q0 is not None else [None] * n
         mems = list(memories) if memories is not None else [None] * n
@@ -175,7 +186,7 @@ class CarrierRig:
         self.t = 0.0
         self.guards = [_BoomGuard() for _ in range(n)]
         self.plans: list[_Plan | None] = [None] * n
-        self.proximity: Proximity = self.geometry.distances(self._q_meas(), self._travels())
+        self.proximity: Proximity = self.true_proximity()  # until the programs have measured
         self.min_seen: dict[str, float] = {"boom_boom_m": math.inf, "boom_tunnel_m": math.inf,
                                            "boom_body_m": math.inf}  # fmt: skip
         self._note(self.proximity)
@@ -208,10 +219,8 @@ class CarrierRig:
     def step(self) -> None:
         """One supervision period of the carrier (module docstring): the proximity check, then
         every boom's supervision and its Ts/dt fast periods (the same 1 ms motion task each)."""
-        import time
-
         w0 = time.perf_counter()
-        if self.avoid:
+        if self.avoid and all(pg._have_all for pg in self.programs):  # every boom measured
             self._supervise_proximity()
         self._advance_plans()
         self.wall_proximity += time.perf_counter() - w0
@@ -290,24 +299,25 @@ class CarrierRig:
         """Boom i's commanded direction in actuator space (piston coordinates; None: at rest):
         the remaining path of its running profiles, else its jog velocity."""
         cs = self.programs[i].cs
-        on = (cs[:, mo.CS_MODE] == mo.MODE_AUTO) & (cs[:, mo.CS_PROF_ON] != 0.0)
-        if np.any(on):
-            d = np.where(on, cs[:, mo.CS_TARGET] - cs[:, mo.CS_R], 0.0)
-        else:
+        mode = cs[:, mo.CS_MODE].tolist()
+        on = cs[:, mo.CS_PROF_ON].tolist()
+        auto = [m == mo.MODE_AUTO and p != 0.0 for m, p in zip(mode, on, strict=True)]
+        if any(auto):
+            d = np.where(auto, cs[:, mo.CS_TARGET] - cs[:, mo.CS_R], 0.0)
+        elif mo.MODE_MANUAL in mode:
             d = np.where(cs[:, mo.CS_MODE] == mo.MODE_MANUAL, cs[:, mo.CS_V], 0.0)
-        m = float(np.max(np.abs(d)))
+        else:
+            return None
+        m = max(abs(x) for x in d.tolist())
         return None if m < 1e-6 else d / m
 
     def _probe_q(self, i: int, d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Boom i's joints a probe step along the actuator direction d from where it is."""
         pg = self.programs[i]
         lay = pg.layout
-        x = pg.cs[:, mo.CS_Y] + _PROBE * d
-        s = lay.s0 + lay.ratio * x
-        from jumboctl.boom import actuators_to_joints_nb
-
         nb = lay.n_boom
-        return np.asarray(actuators_to_joints_nb(s[:nb].copy(), lay.cyl, pg.q_meas.copy()))
+        s = lay.s0[:nb] + lay.ratio[:nb] * (pg.cs[:nb, mo.CS_Y] + _PROBE * d[:nb])
+        return np.asarray(actuators_to_joints_nb(s, lay.cyl, pg.q_meas.copy()))
 
     def _supervise_proximity(self) -> None:
         qs = self._q_meas()
@@ -327,21 +337,19 @@ class CarrierRig:
         app_t = np.zeros(n, dtype=bool)
         full_b = np.zeros(n)
         full_t = np.zeros(n)
+        qs_a = np.asarray(qs, dtype=float)
+        tr_a = np.asarray(tr, dtype=float)
         near = [d_b[i] < prox.slow_distance_m + 1.0 or d_t[i] < prox.tunnel_slow_distance_m + 1.0
                 for i in range(n)]  # fmt: skip
         for i in range(n):
             direction = self._direction(i) if near[i] else None
             if direction is None:
                 continue
-            qa = [q.copy() for q in qs]
-            qa[i] = self._probe_q(i, direction)
-            pa = geo.distances(qa, tr)
-            gb = (d_b[i] - min(float(pa.per_boom_m[i]), float(pa.per_boom_body_m[i]))) / _PROBE
-            gt = 0.0
-            if math.isfinite(d_t[i]):
-                gt = (d_t[i] - float(pa.per_boom_tunnel_m[i])) / _PROBE
+            db_a, dt_a = geo.boom_distances(i, self._probe_q(i, direction), qs_a, tr_a)
+            gb = (d_b[i] - db_a) / _PROBE
+            gt = (d_t[i] - dt_a) / _PROBE if math.isfinite(d_t[i]) else 0.0
             pg = self.programs[i]
-            speed = float(np.max(np.abs(pg.cs[:, mo.CS_V])))
+            speed = max(abs(x) for x in pg.cs[:, mo.CS_V].tolist())
             k_now = 1.0 - float(pg.gs[mo.GS_OVR])
             gd = self.guards[i]
             if k_now > 0.2 and speed > 0.0:
@@ -369,13 +377,17 @@ class CarrierRig:
             z_b = (d_b[i] - vc * horizon - prox.stop_distance_m) / span_b
             z_t = (d_t[i] - own_t[i] * horizon - prox.tunnel_stop_distance_m) / span_t
             k_set = 1.0
-            if app_b[i] and vf > 0.0:
+            if app_b[i] and vf > 0.0 and z_b < 1.0:  # inside the slow zone (predicted)
                 k_set = min(k_set, prox.slow_speed_m_s * max(z_b, 0.0) / vf)
-                if gd.stopped and d_b[i] < prox.stop_distance_m + _RELEASE * span_b:
+                if gd.stopped and d_b[i] < max(
+                    prox.stop_distance_m + max(_RELEASE * span_b, 0.1), gd.d_stop + 0.1
+                ):
                     k_set = 0.0  # stopped: held until released (hysteresis)
-            if app_t[i] and full_t[i] > 0.0:
+            if app_t[i] and full_t[i] > 0.0 and z_t < 1.0:
                 k_set = min(k_set, prox.tunnel_slow_speed_m_s * max(z_t, 0.0) / full_t[i])
-                if gd.stopped and d_t[i] < prox.tunnel_stop_distance_m + _RELEASE * span_t:
+                if gd.stopped and d_t[i] < max(
+                    prox.tunnel_stop_distance_m + max(_RELEASE * span_t, 0.1), gd.d_stop + 0.1
+                ):
                     k_set = 0.0
             k_set = 0.0 if k_set < K_MIN else min(k_set, 1.0)  # no creeping: below K_MIN, stop
             gd.k_set = k_set
@@ -388,6 +400,7 @@ class CarrierRig:
             pg.alarms.update(self.t, "BOOM_PROXIMITY", self.carrier.booms[i].name, stopped, value)
             if stopped and not gd.stopped:
                 gd.t_stopped = self.t
+                gd.d_stop = value
                 what = "the tunnel" if tunnel else "another boom or the carrier"
                 pg._log(
                     "safety", "proximity",
