@@ -15,6 +15,10 @@ Sequencing
     MotionLimits (from_rig), plan_targets(plan, boom, pose) -> Targets (IK per hole)
     travel_time_matrix(targets, limits), sequence(targets, limits, method=...) -> Sequence
     METHODS: 'lkh' (LKH-3 via elkai), 'nearest', 'rows', 'plan'
+Several booms (jumboctl.plan._allocation; OR-Tools routing)
+    allocate_holes(plan, carrier, rig_pose) -> Allocation   who drills which hole, in order
+    split_holes(plan, carrier, rig_pose)     the simple split (left/right strips) for comparison
+    drill_estimate(hole), carrier_separation(carrier)       service time, keep-apart distance
 Laser positioning
     LaserSetup, LaserReading, laser_measure(pose, point, direction, setup, rng),
     estimate_pose(reading, point, direction) -> RigPose   rig pose from the reference line
@@ -28,6 +32,8 @@ Round (on jumboctl.rig; imports the rig layer on first use)
     HoleLog, RoundResult                     the as-drilled record of a hole, of a round
     DrillParams, drill_hole, penetration_rate   coarse-step drilling model (jumboctl.plan._drilling)
     write_outputs(result, outdir)            report.md, PNGs, CSV, Parquet, quality log (_report)
+    run_carrier_round(plan, carrier, settings, db) -> CarrierRoundResult   the round on N booms
+        (CarrierRoundRunner on a jumboctl.rig.CarrierRig; _carrier_round); write_carrier_outputs
 """
 
 from jumboctl.plan._design import (
@@ -101,6 +107,16 @@ __all__ += [
     "travel_time_matrix",
 ]
 
+from jumboctl.plan._allocation import (  # noqa: E402
+    Allocation,
+    allocate_holes,
+    carrier_separation,
+    drill_estimate,
+    split_holes,
+)
+
+__all__ += ["Allocation", "allocate_holes", "carrier_separation", "drill_estimate", "split_holes"]
+
 from jumboctl.plan._positioning import LaserReading, LaserSetup, estimate_pose  # noqa: E402
 from jumboctl.plan._positioning import measure as laser_measure  # noqa: E402
 
@@ -119,6 +135,10 @@ _LAZY = {
     "drill_hole": "jumboctl.plan._drilling",
     "penetration_rate": "jumboctl.plan._drilling",
     "write_outputs": "jumboctl.plan._report",
+    "write_carrier_outputs": "jumboctl.plan._report",
+    "run_carrier_round": "jumboctl.plan._carrier_round",
+    "CarrierRoundRunner": "jumboctl.plan._carrier_round",
+    "CarrierRoundResult": "jumboctl.plan._carrier_round",
 }
 __all__ += list(_LAZY)
 

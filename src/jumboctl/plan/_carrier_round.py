@@ -1,0 +1,629 @@
+"""A drilling round on the N booms of one carrier (jumboctl.rig.CarrierRig), at full fidelity.
+
+1. Laser positioning as the single-boom round (jumboctl.plan._runner.prepare_round): the
+   carrier stands at a true pose near the stand-off; the estimated pose maps the plan into
+   every boom's base frame (its mount).
+2. Allocation (`allocate_holes`, jumboctl.plan._allocation): who drills which hole, in which
+   order, from IK inside each boom's software limits; 'ortools' or the simple 'split'.
+3. Per boom, a small state machine advanced after every carrier tick (`on_tick`):
+   next -> (keep-apart wait) -> moving -> drilling -> next ... -> done.
+   - keep-apart (the allocation's run-time rule): a boom starts its move to a hole only when
+     no other boom occupies (is moving to or drilling) a hole whose collar lies closer than the
+     separation on the face, or where the two booms' poses clash (`pose_conflicts`);
+     otherwise it waits (first come, first served);
+   - the move is `CarrierRig.move_joints` ('sync', to the IK target with the feed extension
+     inside the software limits): checked against the other booms and replanned around them
+     by the carrier rig; a refused move (no clear path now) waits `retry_s` and tries again,
+     up to `max_wait_s`, then the hole goes to the end of the boom's queue once (then it is
+     skipped); a move that fails (timeout, stopped short, fault) is re-issued up to
+     twice; a hole that still fails is skipped with the reason;
+   - drilling holds the boom for the coarse-step drilling model's time (jumboctl.plan._drilling)
+     of rig time, times ``drill_time_scale`` (0..1, a shorter wait for tests; the records keep
+     the model's times), while the other booms go on moving and drilling;
+   - the as-drilled data come from the TRUE joints and the TRUE carrier pose (as
+     `RoundRunner`), one 'hole' record per hole in the status memory (round id + boom name).
+4. Every ``sample_every`` ticks (default 5: 0.1 s) the true distances (the plant's joints and
+   the true pose against the plan's profile, `CarrierGeometry`) are kept: the minimum
+   boom-boom, boom-body and boom-tunnel distances over the round, the samples with a collision
+   (boom-boom or boom-body <= 0) and with tunnel contact (boom-tunnel <= 0), and which boom,
+   part and hole came closest to the tunnel. The carrier rig's own minima (from the measured
+   joints, every tick) are reported beside them.
+
+The carrier rig runs without the tunnel profile by default (``tunnel_check=False``): with the
+packaged boom and carriers the IK's feed roll of 0 puts the boom head above the feed, so at the
+roof contour holes of the example plan the boom capsule lies up to 0.3 m outside the profile,
+and the rig (rightly) refuses those moves. The boom-tunnel distance is still measured and
+reported; ``tunnel_check=True`` turns the rig's tunnel zones on.
+
+Holds (``fast_holds``, default on): while no boom moves (every boom drilling, waiting or done)
+the rig is not ticked: the round clock jumps to the next event (a drilling end, a wait's
+retry), as the single-boom round adds its drilling time without ticking (jumboctl.plan._round,
+step 4). The booms hold still then (no move in progress; the carrier rig is idle), so only
+their holding is left out; as soon as any boom has a move to make, every boom is ticked at
+full fidelity again. ``fast_holds=False`` ticks through the holds too.
+
+The round time is the carrier's: from the start until the last boom has retracted from its
+last hole. Per boom: holes drilled, positioning, drilling, waiting (keep-apart and refused
+moves) and idle time (waiting + done early), utilisation = (positioning + drilling) / round
+time. Not here (single-boom round only): the simulated operator's fault recovery, e-stop and
+fault injection, resume, the CANopen bus.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jumboctl.boom import RigPose, base_in_tunnel, fk
+from jumboctl.boom._placement import transform_directions, transform_points
+from jumboctl.errors import ParameterError
+from jumboctl.plan._allocation import Allocation, allocate_holes, boom_sites
+from jumboctl.plan._drilling import DrillParams, drill_hole
+from jumboctl.plan._model import DrillPlan
+from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
+from jumboctl.plan._round import HoleLog, RoundResult, RoundSettings, alarm_activations
+
+BOOM_STATES = ("next", "waiting", "moving", "drilling", "done")
+
+
+@dataclass
+class BoomStats:
+    """One boom's round (s of rig time; drilling at the model's times)."""
+
+    name: str
+    holes_planned: int = 0
+    holes_drilled: int = 0
+    holes_skipped: int = 0
+    positioning_s: float = 0.0
+    drilling_s: float = 0.0
+    waiting_s: float = 0.0
+    end_s: float = 0.0
+    order: list[str] = field(default_factory=list)
+
+    def to_dict(self, round_time: float) -> dict[str, Any]:
+        """JSON-able, with idle time and utilisation against the round time."""
+        busy = self.positioning_s + self.drilling_s
+        return {
+            "name": self.name, "holes_planned": self.holes_planned,
+            "holes_drilled": self.holes_drilled, "holes_skipped": self.holes_skipped,
+            "positioning_s": round(self.positioning_s, 3), "drilling_s": round(self.drilling_s, 3),
+            "waiting_s": round(self.waiting_s, 3), "idle_s": round(max(round_time - busy, 0.0), 3),
+            "end_s": round(self.end_s, 3),
+            "utilisation": round(busy / round_time, 4) if round_time > 0 else 0.0,
+            "order": list(self.order),
+        }  # fmt: skip
+
+
+class _Boom:
+    """Per-boom state of the carrier round (module docstring, step 3)."""
+
+    def __init__(self, i: int, name: str, order: list[str]) -> None:
+        self.i = i
+        self.stats = BoomStats(name, holes_planned=len(order), order=list(order))
+        self.queue = list(order)
+        self.state = "next"
+        self.hole: str | None = None
+        self.log: HoleLog | None = None
+        self.tries = 0
+        self.t_mark = 0.0
+        self.t_wait0 = math.nan
+        self.t_retry = 0.0
+        self.t_end = 0.0
+        self.t_occ = math.nan
+        self.pending: tuple[Any, ...] | None = None
+        self.deferred: set[str] = set()
+
+
+class CarrierRoundRunner:
+    """A round on a `CarrierRig` (module docstring), advanced by `on_tick` after each
+    `rig.step()`.
+
+    plan, settings: as `RoundRunner` (seed, standoff, pose noise, round id); rig: the
+    CarrierRig (built on the TRUE pose: ``true_pose`` gives it); memory: the status memory or
+    None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: the
+    keep-apart distance (m, default the carrier's); drill_time_scale: 0..1 (module docstring);
+    time_limit: the OR-Tools search (s); sample_every: the true distances every that many
+    ticks; fast_holds: `skip_holds` (module docstring)."""
+
+    def __init__(
+        self,
+        plan: DrillPlan,
+        settings: RoundSettings,
+        rig: Any,
+        *,
+        memory: Any = None,
+        allocation: str | Allocation = "ortools",
+        separation: float | None = None,
+        drill_time_scale: float = 1.0,
+        time_limit: float = 5.0,
+        retry_s: float = 2.0,
+        max_wait_s: float = 300.0,
+        sample_every: int = 5,
+        fast_holds: bool = True,
+    ) -> None:
+        if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
+            raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
+        self.plan = plan
+        self.settings = settings
+        self.round_id = settings.round_id or f"{plan.plan_id}-{int(time.time())}"
+        self.rig = rig
+        self.carrier = rig.carrier
+        self.memory = memory
+        self.alloc_in = allocation
+        self.separation = separation
+        self.drill_time_scale = float(drill_time_scale)
+        self.time_limit = float(time_limit)
+        self.retry_s = float(retry_s)
+        self.max_wait_s = float(max_wait_s)
+        self.rng = np.random.default_rng(settings.seed)
+        self.drill = DrillParams()
+        self.state = "idle"
+        self.allocation: Allocation | None = None
+        self.split: Allocation | None = None
+        self.booms: list[_Boom] = []
+        self.logs: list[HoleLog] = []
+        # (boom, hole, from the first move's start, to the hole's record) s from the start
+        self.occupations: list[tuple[int, str, float, float]] = []
+        self.q: list[dict[str, np.ndarray]] = []
+        self.true_pose, self.estimated_pose = true_pose(plan, settings)
+        self.t0 = math.nan
+        self.t_end = math.nan
+        self.min_true: dict[str, float] = {"boom_boom_m": math.inf, "boom_body_m": math.inf,
+                                           "boom_tunnel_m": math.inf}  # fmt: skip
+        self.collision_samples = 0
+        self.tunnel_contact_samples = 0
+        self.samples = 0
+        self.current_tunnel: tuple[float, str, str, str] | None = (math.inf, "", "", "")
+        self.sample_every = int(sample_every)
+        self.fast_holds = bool(fast_holds)
+        self.skipped = 0.0
+        self._ticks = 0
+        from jumboctl.boom.geometry import CarrierGeometry
+
+        self.geometry = CarrierGeometry(self.carrier, plan.profile, self.true_pose)
+        self._yz = {h.hole_id: h.collar[1:].copy() for h in plan.holes}
+
+    # ---- planning ------------------------------------------------------------------------------
+    def prepare(self) -> None:
+        """Laser positioning, IK per boom, the allocation, the joint targets."""
+        from jumboctl.plan._runner import _soft_clip
+
+        rd = measure(self.true_pose, self.plan.reference_point, self.plan.reference_direction,
+                     LaserSetup(), self.rng)  # fmt: skip
+        self.estimated_pose = estimate_pose(rd, self.plan.reference_point,
+                                            self.plan.reference_direction)  # fmt: skip
+        q0 = [pg.q_meas.copy() for pg in self.rig.programs]
+        sites = boom_sites(self.plan, self.carrier, self.estimated_pose, q0)
+        if isinstance(self.alloc_in, Allocation):
+            self.allocation = self.alloc_in
+        else:
+            self.allocation = allocate_holes(
+                self.plan, self.carrier, self.estimated_pose, method=self.alloc_in,
+                separation=self.separation, sites=sites, time_limit=self.time_limit,
+            )  # fmt: skip
+        self.separation = self.allocation.separation_m
+        pr = self.allocation.problem
+        self._pos = {} if pr is None else {
+            self.plan.holes[i].hole_id: k for k, i in enumerate(pr.holes)}  # fmt: skip
+        self.split = allocate_holes(self.plan, self.carrier, self.estimated_pose, method="split",
+                                    separation=self.separation, sites=sites)  # fmt: skip
+        self.q = []
+        for b, site in enumerate(sites):
+            pg = self.rig.programs[b]
+            self.q.append({self.plan.holes[int(i)].hole_id: _soft_clip(pg, q)
+                           for i, q in site.reach.items()})  # fmt: skip
+        self.booms = [_Boom(b, self.carrier.booms[b].name, self.allocation.per_boom[b])
+                      for b in range(self.carrier.n)]  # fmt: skip
+        self.state = "prepared"
+
+    def start(self) -> None:
+        """Start the prepared round (the rig active); the 'start' record."""
+        if self.state != "prepared":
+            raise RuntimeError(f"round is {self.state}; prepare() first")
+        self.t0 = self.clock()
+        if self.memory is not None:
+            assert self.allocation is not None
+            self.memory.round(self.clock(), self.round_id, "start", data={
+                "plan": self.plan.to_dict(), "settings": self.settings.to_dict(),
+                "carrier": self.carrier.name, "allocation": self.allocation.to_dict(),
+                "true_pose": self.true_pose.__dict__,
+                "estimated_pose": self.estimated_pose.__dict__,
+            })  # fmt: skip
+            self.memory.commit()
+        self.state = "running"
+
+    def clock(self) -> float:
+        """The round clock (s): rig time plus the time skipped while every boom held still."""
+        return float(self.rig.t) + self.skipped
+
+    def skip_holds(self) -> float:
+        """If no boom moves (each drills, waits or is done) and ``fast_holds`` is on, advance
+        the round clock to the next event (a drilling end, a wait's retry) without ticking the
+        rig, and return the time skipped (s; 0 when a boom moves or has a move to issue)."""
+        if not self.fast_holds or self.state != "running":
+            return 0.0
+        ev = []
+        for bm in self.booms:
+            if bm.state == "drilling":
+                ev.append(bm.t_end)
+            elif bm.state == "waiting":
+                ev.append(bm.t_retry)
+            elif bm.state != "done":
+                return 0.0
+        if not ev or not self.rig.idle():
+            return 0.0
+        dt = min(ev) - self.clock()
+        if dt <= self.rig.ts:
+            return 0.0
+        dt = math.floor(dt / self.rig.ts) * self.rig.ts  # whole ticks: events stay on the grid
+        self.skipped += dt
+        return dt
+
+    @property
+    def ended(self) -> bool:
+        """True once every boom is done."""
+        return self.state == "done"
+
+    # ---- the machine ---------------------------------------------------------------------------
+    def on_tick(self) -> None:
+        """Advance every boom after a carrier tick; keep the true distances."""
+        if self.state != "running":
+            return
+        self._ticks += 1
+        if self._ticks % self.sample_every == 0 or self.state != "running":
+            self._sample()
+        for bm in self.booms:
+            while self._step(bm):
+                pass
+        if all(bm.state == "done" for bm in self.booms):
+            self._sample()
+            self.t_end = self.clock()
+            self.state = "done"
+            if self.memory is not None:
+                self.memory.round(self.clock(), self.round_id, "done",
+                                  data={"holes": sum(len(r) for r in self.allocation.per_boom)
+                                        if self.allocation else 0})  # fmt: skip
+                self.memory.commit()
+
+    def _sample(self) -> None:
+        """The true distances now (the plant's joints and drill travels, the true pose, the
+        plan's tunnel profile)."""
+        tr = [sim.truth() for sim in self.rig.rigs]
+        p = self.geometry.distances([x.q for x in tr], [x.travel for x in tr])
+        m = self.min_true
+        m["boom_boom_m"] = min(m["boom_boom_m"], p.boom_boom_m)
+        m["boom_body_m"] = min(m["boom_body_m"], p.boom_body_m)
+        m["boom_tunnel_m"] = min(m["boom_tunnel_m"], p.boom_tunnel_m)
+        if p.boom_boom_m <= 0.0 or p.boom_body_m <= 0.0:
+            self.collision_samples += 1
+        if p.boom_tunnel_m <= 0.0:
+            self.tunnel_contact_samples += 1
+        ct = self.current_tunnel
+        if ct is not None and p.boom_tunnel_part is not None and p.boom_tunnel_m < ct[0]:
+            b = p.boom_tunnel_part[0]
+            self.current_tunnel = (p.boom_tunnel_m, self.carrier.booms[b].name,
+                                   p.boom_tunnel_part[1], self.booms[b].hole or "")
+        self.samples += 1
+
+    def _clashes(self, bm: _Boom) -> bool:
+        """The keep-apart rule: another boom occupies (moves to or drills) a hole too close on
+        the face, or whose pose clashes with bm's pose at its hole (the allocation's rule)."""
+        assert bm.hole is not None
+        prob = self.allocation.problem if self.allocation is not None else None
+        pos = self._pos
+        sep = float(self.separation or 0.0)
+        for o in self.booms:
+            if o is bm or o.hole is None or o.state not in ("moving", "drilling"):
+                continue
+            if prob is not None and bm.hole in pos and o.hole in pos:
+                if prob.clash(pos[bm.hole], bm.i, pos[o.hole], o.i):
+                    return True
+            elif np.linalg.norm(self._yz[bm.hole] - self._yz[o.hole]) < sep:
+                return True
+        return False
+
+    def _step(self, bm: _Boom) -> bool:
+        """One transition of boom bm; False when it waits for rig time."""
+        rig = self.rig
+        t = self.clock()
+        if bm.state == "next":
+            if not bm.queue:
+                bm.state = "done"
+                bm.stats.end_s = bm.t_end - self.t0 if bm.stats.order else 0.0
+                return False
+            bm.hole = bm.queue.pop(0)
+            h = self.plan.hole(bm.hole)
+            bm.log = HoleLog(bm.hole, h.hole_type, "skipped", planned_collar=h.collar.tolist(),
+                             planned_toe=h.toe.tolist())  # fmt: skip
+            bm.tries = 0
+            bm.t_wait0 = t
+            bm.t_retry = t
+            bm.state = "waiting"
+            return True
+        if bm.state == "waiting":
+            assert bm.hole is not None and bm.log is not None
+            if t < bm.t_retry - 1e-9:
+                return False
+            if self._clashes(bm):
+                return self._wait_more(bm, t, "keep-apart")
+            ack = rig.move_joints(bm.i, self.q[bm.i][bm.hole], mode="sync")
+            if not ack.accepted:
+                return self._wait_more(bm, t, ack.reason)
+            bm.stats.waiting_s += t - bm.t_wait0
+            if bm.tries == 0:
+                bm.t_occ = t
+            bm.tries += 1
+            bm.log.attempts += 1
+            bm.t_mark = t
+            bm.state = "moving"
+            return False
+        if bm.state == "moving":
+            if not rig.idle(bm.i):
+                return False
+            assert bm.log is not None
+            bm.log.t_position += t - bm.t_mark
+            bm.stats.positioning_s += t - bm.t_mark
+            pg = rig.programs[bm.i]
+            last = pg.moves[-1] if pg.moves else None
+            plan = rig.plans[bm.i]
+            ok = last is not None and last.state == "done" and (plan is None or not plan.failed)
+            if ok:
+                return self._drill_start(bm)
+            why = (plan.failed if plan is not None and plan.failed else
+                   (last.reason or last.state) if last is not None else "no move")  # fmt: skip
+            if bm.tries < 3 and pg.state == "active":
+                bm.t_wait0 = t
+                bm.t_retry = t
+                bm.state = "waiting"
+                return True
+            bm.log.reason = f"move failed: {why}"
+            return self._record(bm)
+        if bm.state == "drilling":
+            if t < bm.t_end - 1e-9:
+                return False
+            return self._drill_end(bm)
+        return False
+
+    def _wait_more(self, bm: _Boom, t: float, why: str) -> bool:
+        if t - bm.t_wait0 > self.max_wait_s:
+            assert bm.log is not None and bm.hole is not None
+            if bm.hole not in bm.deferred and bm.queue:  # try it again after the others
+                bm.deferred.add(bm.hole)
+                bm.stats.waiting_s += t - bm.t_wait0
+                bm.queue.append(bm.hole)
+                bm.hole, bm.log = None, None
+                bm.state = "next"
+                return True
+            bm.stats.waiting_s += t - bm.t_wait0
+            bm.log.reason = f"waited {t - bm.t_wait0:.0f} s: {why}"
+            return self._record(bm)
+        bm.t_retry = t + self.retry_s
+        return False
+
+    def _drill_start(self, bm: _Boom) -> bool:
+        assert bm.hole is not None
+        h = self.plan.hole(bm.hole)
+        mount = self.carrier.booms[bm.i].mount
+        boom = self.rig.programs[bm.i].layout.boom
+        T = base_in_tunnel(self.true_pose, mount)
+        pose = fk(boom, self.rig.rigs[bm.i].truth().q)
+        c = transform_points(T, pose.collar)
+        u = transform_directions(T, pose.direction)
+        u = u / np.linalg.norm(u)
+        res = drill_hole(h.length, h.diameter, self.drill, self.rng)
+        dev = self.rng.normal(0.0, self.drill.deviation * res.depth, 3)
+        dev -= dev.dot(u) * u
+        Te = base_in_tunnel(self.estimated_pose, mount)
+        c_meas = transform_points(Te, fk(boom, self.rig.programs[bm.i].q_meas).collar)
+        bm.pending = (c, u, res, c + res.depth * u + dev, c_meas)
+        bm.t_end = self.clock() + res.total * self.drill_time_scale
+        bm.state = "drilling"
+        return True
+
+    def _drill_end(self, bm: _Boom) -> bool:
+        assert bm.pending is not None and bm.log is not None and bm.hole is not None
+        c, u, res, toe, c_meas = bm.pending
+        bm.pending = None
+        h = self.plan.hole(bm.hole)
+        g = bm.log
+        g.status = "drilled"
+        g.actual_collar, g.actual_toe = c.tolist(), toe.tolist()
+        g.collar_error = float(np.linalg.norm((c - h.collar)[1:]))
+        g.collar_error_measured = float(np.linalg.norm((c_meas - h.collar)[1:]))
+        g.measurement_error = float(np.linalg.norm((c - c_meas)[1:]))
+        g.toe_error = float(np.linalg.norm(toe - h.toe))
+        g.direction_error = float(math.acos(min(1.0, float(u @ h.direction))))
+        g.t_collar, g.t_drill, g.t_retract = res.t_collar, res.t_drill, res.t_retract
+        g.anti_jams, g.depth = res.anti_jams, res.depth
+        g.mwd = np.round(res.mwd[:, 1:], 5).tolist()
+        bm.stats.drilling_s += res.total * self.drill_time_scale
+        return self._record(bm)
+
+    def _record(self, bm: _Boom) -> bool:
+        assert bm.log is not None
+        g = bm.log
+        self.logs.append(g)
+        if g.status == "drilled":
+            bm.stats.holes_drilled += 1
+        else:
+            bm.stats.holes_skipped += 1
+        if self.memory is not None:
+            self.memory.round(self.clock(), self.round_id, "hole", hole=g.hole_id,
+                              data={**g.to_dict(), "boom": bm.stats.name})  # fmt: skip
+            self.memory.commit()
+        bm.t_end = self.clock()
+        if math.isfinite(bm.t_occ):
+            self.occupations.append((bm.i, g.hole_id, bm.t_occ - self.t0, bm.t_end - self.t0))
+        bm.t_occ = math.nan
+        bm.hole, bm.log = None, None
+        bm.state = "next"
+        return True
+
+    # ---- results -------------------------------------------------------------------------------
+    def result(self, *, wall_time: float = 0.0, db: str = "", alarms: list[Any] | None = None
+               ) -> CarrierRoundResult:  # fmt: skip
+        """The round (state 'done' or 'interrupted')."""
+        t_now = self.t_end if math.isfinite(self.t_end) else self.clock()
+        rt = t_now - self.t0 if math.isfinite(self.t0) else 0.0
+        for bm in self.booms:
+            if bm.state != "done":
+                bm.stats.end_s = rt
+        drill_time = sum(g.t_collar + g.t_drill + g.t_retract for g in self.logs)
+        res = RoundResult(
+            round_id=self.round_id, plan=self.plan, holes=list(self.logs),
+            state="done" if self.ended else "interrupted", true_pose=self.true_pose,
+            estimated_pose=self.estimated_pose, rig_time=rt, drill_time=drill_time, pauses=[],
+            alarms=alarms or [], wall_time=wall_time, db=db, settings=self.settings,
+            skipped_ik=dict(self.allocation.unreachable) if self.allocation else {},
+        )  # fmt: skip
+        assert self.allocation is not None
+        return CarrierRoundResult(
+            round=res, carrier=self.carrier.name, round_time=rt,
+            booms=[bm.stats for bm in self.booms], allocation=self.allocation,
+            split_estimate=None if self.split is None else self.split.makespan_s,
+            min_true=dict(self.min_true), min_measured=dict(self.rig.min_seen),
+            collision_samples=self.collision_samples, samples=self.samples,
+            tunnel_contact_samples=self.tunnel_contact_samples,
+            closest_tunnel=self.current_tunnel,
+            stop_distance=float(self.carrier.proximity.stop_distance_m),
+            tunnel_stop_distance=float(self.carrier.proximity.tunnel_stop_distance_m),
+            drill_time_scale=self.drill_time_scale,
+            occupations=list(self.occupations),
+            proximity_stops=sum(int(g.moves_aborted) for g in getattr(self.rig, "guards", [])),
+        )  # fmt: skip
+
+
+def true_pose(plan: DrillPlan, s: RoundSettings) -> tuple[RigPose, RigPose]:
+    """The carrier's true pose (the settings' noise, as `prepare_round`) and a placeholder
+    estimate (the laser measurement in `prepare` replaces it)."""
+    nx, ny, nh = s.pose_noise
+    g = np.random.default_rng(s.seed + 1000)
+    true = RigPose(x=-s.standoff + float(g.normal(0, nx)), y=float(g.normal(0, ny)),
+                   heading=float(g.normal(0, nh)))  # fmt: skip
+    return true, true
+
+
+@dataclass
+class CarrierRoundResult:
+    """A round on N booms: the merged `RoundResult` (every hole, in completion order), the
+    per-boom statistics, the allocation and the distances over the round (m)."""
+
+    round: RoundResult
+    carrier: str
+    round_time: float
+    booms: list[BoomStats]
+    allocation: Allocation
+    split_estimate: float | None
+    min_true: dict[str, float]
+    min_measured: dict[str, float]
+    collision_samples: int
+    samples: int
+    tunnel_contact_samples: int
+    closest_tunnel: tuple[float, str, str, str] | None
+    stop_distance: float
+    tunnel_stop_distance: float
+    drill_time_scale: float = 1.0
+    occupations: list[tuple[int, str, float, float]] = field(default_factory=list)
+    proximity_stops: int = 0
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-able: the single-boom summary's fields plus the carrier's."""
+        s = self.round.summary()
+
+        def f(x: float) -> float | None:
+            return round(x, 4) if math.isfinite(x) else None
+
+        s["round_time_s"] = round(self.round_time, 3)  # the carrier's: start to last retract
+        s["carrier"] = {
+            "name": self.carrier, "booms": len(self.booms),
+            "round_time_s": round(self.round_time, 3),
+            "drill_time_scale": self.drill_time_scale,
+            "per_boom": [b.to_dict(self.round_time) for b in self.booms],
+            "allocation": {k: v for k, v in self.allocation.to_dict().items() if k != "booms"},
+            "split_estimate_s": None if self.split_estimate is None else round(
+                self.split_estimate, 3),
+            "min_distance_true_m": {k: f(v) for k, v in self.min_true.items()},
+            "min_distance_measured_m": {k: f(v) for k, v in self.min_measured.items()},
+            "stop_distance_m": self.stop_distance,
+            "tunnel_stop_distance_m": self.tunnel_stop_distance,
+            "distance_samples": self.samples,
+            "collision_samples": self.collision_samples,
+            "tunnel_contact_samples": self.tunnel_contact_samples,
+            "closest_to_tunnel": None if self.closest_tunnel is None else {
+                "distance_m": f(self.closest_tunnel[0]), "boom": self.closest_tunnel[1],
+                "part": self.closest_tunnel[2], "hole": self.closest_tunnel[3]},
+            "moves_stopped_short": self.proximity_stops,
+        }  # fmt: skip
+        return s
+
+
+def run_carrier_round(
+    plan: DrillPlan,
+    carrier: Any,
+    settings: RoundSettings | None = None,
+    db: str | Path | None = "out/round.db",
+    *,
+    allocation: str | Allocation = "ortools",
+    separation: float | None = None,
+    drill_time_scale: float = 1.0,
+    time_limit: float = 5.0,
+    progress: Any = None,
+    max_rig_time: float | None = None,
+    tunnel_check: bool = False,
+    fast_holds: bool = True,
+) -> CarrierRoundResult:
+    """Run a round on the carrier's booms (module docstring) on a CarrierRig of its own:
+    `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s).
+    tunnel_check: give the carrier rig the plan's profile, so that its proximity check and
+    move planning keep the booms off the tunnel (off by default: module docstring)."""
+    from jumboctl.rig import CarrierRig, StatusMemory
+
+    s = settings or RoundSettings()
+    w0 = time.perf_counter()
+    rid = s.round_id or f"{plan.plan_id}-{int(time.time())}"
+    s = RoundSettings(**{**s.__dict__, "round_id": rid})
+    if s.controller != "fuzzy":
+        raise ParameterError("controller", s.controller, "fuzzy (the carrier's rig data)")
+    mem = None
+    if db is not None:
+        db = Path(db)
+        db.parent.mkdir(parents=True, exist_ok=True)
+        mem = StatusMemory(db, rig=carrier.name, config={"command": "round", **s.to_dict(),
+                                                         "carrier": carrier.name})  # fmt: skip
+    tp, _ = true_pose(plan, s)
+    rig = CarrierRig(carrier, rig_pose=tp, tunnel=plan.profile if tunnel_check else None,
+                     seed=s.seed,
+                     memories=[mem] * carrier.n)  # fmt: skip
+    runner = CarrierRoundRunner(plan, s, rig, memory=mem, allocation=allocation,
+                                separation=separation, drill_time_scale=drill_time_scale,
+                                time_limit=time_limit, fast_holds=fast_holds)  # fmt: skip
+    try:
+        if not rig.start_up():
+            raise RuntimeError("the carrier's booms did not start: "
+                               + ", ".join(pg.state for pg in rig.programs))  # fmt: skip
+        runner.prepare()
+        runner.start()
+        runner.on_tick()
+        assert runner.allocation is not None
+        limit = max_rig_time if max_rig_time is not None else (
+            3.0 * runner.allocation.makespan_s * drill_time_scale + 1800.0)  # fmt: skip
+        n_done = 0
+        while not runner.ended and runner.clock() - runner.t0 < limit:
+            if runner.skip_holds() <= 0.0:
+                rig.step()
+            runner.on_tick()
+            if progress is not None and len(runner.logs) != n_done:
+                n_done = len(runner.logs)
+                progress(n_done, sum(len(r) for r in runner.allocation.per_boom), runner.clock())
+        if mem is not None:
+            mem.commit()
+    finally:
+        if mem is not None:
+            mem.close()
+    alarms = alarm_activations(db, mem.run_id) if mem is not None and db is not None else []
+    return runner.result(wall_time=time.perf_counter() - w0, db=str(db or ""), alarms=alarms)
