@@ -11,4 +11,8 @@ metrics      stepinfo (MATLAB definitions), error integrals, disturbance metrics
 boom         boom model, kinematics, inverse kinematics, cylinder geometry, loads, coverage.
 """
 
+from jumboctl import _cachedir
+
 __version__ = "0.1.0"
+
+_cachedir.configure()  # before any compiled function: numba's cache keyed by the source
