@@ -32,12 +32,14 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from jumboctl.boom import actuators_to_joints_nb
+from jumboctl._numba import ArgTable, borrowed, view
+from jumboctl.boom import GRAVITY, actuators_to_joints_nb
+from jumboctl.fuzzy._lookup import PackedLUT
 from jumboctl.hydraulics import PS_P, S_X
 from jumboctl.rig import _motion as mo
 from jumboctl.rig._image import InputImage, OutputImage
 from jumboctl.rig._program import RigProgram
-from jumboctl.rig._simrig import E_P_BLOCK, SimulatedRig, plant_cycle
+from jumboctl.rig._simrig import E_P_BLOCK, SimulatedRig, loads_nb, plant_cycle
 
 
 class IOProvider(Protocol):
@@ -80,6 +82,18 @@ def fused_chunk(
     trace (rows, 2 + n_actuators): t, valve_enable, valve commands (V) per cycle, written from
     row k_trace while rows remain (a (0, k) array records nothing).
     """
+    # every array borrowed (jumboctl._numba): the views and calls below cost no atomic
+    # reference counting; the caller holds the arrays for the whole call
+    ai, di, ao, do = borrowed(ai), borrowed(di), borrowed(ao), borrowed(do)
+    mp, sp, cs, pr, fz = borrowed(mp), borrowed(sp), borrowed(cs), borrowed(pr), borrowed(fz)
+    lut = PackedLUT(borrowed(lut.g0), borrowed(lut.g1), borrowed(lut.table))
+    gs, gains, pos_idx = borrowed(gs), borrowed(gains), borrowed(pos_idx)
+    valve_idx, lever_idx = borrowed(valve_idx), borrowed(lever_idx)
+    js, jp, jpe, f_ext = borrowed(js), borrowed(jp), borrowed(jpe), borrowed(f_ext)
+    m_eff, ps, pq, env = borrowed(m_eff), borrowed(ps), borrowed(pq), borrowed(env)
+    s0, ratio, q_guess, cyl = borrowed(s0), borrowed(ratio), borrowed(q_guess), borrowed(cyl)
+    sen_src, sen_ch, ssp, sss = borrowed(sen_src), borrowed(sen_ch), borrowed(ssp), borrowed(sss)
+    valve_ch, io_fixed, trace = borrowed(valve_ch), borrowed(io_fixed), borrowed(trace)
     n = mp.shape[0]
     for k in range(n_steps):
         t = t0 + k * dt
@@ -137,6 +151,105 @@ def fused_chunk(
             io_fixed,
         )
     return k_trace
+
+
+F8, I8 = np.float64, np.int64
+#: ArgTable layout of `fused_tick` (dtype, ndim), in order: the images ai, di, ao, do; the
+#: program's fast_args (the lookup table as g0, g1, table); the plant's plant_args after its
+#: input card (ai, di: the program's) without n_boom; the trace; the boom's load parameters
+#: (geo, body_frame, body_mass, body_com, drill, gravity).
+FUSED_SPEC: tuple[tuple[Any, int], ...] = (
+    (F8, 1), (F8, 1), (F8, 1), (F8, 1),
+    (F8, 2), (F8, 2), (F8, 2), (F8, 2), (F8, 2), (F8, 1), (F8, 1), (F8, 3), (F8, 1),
+    (I8, 1), (I8, 1), (I8, 1), (F8, 1),
+    (F8, 2), (F8, 2), (F8, 2), (F8, 1), (F8, 1), (F8, 1), (F8, 1),
+    (F8, 1), (F8, 1), (F8, 1), (F8, 1), (F8, 1), (I8, 2), (I8, 1), (F8, 2), (F8, 2),
+    (I8, 1), (I8, 1),
+    (F8, 2),
+    (F8, 1), (I8, 1), (F8, 1), (F8, 2), (F8, 1), (F8, 1),
+)  # fmt: skip
+
+
+@njit(inline="always")
+def _v1(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
+    return view(tab[k], (tab[k + 1],), dtype), k + 2
+
+
+@njit(inline="always")
+def _v2(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
+    return view(tab[k], (tab[k + 1], tab[k + 2]), dtype), k + 3
+
+
+@njit(inline="always")
+def _v3(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
+    return view(tab[k], (tab[k + 1], tab[k + 2], tab[k + 3]), dtype), k + 4
+
+
+@njit(cache=True, error_model="numpy")
+def fused_tick(
+    tab_addr: int, n_tab: int, n_steps: int, t0: float, dt: float, n_sub: int, n_boom: int,
+    k_trace: int, i_travel: int, travel: float, loads: bool,
+) -> int:  # fmt: skip
+    """`fused_chunk` on the arrays of an ArgTable (layout FUSED_SPEC) at address tab_addr,
+    then, if ``loads``, the pose loads (`jumboctl.rig._simrig.loads_nb`, what
+    SimulatedRig.update_loads does); returns the next trace row. One call of numba's
+    dispatcher with scalars only: the ~40 arrays cost nothing to pass."""
+    tab = view(tab_addr, (n_tab,), I8)
+    k = 0
+    ai, k = _v1(tab, k, F8)
+    di, k = _v1(tab, k, F8)
+    ao, k = _v1(tab, k, F8)
+    do, k = _v1(tab, k, F8)
+    mp, k = _v2(tab, k, F8)
+    sp, k = _v2(tab, k, F8)
+    cs, k = _v2(tab, k, F8)
+    pr, k = _v2(tab, k, F8)
+    fz, k = _v2(tab, k, F8)
+    g0, k = _v1(tab, k, F8)
+    g1, k = _v1(tab, k, F8)
+    table, k = _v3(tab, k, F8)
+    gs, k = _v1(tab, k, F8)
+    pos_idx, k = _v1(tab, k, I8)
+    valve_idx, k = _v1(tab, k, I8)
+    lever_idx, k = _v1(tab, k, I8)
+    gains, k = _v1(tab, k, F8)
+    js, k = _v2(tab, k, F8)
+    jp, k = _v2(tab, k, F8)
+    jpe, k = _v2(tab, k, F8)
+    f_ext, k = _v1(tab, k, F8)
+    m_eff, k = _v1(tab, k, F8)
+    ps, k = _v1(tab, k, F8)
+    pq, k = _v1(tab, k, F8)
+    env, k = _v1(tab, k, F8)
+    s0, k = _v1(tab, k, F8)
+    ratio, k = _v1(tab, k, F8)
+    q_guess, k = _v1(tab, k, F8)
+    cyl, k = _v1(tab, k, F8)
+    sen_src, k = _v2(tab, k, I8)
+    sen_ch, k = _v1(tab, k, I8)
+    ssp, k = _v2(tab, k, F8)
+    sss, k = _v2(tab, k, F8)
+    valve_ch, k = _v1(tab, k, I8)
+    io_fixed, k = _v1(tab, k, I8)
+    trace, k = _v2(tab, k, F8)
+    geo, k = _v1(tab, k, F8)
+    body_frame, k = _v1(tab, k, I8)
+    body_mass, k = _v1(tab, k, F8)
+    body_com, k = _v2(tab, k, F8)
+    drill, k = _v1(tab, k, F8)
+    gravity, k = _v1(tab, k, F8)
+    k_next = fused_chunk(
+        n_steps, t0, dt, n_sub, ai, di, ao, do, mp, sp, cs, pr, fz, PackedLUT(g0, g1, table),
+        gs, pos_idx, valve_idx, lever_idx, gains, js, jp, jpe, f_ext, m_eff, ps, pq, env, s0,
+        ratio, q_guess, cyl, n_boom, sen_src, sen_ch, ssp, sss, valve_ch, io_fixed, trace,
+        k_trace,
+    )  # fmt: skip
+    if loads:
+        loads_nb(
+            js, s0, q_guess, cyl, geo, body_frame, body_mass, body_com, drill, gravity,
+            i_travel, travel, f_ext, m_eff, ratio,
+        )  # fmt: skip
+    return k_next
 
 
 _REC_COLS = np.array([mo.CS_Y, mo.CS_R, mo.CS_U, mo.CS_MODE], dtype=np.int64)
@@ -346,6 +459,7 @@ class Runtime:
         self.recorder: Recorder | None = Recorder(program.names) if record else None
         self.trace = np.zeros((trace_cycles, 2 + len(program.names)))
         self.k_trace = 0
+        self._table: ArgTable | None = None
         self.wall_fast = 0.0
         self.wall_super = 0.0
         self.ticks = 0
@@ -354,14 +468,37 @@ class Runtime:
         #: lateness (wall s) of the newest overrun
         self.last_overrun = 0.0
 
-    def _fast(self, n_steps: int) -> None:
+    def _fused_arrays(self) -> tuple[Any, ...]:
+        """The arrays of `fused_tick`, in FUSED_SPEC's order (the same objects every tick
+        unless the program or the plant replaced one: then the ArgTable is made again)."""
+        pg = self.program
+        sim: SimulatedRig = self.provider  # type: ignore[assignment]
+        fa = pg.fast_args()
+        pa = sim.plant_args()
+        if len(fa) != 11 or len(pa) != 21:  # a new argument: FUSED_SPEC and fused_tick too
+            raise RuntimeError("fast_args / plant_args changed: update FUSED_SPEC and fused_tick")
+        lut = fa[5]
+        P = sim.boom.params
+        return (
+            self.inputs.ai, self.inputs.di, self.outputs.ao, self.outputs.do, *fa[:5], lut.g0,
+            lut.g1, lut.table, *fa[6:], *pa[2:14], *pa[15:], self.trace, P.geo, P.body_frame,
+            P.body_mass, P.body_com, P.drill, GRAVITY,
+        )  # fmt: skip
+
+    def _fast(self, n_steps: int, loads: bool = False) -> None:
+        """n_steps fast cycles; with ``loads`` (a fused tick) the plant's pose loads after
+        them in the same compiled call (SimulatedRig.update_loads, otherwise the tick's)."""
         pg = self.program
         dt = pg.dt
         if self.fused:
             sim: SimulatedRig = self.provider  # type: ignore[assignment]
-            self.k_trace = fused_chunk(
-                n_steps, self.t, dt, sim.n_sub, self.inputs.ai, self.inputs.di, self.outputs.ao,
-                self.outputs.do, *pg.fast_args(), *sim.plant_args()[2:], self.trace, self.k_trace,
+            arrays = self._fused_arrays()
+            tab = self._table
+            if tab is None or not tab.matches(arrays):
+                tab = self._table = ArgTable(arrays, FUSED_SPEC)
+            self.k_trace = fused_tick(
+                tab.address, tab.size, n_steps, self.t, dt, sim.n_sub, sim.n_boom, self.k_trace,
+                sim.i_travel, sim.travel, loads,
             )  # fmt: skip
             sim.t = self.t + n_steps * dt
         else:
@@ -389,10 +526,11 @@ class Runtime:
         w0 = time.perf_counter()
         pg.supervise(self.t, self.inputs, self.outputs)
         w1 = time.perf_counter()
-        self._fast(pg.steps_per_tick)
+        self._fast(pg.steps_per_tick, loads=True)
         w2 = time.perf_counter()
         if isinstance(self.provider, SimulatedRig):
-            self.provider.update_loads()
+            if not self.fused:  # the fused call did them
+                self.provider.update_loads()
             self.provider.advance_slow(pg.ts)
         if self.recorder is not None:
             self.recorder.add(self)
