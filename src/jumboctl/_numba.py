@@ -15,10 +15,12 @@ identical bit for bit.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 from numba.np.arrayobj import populate_array
@@ -113,11 +115,28 @@ class ArgTable:
             cells.append(a.ctypes.data)
             cells.extend(a.shape)
         self.arrays = tuple(arrays)
-        self._ids = [id(a) for a in arrays]
         self.table = np.array(cells, dtype=np.int64)
         self.address = int(self.table.ctypes.data)
         self.size = len(cells)
 
     def matches(self, arrays: Sequence[NDArray[Any]]) -> bool:
         """True if ``arrays`` are the very objects the table was made from (same order)."""
-        return list(map(id, arrays)) == self._ids
+        return len(arrays) == len(self.arrays) and all(map(operator.is_, arrays, self.arrays))
+
+
+@njit(inline="always")
+def take1(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
+    """The 1-d array of an ArgTable at cell k (address, n) and the next cell (compiled)."""
+    return view(tab[k], (tab[k + 1],), dtype), k + 2
+
+
+@njit(inline="always")
+def take2(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
+    """The 2-d array of an ArgTable at cell k (address, n, m) and the next cell (compiled)."""
+    return view(tab[k], (tab[k + 1], tab[k + 2]), dtype), k + 3
+
+
+@njit(inline="always")
+def take3(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
+    """The 3-d array of an ArgTable at cell k and the next cell (compiled)."""
+    return view(tab[k], (tab[k + 1], tab[k + 2], tab[k + 3]), dtype), k + 4

@@ -126,11 +126,31 @@ def _interp(x0: float, x1: float, packed: PackedLUT, out: NDArray[np.float64], r
     return STATUS_OUT_OF_RANGE if (c0 | c1) else 0
 
 
+@numba.njit(cache=True, inline="always")
+def _interp1(x0: float, x1: float, packed: PackedLUT, out: NDArray[np.float64]) -> int:
+    """`_interp` into a 1-D out (O,): the same arithmetic, without a reshaped view of out."""
+    i, tx, c0 = _cell(packed.g0, x0)
+    j, ty, c1 = _cell(packed.g1, x1)
+    T = packed.table
+    w00 = (1.0 - tx) * (1.0 - ty)
+    w10 = tx * (1.0 - ty)
+    w01 = (1.0 - tx) * ty
+    w11 = tx * ty
+    for k in range(T.shape[0]):
+        out[k] = (
+            w00 * T[k, i, j]
+            + w10 * T[k, i + 1, j]
+            + w01 * T[k, i, j + 1]
+            + w11 * T[k, i + 1, j + 1]
+        )
+    return STATUS_OUT_OF_RANGE if (c0 | c1) else 0
+
+
 @numba.njit(cache=True)
 def lut_eval(x: NDArray[np.float64], packed: PackedLUT, out: NDArray[np.float64]) -> int:
     """Bilinear interpolation of every output at x = (x0, x1) into out (O,); returns
     STATUS_OUT_OF_RANGE (1) if x was outside the grid and clamped, else 0. Allocation-free."""
-    return _interp(x[0], x[1], packed, out.reshape((1, out.shape[0])), 0)
+    return _interp1(x[0], x[1], packed, out)
 
 
 @numba.njit(cache=True)

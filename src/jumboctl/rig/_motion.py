@@ -161,6 +161,10 @@ DI_ESTOP_OK = 0
 DI_ENABLE = 1
 DO_VALVE_ENABLE = 0
 
+#: the controller kernels inlined into the fast task (same source; saves a call per actuator)
+_fuzzy_pid_step_inl = njit(inline="always")(fuzzy_pid_step.py_func)
+_pid_step_inl = njit(inline="always")(pid_step.py_func)
+
 _REJ_LIMIT = 5.0
 _REJ_TAU = 1.0
 
@@ -335,12 +339,12 @@ def motion_cycle_ref(
             if c[CS_PARK] != 0.0:
                 u_fb = 0.0
             elif p[MP_CTRL] == CTRL_FUZZY:
-                u_fb = fuzzy_pid_step(c[:_B], r, y, fz[i], None, lut, gains)
+                u_fb = _fuzzy_pid_step_inl(c[:_B], r, y, fz[i], None, lut, gains)
                 c[CS_KP] = gains[0]
                 c[CS_KI] = gains[1]
                 c[CS_KD] = gains[2]
             else:
-                u_fb = pid_step(c[:_B], r, y, p[MP_KP0], p[MP_KI0], p[MP_KD0], fz[i])
+                u_fb = _pid_step_inl(c[:_B], r, y, p[MP_KP0], p[MP_KI0], p[MP_KD0], fz[i])
                 c[CS_KP] = p[MP_KP0]
                 c[CS_KI] = p[MP_KI0]
                 c[CS_KD] = p[MP_KD0]

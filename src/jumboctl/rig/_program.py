@@ -57,6 +57,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from jumboctl import sensors as _s
+from jumboctl._numba import ArgTable, take1, take2, view
 from jumboctl.boom import JOINT_NAMES, UnreachableError, actuators_to_joints_nb, fk, ik
 from jumboctl.boom import joints_to_actuators as _j2a
 from jumboctl.control import FuzzyPIDParams, PIDParams, ThreePhaseProfile
@@ -297,6 +298,7 @@ class RigProgram:
         )  # fmt: skip
         self._sig_f = np.stack([self.p_scale.packed, self.t_scale.packed])
         self._scan = np.zeros(SC_ENC + 2 * len(self.encoders))
+        self._scan_tab: ArgTable | None = None
         self._jstat = np.zeros((n, 6))
         # ---- supervisor state ----
         self.t = 0.0
@@ -800,11 +802,18 @@ class RigProgram:
         self._ai = ai
         n = self.layout.n
         sc = self._scan
-        self._have_all = supervision_scan(
-            ai, di, self.cs, self.layout.n_boom, self.layout.s0, self.layout.ratio,
-            self.layout.cyl, self._q_guess, self.q_meas, self._have_all, self._i_travel,
-            self._enc_i, self._enc_f, self._disagree_t, self.ts, self._sig_i, self._sig_f,
+        # supervision_scan through an ArgTable (one dispatch of scalars, not of 16 arrays)
+        arrays = (
+            ai, di, self.cs, self.layout.s0, self.layout.ratio, self.layout.cyl, self._q_guess,
+            self._enc_i, self._enc_f, self._disagree_t, self._sig_i, self._sig_f,
             self.pump._q_nom, self.pump._u_full, sc,
+        )  # fmt: skip
+        tab = self._scan_tab
+        if tab is None or not tab.matches(arrays):
+            tab = self._scan_tab = ArgTable(arrays, _SCAN_SPEC)
+        self._have_all = supervision_scan_tab(
+            tab.address, tab.size, self.q_meas, self.layout.n_boom, self._have_all,
+            self._i_travel, self.ts,
         )  # fmt: skip
         v = sc.tolist()
         estop_in = v[SC_ESTOP] != 0.0
@@ -1204,6 +1213,43 @@ class _Scaling:
 #: Compiled forms of the scan functions (same source).
 supervision_scan = njit(cache=True, error_model="numpy")(supervision_scan_ref)
 joint_status = njit(cache=True, error_model="numpy")(joint_status_ref)
+
+_F8, _I8 = np.float64, np.int64
+#: ArgTable layout of `supervision_scan_tab` (dtype, ndim): ai, di, cs, s0, ratio, cyl,
+#: q_guess, enc_i, enc_f, disagree_t, sig_i, sig_f, q_nom, u_full, out
+_SCAN_SPEC = (
+    (_F8, 1), (_F8, 1), (_F8, 2), (_F8, 1), (_F8, 1), (_F8, 1), (_F8, 1), (_I8, 2), (_F8, 2),
+    (_F8, 1), (_I8, 1), (_F8, 2), (_F8, 1), (_F8, 1), (_F8, 1),
+)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def supervision_scan_tab(
+    tab_addr: int, n_tab: int, q_meas: NDArray[np.float64], n_boom: int, have_all: bool,
+    i_travel: int, ts: float,
+) -> bool:  # fmt: skip
+    """`supervision_scan` on the arrays of an ArgTable (layout _SCAN_SPEC; jumboctl._numba):
+    the same call, without numba's cost of passing 16 arrays."""
+    tab = view(tab_addr, (n_tab,), _I8)
+    ai, k = take1(tab, 0, _F8)
+    di, k = take1(tab, k, _F8)
+    cs, k = take2(tab, k, _F8)
+    s0, k = take1(tab, k, _F8)
+    ratio, k = take1(tab, k, _F8)
+    cyl, k = take1(tab, k, _F8)
+    q_guess, k = take1(tab, k, _F8)
+    enc_i, k = take2(tab, k, _I8)
+    enc_f, k = take2(tab, k, _F8)
+    disagree_t, k = take1(tab, k, _F8)
+    sig_i, k = take1(tab, k, _I8)
+    sig_f, k = take2(tab, k, _F8)
+    q_nom, k = take1(tab, k, _F8)
+    u_full, k = take1(tab, k, _F8)
+    out, k = take1(tab, k, _F8)
+    return supervision_scan(
+        ai, di, cs, n_boom, s0, ratio, cyl, q_guess, q_meas, have_all, i_travel, enc_i, enc_f,
+        disagree_t, ts, sig_i, sig_f, q_nom, u_full, out,
+    )  # fmt: skip
 
 #: The actuators whose draw-wires a joint's encoder cross-checks (jumbo_domain.md §4.6).
 _JOINT_ACTUATORS: dict[str, tuple[str, ...]] = {

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from jumboctl._numba import ArgTable, borrowed, view
+from jumboctl._numba import ArgTable, borrowed, take1, take2, take3, view
 from jumboctl.boom import GRAVITY, actuators_to_joints_nb
 from jumboctl.fuzzy._lookup import PackedLUT
 from jumboctl.hydraulics import PS_P, S_X
@@ -170,21 +170,6 @@ FUSED_SPEC: tuple[tuple[Any, int], ...] = (
 )  # fmt: skip
 
 
-@njit(inline="always")
-def _v1(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
-    return view(tab[k], (tab[k + 1],), dtype), k + 2
-
-
-@njit(inline="always")
-def _v2(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
-    return view(tab[k], (tab[k + 1], tab[k + 2]), dtype), k + 3
-
-
-@njit(inline="always")
-def _v3(tab: NDArray[np.int64], k: int, dtype: Any) -> Any:
-    return view(tab[k], (tab[k + 1], tab[k + 2], tab[k + 3]), dtype), k + 4
-
-
 @njit(cache=True, error_model="numpy")
 def fused_tick(
     tab_addr: int, n_tab: int, n_steps: int, t0: float, dt: float, n_sub: int, n_boom: int,
@@ -196,48 +181,48 @@ def fused_tick(
     dispatcher with scalars only: the ~40 arrays cost nothing to pass."""
     tab = view(tab_addr, (n_tab,), I8)
     k = 0
-    ai, k = _v1(tab, k, F8)
-    di, k = _v1(tab, k, F8)
-    ao, k = _v1(tab, k, F8)
-    do, k = _v1(tab, k, F8)
-    mp, k = _v2(tab, k, F8)
-    sp, k = _v2(tab, k, F8)
-    cs, k = _v2(tab, k, F8)
-    pr, k = _v2(tab, k, F8)
-    fz, k = _v2(tab, k, F8)
-    g0, k = _v1(tab, k, F8)
-    g1, k = _v1(tab, k, F8)
-    table, k = _v3(tab, k, F8)
-    gs, k = _v1(tab, k, F8)
-    pos_idx, k = _v1(tab, k, I8)
-    valve_idx, k = _v1(tab, k, I8)
-    lever_idx, k = _v1(tab, k, I8)
-    gains, k = _v1(tab, k, F8)
-    js, k = _v2(tab, k, F8)
-    jp, k = _v2(tab, k, F8)
-    jpe, k = _v2(tab, k, F8)
-    f_ext, k = _v1(tab, k, F8)
-    m_eff, k = _v1(tab, k, F8)
-    ps, k = _v1(tab, k, F8)
-    pq, k = _v1(tab, k, F8)
-    env, k = _v1(tab, k, F8)
-    s0, k = _v1(tab, k, F8)
-    ratio, k = _v1(tab, k, F8)
-    q_guess, k = _v1(tab, k, F8)
-    cyl, k = _v1(tab, k, F8)
-    sen_src, k = _v2(tab, k, I8)
-    sen_ch, k = _v1(tab, k, I8)
-    ssp, k = _v2(tab, k, F8)
-    sss, k = _v2(tab, k, F8)
-    valve_ch, k = _v1(tab, k, I8)
-    io_fixed, k = _v1(tab, k, I8)
-    trace, k = _v2(tab, k, F8)
-    geo, k = _v1(tab, k, F8)
-    body_frame, k = _v1(tab, k, I8)
-    body_mass, k = _v1(tab, k, F8)
-    body_com, k = _v2(tab, k, F8)
-    drill, k = _v1(tab, k, F8)
-    gravity, k = _v1(tab, k, F8)
+    ai, k = take1(tab, k, F8)
+    di, k = take1(tab, k, F8)
+    ao, k = take1(tab, k, F8)
+    do, k = take1(tab, k, F8)
+    mp, k = take2(tab, k, F8)
+    sp, k = take2(tab, k, F8)
+    cs, k = take2(tab, k, F8)
+    pr, k = take2(tab, k, F8)
+    fz, k = take2(tab, k, F8)
+    g0, k = take1(tab, k, F8)
+    g1, k = take1(tab, k, F8)
+    table, k = take3(tab, k, F8)
+    gs, k = take1(tab, k, F8)
+    pos_idx, k = take1(tab, k, I8)
+    valve_idx, k = take1(tab, k, I8)
+    lever_idx, k = take1(tab, k, I8)
+    gains, k = take1(tab, k, F8)
+    js, k = take2(tab, k, F8)
+    jp, k = take2(tab, k, F8)
+    jpe, k = take2(tab, k, F8)
+    f_ext, k = take1(tab, k, F8)
+    m_eff, k = take1(tab, k, F8)
+    ps, k = take1(tab, k, F8)
+    pq, k = take1(tab, k, F8)
+    env, k = take1(tab, k, F8)
+    s0, k = take1(tab, k, F8)
+    ratio, k = take1(tab, k, F8)
+    q_guess, k = take1(tab, k, F8)
+    cyl, k = take1(tab, k, F8)
+    sen_src, k = take2(tab, k, I8)
+    sen_ch, k = take1(tab, k, I8)
+    ssp, k = take2(tab, k, F8)
+    sss, k = take2(tab, k, F8)
+    valve_ch, k = take1(tab, k, I8)
+    io_fixed, k = take1(tab, k, I8)
+    trace, k = take2(tab, k, F8)
+    geo, k = take1(tab, k, F8)
+    body_frame, k = take1(tab, k, I8)
+    body_mass, k = take1(tab, k, F8)
+    body_com, k = take2(tab, k, F8)
+    drill, k = take1(tab, k, F8)
+    gravity, k = take1(tab, k, F8)
     k_next = fused_chunk(
         n_steps, t0, dt, n_sub, ai, di, ao, do, mp, sp, cs, pr, fz, PackedLUT(g0, g1, table),
         gs, pos_idx, valve_idx, lever_idx, gains, js, jp, jpe, f_ext, m_eff, ps, pq, env, s0,
@@ -449,6 +434,10 @@ class Runtime:
         self.t = float(getattr(provider, "t", 0.0))
         iomap = program.iomap
         self.fused = compiled and isinstance(provider, SimulatedRig)
+        #: the pose loads in the fused call (unless a subclass has its own update_loads)
+        self._fold_loads = self.fused and (
+            type(provider).update_loads is SimulatedRig.update_loads  # type: ignore[attr-defined]
+        )
         if self.fused:
             sim = provider  # share the simulated input card with the program
             self.inputs = sim.inputs  # type: ignore[attr-defined]
@@ -526,10 +515,10 @@ class Runtime:
         w0 = time.perf_counter()
         pg.supervise(self.t, self.inputs, self.outputs)
         w1 = time.perf_counter()
-        self._fast(pg.steps_per_tick, loads=True)
+        self._fast(pg.steps_per_tick, loads=self._fold_loads)
         w2 = time.perf_counter()
         if isinstance(self.provider, SimulatedRig):
-            if not self.fused:  # the fused call did them
+            if not self._fold_loads:  # else the fused call did them
                 self.provider.update_loads()
             self.provider.advance_slow(pg.ts)
         if self.recorder is not None:

@@ -434,7 +434,10 @@ class SimulatedRig:
         )  # fmt: skip
 
     def update_loads(self) -> None:
-        """Recompute f_ext and m_eff from the true pose (once per supervision period)."""
+        """Recompute f_ext and m_eff from the true pose (once per supervision period).
+
+        The Runtime's fused tick makes the same loads_nb call in its compiled call
+        (jumboctl.rig._runtime.fused_tick); tests/rig/test_motion.py holds both paths equal."""
         P = self.boom.params
         loads_nb(
             self.js, self.s0, self.q_guess, self.cyl, P.geo, P.body_frame, P.body_mass,
