@@ -15,8 +15,9 @@ compiles or loads every numba kernel):
    alarms and its status memory unchanged), and with a 10 ms supervision period (the data set
    uses 20 ms);
 3. the cost of each task per supervision tick, from the runtime's own counters
-   (Runtime.wall_fast: the fused fast chunk of N cycles incl. the plant; Runtime.wall_super:
-   supervision + loads + recorder), in microseconds, and per fast cycle;
+   (Runtime.wall_fast: the fused fast chunk of N cycles incl. the plant and, since issue 19,
+   the pose loads in the same compiled call; Runtime.wall_super: supervision + the slow plant +
+   recorder), in microseconds, and per fast cycle;
 4. the fast task through its readable reference (Runtime(compiled=False)) for comparison, on
    1 s of rig time;
 5. the cost floor (`floor`): the same deterministic run of the default rig (same seed, same

@@ -80,6 +80,8 @@ from jumboctl.rig._layout import rig_layout
 # the joint kernel inlined into the plant cycle (same source; saves a call per actuator)
 _joint_step_inl = njit(inline="always", error_model="numpy")(joint_step.py_func)
 _visc_ratio = njit(inline="always", error_model="numpy")(viscosity_ratio_ref)
+_sensor_measure_inl = njit(inline="always")(_s.sensor_measure.py_func)  # likewise per sensor
+_pump_step_inl = njit(inline="always", error_model="numpy")(pump_step.py_func)
 
 
 @njit(cache=True, error_model="numpy")
@@ -178,7 +180,7 @@ def plant_cycle(
     g_dump = (env[E_G_DUMP] if do[io_fixed[3]] >= 0.5 else 0.0) + env[E_LEAK]
     q_dump = g_dump * (p_pump - p_t)
     g_tot = g_sum + g_dump
-    pump_step(ps, f_cmd, q_sum + q_dump, g_tot, pq, dt, n_sub)
+    _pump_step_inl(ps, f_cmd, q_sum + q_dump, g_tot, pq, dt, n_sub)
     env[E_LOSS] = loss + ps[PS_LOSS]
     # ---- sensors ----
     tn = t + dt
@@ -215,7 +217,7 @@ def plant_cycle(
             v = ps[PS_P]
         else:
             v = env[E_T_OIL]
-        ai[sen_ch[j]] = _signal(_s.sensor_measure(v, tn, ss[j], sp[j]), sp[j])
+        ai[sen_ch[j]] = _signal(_sensor_measure_inl(v, tn, ss[j], sp[j]), sp[j])
     ai[io_fixed[4]] = env[E_LEVEL]
     ai[io_fixed[5]] = ps[PS_F]
     di[io_fixed[6]] = 1.0 if ps[PS_F] > 0.5 else 0.0
