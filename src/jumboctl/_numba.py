@@ -3,9 +3,9 @@
 `borrowed(a)`: inside compiled code, the array ``a`` as a view that the runtime does not
 manage (its memory-info reference is NULL). Every view taken of it (a row ``cs[i]``, a slice,
 an array passed to a compiled callee) then costs no atomic reference-count increment and
-decrement: numba's NRT_incref / NRT_decref return at once for a NULL reference. A 20 ms tick
-of the rig takes about 500 such pairs per 1 ms fast cycle from its row views and calls, about
-a quarter of the tick's time (issue 19, measured with perf).
+decrement: numba's NRT_incref / NRT_decref return at once for a NULL reference. The rig's
+fast task took about 250 such pairs per 1 ms cycle from its row views and calls, 23 % of a
+tick's time (issue 19, perf and callgrind).
 
 Safe only while the caller holds the original array for the whole call and no borrowed view
 outlives the call (is returned, stored in a container or captured): the memory is then owned
