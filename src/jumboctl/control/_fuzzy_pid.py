@@ -93,6 +93,7 @@ from jumboctl.control._pid import (
     pid_set_auto_ref,
     pid_set_manual_ref,
     pid_state_size,
+    pid_step,
     pid_step_ref,
 )
 from jumboctl.fuzzy._compiled import PackedFIS, eval_packed, pack
@@ -268,12 +269,6 @@ def _sat(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
-#: the PID law and the table inference inlined into fuzzy_pid_step (same source; saves a call
-#: and its argument passing per sample)
-_pid_step_inl = njit(inline="always")(pid_step_ref)
-_lut_eval_inl = njit(inline="always")(lut_eval.py_func)
-
-
 def _infer(
     x: NDArray[np.float64],
     fis_packed: PackedFIS | None,
@@ -299,7 +294,7 @@ def _infer_overload(x, fis_packed, lut_packed, dk, use_lut):  # type: ignore[no-
     if isinstance(fis_packed, types.NoneType):
 
         def table_only(x, fis_packed, lut_packed, dk, use_lut):  # type: ignore[no-untyped-def]
-            return _lut_eval_inl(x, lut_packed, dk)
+            return lut_eval(x, lut_packed, dk)
 
         return table_only
 
@@ -338,7 +333,7 @@ def fuzzy_pid_step(
         gains_out[0] = st[FS_KP]
         gains_out[1] = st[FS_KI]
         gains_out[2] = st[FS_KD]
-        return _pid_step_inl(st, r, y, st[FS_KP], st[FS_KI], st[FS_KD], p)
+        return pid_step(st, r, y, st[FS_KP], st[FS_KI], st[FS_KD], p)
     e_s = p[FP_SCALE] * (r - y)
     if st[FS_INIT] == 0.0:
         st[FS_E_PREV] = e_s
@@ -379,7 +374,7 @@ def fuzzy_pid_step(
     gains_out[0] = kp
     gains_out[1] = ki
     gains_out[2] = kd
-    return _pid_step_inl(st, r, y, kp, ki, kd, p)
+    return pid_step(st, r, y, kp, ki, kd, p)
 
 
 Backend = Literal["reference", "compiled"]

@@ -89,8 +89,12 @@ from numba import njit
 from numpy.typing import NDArray
 
 from jumboctl import sensors as _s
-from jumboctl.control import fuzzy_pid_state_size, fuzzy_pid_step, pid_step, profile_sample
+from jumboctl.control import fuzzy_pid_state_size, profile_sample
 from jumboctl.control.profile import PR_T0, PR_T_END
+
+# the controller kernels inlined into the fast task with their callees (the closed-loop
+# simulator's forms: same source; saves the calls per actuator and cycle)
+from jumboctl.sim._loop import _fuzzy_pid_step_inl, _pid_step_inl
 
 MODE_OFF, MODE_MANUAL, MODE_AUTO, MODE_HOLD, MODE_FAULT = range(5)
 MODE_NAMES = ("off", "manual", "auto", "hold", "fault")
@@ -160,10 +164,6 @@ N_GS = 9
 DI_ESTOP_OK = 0
 DI_ENABLE = 1
 DO_VALVE_ENABLE = 0
-
-#: the controller kernels inlined into the fast task (same source; saves a call per actuator)
-_fuzzy_pid_step_inl = njit(inline="always")(fuzzy_pid_step.py_func)
-_pid_step_inl = njit(inline="always")(pid_step.py_func)
 
 _REJ_LIMIT = 5.0
 _REJ_TAU = 1.0

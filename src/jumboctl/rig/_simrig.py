@@ -76,11 +76,11 @@ from jumboctl.hydraulics._reference import viscosity_ratio_ref
 from jumboctl.rig._config import DRILL_TRAVEL, RigConfig
 from jumboctl.rig._image import IOMap, build_iomap
 from jumboctl.rig._layout import rig_layout
+from jumboctl.sim._loop import _sensor_measure_inl  # likewise, with its output stage
 
 # the joint kernel inlined into the plant cycle (same source; saves a call per actuator)
 _joint_step_inl = njit(inline="always", error_model="numpy")(joint_step.py_func)
 _visc_ratio = njit(inline="always", error_model="numpy")(viscosity_ratio_ref)
-_sensor_measure_inl = njit(inline="always")(_s.sensor_measure.py_func)  # likewise per sensor
 _pump_step_inl = njit(inline="always", error_model="numpy")(pump_step.py_func)
 
 
