@@ -98,8 +98,12 @@ from numba import njit
 from numpy.typing import NDArray
 
 from jumboctl import sensors as _s
-from jumboctl.control import fuzzy_pid_state_size, fuzzy_pid_step, pid_step, profile_sample
+from jumboctl.control import fuzzy_pid_state_size, profile_sample
 from jumboctl.control.profile import PR_T0, PR_T_END
+
+# the controller kernels inlined into the fast task with their callees (the closed-loop
+# simulator's forms: same source; saves the calls per actuator and cycle)
+from jumboctl.sim._loop import _fuzzy_pid_step_inl, _pid_step_inl
 
 MODE_OFF, MODE_MANUAL, MODE_AUTO, MODE_HOLD, MODE_FAULT = range(5)
 MODE_NAMES = ("off", "manual", "auto", "hold", "fault")
@@ -360,12 +364,12 @@ def motion_cycle_ref(
             if c[CS_PARK] != 0.0:
                 u_fb = 0.0
             elif p[MP_CTRL] == CTRL_FUZZY:
-                u_fb = fuzzy_pid_step(c[:_B], r, y, fz[i], None, lut, gains)
+                u_fb = _fuzzy_pid_step_inl(c[:_B], r, y, fz[i], None, lut, gains)
                 c[CS_KP] = gains[0]
                 c[CS_KI] = gains[1]
                 c[CS_KD] = gains[2]
             else:
-                u_fb = pid_step(c[:_B], r, y, p[MP_KP0], p[MP_KI0], p[MP_KD0], fz[i])
+                u_fb = _pid_step_inl(c[:_B], r, y, p[MP_KP0], p[MP_KI0], p[MP_KD0], fz[i])
                 c[CS_KP] = p[MP_KP0]
                 c[CS_KI] = p[MP_KI0]
                 c[CS_KD] = p[MP_KD0]

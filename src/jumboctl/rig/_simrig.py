@@ -78,10 +78,12 @@ from jumboctl.hydraulics._reference import viscosity_ratio_ref
 from jumboctl.rig._config import DRILL_TRAVEL, RigConfig
 from jumboctl.rig._image import IOMap, build_iomap
 from jumboctl.rig._layout import rig_layout
+from jumboctl.sim._loop import _sensor_measure_inl  # likewise, with its output stage
 
 # the joint kernel inlined into the plant cycle (same source; saves a call per actuator)
 _joint_step_inl = njit(inline="always", error_model="numpy")(joint_step.py_func)
 _visc_ratio = njit(inline="always", error_model="numpy")(viscosity_ratio_ref)
+_pump_step_inl = njit(inline="always", error_model="numpy")(pump_step.py_func)
 
 
 @njit(cache=True, error_model="numpy")
@@ -188,7 +190,7 @@ def plant_cycle(
         g_dump = (env[E_G_DUMP] if do[io_fixed[3]] >= 0.5 else 0.0) + env[E_LEAK]
         q_dump = g_dump * (p_pump - p_t)
         g_tot = g_sum + g_dump + env[E_G_EXT]
-        pump_step(ps, f_cmd, q_sum + q_dump + env[E_Q_EXT], g_tot, pq, dt, n_sub)
+        _pump_step_inl(ps, f_cmd, q_sum + q_dump + env[E_Q_EXT], g_tot, pq, dt, n_sub)
         env[E_LOSS] = loss + ps[PS_LOSS]
     else:
         env[E_LOSS] = loss
@@ -227,7 +229,7 @@ def plant_cycle(
             v = ps[PS_P]
         else:
             v = env[E_T_OIL]
-        ai[sen_ch[j]] = _signal(_s.sensor_measure(v, tn, ss[j], sp[j]), sp[j])
+        ai[sen_ch[j]] = _signal(_sensor_measure_inl(v, tn, ss[j], sp[j]), sp[j])
     ai[io_fixed[4]] = env[E_LEVEL]
     ai[io_fixed[5]] = ps[PS_F]
     di[io_fixed[6]] = 1.0 if ps[PS_F] > 0.5 else 0.0
@@ -446,7 +448,10 @@ class SimulatedRig:
         )  # fmt: skip
 
     def update_loads(self) -> None:
-        """Recompute f_ext and m_eff from the true pose (once per supervision period)."""
+        """Recompute f_ext and m_eff from the true pose (once per supervision period).
+
+        The Runtime's fused tick makes the same loads_nb call in its compiled call
+        (jumboctl.rig._runtime.fused_tick); tests/rig/test_motion.py holds both paths equal."""
         P = self.boom.params
         loads_nb(
             self.js, self.s0, self.q_guess, self.cyl, P.geo, P.body_frame, P.body_mass,
