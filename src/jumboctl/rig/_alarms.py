@@ -830,6 +830,47 @@ ALARM_CATALOGUE: tuple[AlarmDef, ...] = (
         "new alarm each time the joint bounces off the limit.",
     ),
     AlarmDef(
+        "DRILL_ANTIJAM",
+        "Anti-jamming retract at {source} (rotation pressure {value}).",
+        "None needed: the drill backs off and re-feeds. Frequent retracts: check the rock "
+        "log, the feed force and the flushing.",
+        Priority.LOW,
+        off_delay=1.0,
+        **_MPA,
+        reason="Information: the drilling control already reacts (retract, re-feed at reduced "
+        "force); jumbo_domain.md §6.2 'feed or rotation pressure high (anti-jamming trip)'.",
+    ),
+    AlarmDef(
+        "DRILL_ANTIJAM_LIMIT",
+        "Too many anti-jamming retracts at {source} ({value}); hole given up.",
+        "Inspect the hole and the rock; redrill or mark the hole for the blaster.",
+        Priority.MEDIUM,
+        latched=True,
+        safety=True,
+        reason="Repeated jamming: the drill is retracted and drilling stops (protective stop).",
+    ),
+    AlarmDef(
+        "DRILL_STUCK",
+        "Drill bit stuck at {source} (depth {value} m); drilling stopped.",
+        "Free the drill string by hand (percussion and pull-back did not), then reset.",
+        Priority.HIGH,
+        latched=True,
+        safety=True,
+        reason="The stuck-bit sequence failed; feed, percussion and rotation are stopped.",
+    ),
+    AlarmDef(
+        "FLUSHING_LOW",
+        "Flushing low at {source} (pressure {value}); drilling stopped.",
+        "Check the water supply, the flushing hose and the bit's nozzles (a blocked bit).",
+        Priority.HIGH,
+        on_delay=0.0,
+        latched=True,
+        safety=True,
+        **_MPA,
+        reason="Drilling without flushing jams the bit and wears it (jumbo_domain.md §6.2 "
+        "'flushing water pressure low'); the control's own t_fault is the delay.",
+    ),
+    AlarmDef(
         "NOT_ENABLED",
         "Motion requested on {source} while not enabled.",
         "Hold the enabling device (dead-man switch) before moving the boom.",

@@ -323,6 +323,12 @@ class RigProgram:
         self.command_source = "operator"
         self.gs[mo.GS_DEADLINE] = math.inf
         self.gs[mo.GS_DUE] = math.inf
+        #: the drilling functions (jumboctl.rig._drilling; None without a drill travel)
+        self.drill: Any = None
+        if self._i_travel >= 0:
+            from jumboctl.rig._drilling import DrillController
+
+            self.drill = DrillController(self)
         self._log("event", "program", "program started", {"rig": cfg.name, "actuators": n})
 
     # ---- the fast task's arguments ---------------------------------------------------------
@@ -512,6 +518,36 @@ class RigProgram:
             self._safe_stop(reason)
         return self._ack("safe_stop", True, reason)
 
+    # ---- drilling (jumboctl.rig._drilling) ------------------------------------------------
+    def drill_start(self, length: float, diameter: float = 0.045, hole: str = "hole") -> Ack:
+        """Drill a hole of ``length`` m (bit ``diameter`` m) along the feed from where the
+        drill is: collaring, drilling, end of hole, retract (jumboctl.rig._drilling)."""
+        if self.drill is None:
+            return self._ack("drill_start", False, "this rig has no drill travel")
+        ok, why = self.drill.start(float(length), float(diameter), str(hole))
+        return self._ack("drill_start", ok, why)
+
+    def drill_retract(self) -> Ack:
+        """Pull the drill back to its park travel (after a stop, or to end a hole early)."""
+        if self.drill is None:
+            return self._ack("drill_retract", False, "this rig has no drill travel")
+        ok, why = self.drill.retract()
+        return self._ack("drill_retract", ok, why)
+
+    def drill_stop(self) -> Ack:
+        """Stop drilling at once: percussion, rotation, flushing and feed off, drill held."""
+        if self.drill is not None:
+            self.drill.stop()
+        return self._ack("drill_stop", True)
+
+    def drill_status(self) -> dict[str, float]:
+        """The drilling state as the rig's sensors read it: the MWD sample (t_s, depth_m,
+        penetration_rate_m_s, feed/percussion/rotation/flushing pressures (Pa), flushing_flow_m3_s,
+        rotation_speed_rad_s, feed_force_N, phase: jumboctl.rig._drilling PH_*)."""
+        if self.drill is None:
+            return {}
+        return self.drill.status()
+
     def move_joints(
         self,
         q: NDArray[np.float64] | list[float],
@@ -534,6 +570,8 @@ class RigProgram:
         bad = [JOINT_NAMES[j] for j in range(7) if not lo[j] - 1e-12 <= qa[j] <= hi[j] + 1e-12]
         if bad:
             return self._ack("move", False, f"target outside the joint limits: {', '.join(bad)}")
+        if self.drill is not None and self.drill.active:
+            return self._ack("move", False, "drilling in progress; stop or retract first")
         faulted = [
             self.names[i] for i in range(self.layout.n) if self.cs[i, mo.CS_MODE] == mo.MODE_FAULT
         ]
@@ -917,6 +955,10 @@ class RigProgram:
                     self._set_joint_mode(i, mo.MODE_OFF)
         if self.state == "active":
             self._progress_move()
+        if self.drill is not None and (self.drill.active or self.drill._prev != 0):
+            if self.state != "active" and self.drill.active:
+                self.drill.stop(f"rig {self.state}")
+            self.drill.supervise(t)
         # ---- alarm device outputs, memory ----
         outputs.do[self._do["alarm.horn"]] = 1.0 if self.alarms.horn else 0.0
         outputs.do[self._do["alarm.lamp"]] = 1.0 if self.alarms.lamp else 0.0
@@ -957,6 +999,8 @@ class RigProgram:
                 continue
             if want == mo.MODE_HOLD and mode == mo.MODE_AUTO:
                 continue
+            if self.drill is not None and self.drill.active and i == self.drill.it:
+                continue  # the drilling control owns the drill travel
             self._set_joint_mode(i, want)
 
     # ---- status (what an HMI reads) ------------------------------------------------------------

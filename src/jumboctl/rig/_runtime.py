@@ -339,6 +339,8 @@ class Runtime:
         if self.fused:
             sim = provider  # share the simulated input card with the program
             self.inputs = sim.inputs  # type: ignore[attr-defined]
+            if program.drill is not None and sim.drilling is not None:  # type: ignore[attr-defined]
+                program.drill.dai = sim.drilling.dai  # type: ignore[attr-defined]
         else:
             self.inputs = iomap.new_inputs()
             provider.read_inputs(self.inputs)
@@ -357,6 +359,9 @@ class Runtime:
     def _fast(self, n_steps: int) -> None:
         pg = self.program
         dt = pg.dt
+        if pg.drill is not None and pg.drill.active and getattr(self.provider, "drilling", None):
+            self._fast_drilling(n_steps)
+            return
         if self.fused:
             sim: SimulatedRig = self.provider  # type: ignore[assignment]
             self.k_trace = fused_chunk(
@@ -383,6 +388,33 @@ class Runtime:
                 self.provider.read_inputs(self.inputs)
         self.t += n_steps * dt
 
+    def _fast_drilling(self, n_steps: int) -> None:
+        """The fast cycles while drilling (jumboctl.rig._drilling): `drill_chunk` fused, or
+        `drill_cycle_ref` per cycle (the valve trace is not recorded while drilling)."""
+        from jumboctl.rig import _drilling as dr
+
+        pg = self.program
+        sim: SimulatedRig = self.provider  # type: ignore[assignment]
+        d = pg.drill
+        sd = sim.drilling
+        dt = pg.dt
+        idle = sd.n_sub_idle if sd.n_sub_idle > 0 else sim.n_sub
+        if self.fused:
+            dr.drill_chunk(
+                n_steps, self.t, dt, sim.n_sub, idle, self.inputs.ai, self.inputs.di,
+                self.outputs.ao, self.outputs.do, *pg.fast_args(), *sim.plant_args()[2:], d.dc,
+                d.dp, d.dai, d.it, d.ch_pa, d.ch_pb, d.sc_p, d.dsc, d.geo, d.dout, sd.ds,
+                sd.rock, dr.DRILL_SOURCES, sd.dsp, sd.dss,
+            )  # fmt: skip
+            sim.t = self.t + n_steps * dt
+        else:
+            cycle = mo.motion_cycle if self.compiled else mo.motion_cycle_ref
+            ctl = dr.drill_control if self.compiled else dr.drill_control_ref
+            plant = dr.drill_plant if self.compiled else dr.drill_plant_ref
+            for k in range(n_steps):
+                dr.drill_cycle_ref(self, self.t + k * dt, dt, pg, sim, cycle, ctl, plant)
+        self.t += n_steps * dt
+
     def tick(self) -> None:
         """One supervision period: supervise, then the fast cycles, then the slow plant."""
         pg = self.program
@@ -392,7 +424,14 @@ class Runtime:
         self._fast(pg.steps_per_tick)
         w2 = time.perf_counter()
         if isinstance(self.provider, SimulatedRig):
-            self.provider.update_loads()
+            sd = self.provider.drilling
+            drilling = sd is not None and pg.drill is not None and pg.drill.active
+            # while drilling the boom is parked and the drill creeps (cm/s): the pose loads
+            # are refreshed every loads_every-th tick (jumboctl.rig._drilling)
+            if not drilling or self.ticks % sd.loads_every == 0:
+                self.provider.update_loads()
+                if sd is not None:  # the drill's weight along the feed, without the rock
+                    sd.ds[9] = self.provider.f_ext[self.provider.i_travel]  # DS_FGRAV
             self.provider.advance_slow(pg.ts)
         if self.recorder is not None:
             self.recorder.add(self)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -364,6 +365,12 @@ class SimulatedRig:
         self.inputs = self.iomap.new_inputs()
         self.inputs.set("estop_ok", 1.0)
         self.inputs.set("enable", 1.0)
+        #: the drilling circuits and the rock (jumboctl.rig._drilling.SimDrill; `set_rock`)
+        self.drilling: Any = None
+        if self.i_travel >= 0:
+            from jumboctl.rig._drilling import SimDrill
+
+            self.drilling = SimDrill()
         q0 = np.asarray(cfg.motion.q_park if q0 is None else q0, dtype=float).reshape(7)
         self.reset_pose(q0, cfg.motion.travel_park)
 
@@ -553,6 +560,9 @@ class SimulatedRig:
             if self.env[E_PUMP_FAULT] != 0.0:
                 self.env[E_PUMP_FAULT] = 0.0
                 done.append("pump.fault")
+            if self.drilling is not None and self.drilling.ds[13] != 0.0:
+                self.drilling.ds[13] = 0.0  # DS_FLUSH_FAULT
+                done.append("flushing")
         return done
 
     def inject_valve_fault(self, name: str, factor: float) -> None:
@@ -591,6 +601,31 @@ class SimulatedRig:
             if not (math.isfinite(level) and 0.0 <= level <= 1.0):
                 raise ParameterError("level", level, "0 <= level <= 1")
             self.env[E_LEVEL] = level
+
+    def set_rock(
+        self, rock: Any, face_travel: float | None = None, bit_diameter: float = 0.045,
+        gap: float = 0.02,
+    ) -> None:  # fmt: skip
+        """The rock of the next hole (a jumboctl.plan.rock.RockProfile or its packed array)
+        with the face at drill travel ``face_travel`` (m; default the true travel + gap)."""
+        if self.drilling is None:
+            raise ParameterError("rig", self.cfg.name, "a rig with a drill travel")
+        if face_travel is None:
+            face_travel = self.truth().travel + gap
+        arr = rock.pack() if hasattr(rock, "pack") else np.asarray(rock, dtype=float)
+        self.drilling.set_rock(arr, float(face_travel), float(bit_diameter))
+
+    def inject_flushing_fault(self, kind: str) -> None:
+        """A flushing fault: 'blocked' (a blocked bit), 'broken' (no water: a burst hose),
+        'none' (repaired)."""
+        kinds = {"none": 0.0, "blocked": 1.0, "broken": 2.0}
+        if kind not in kinds:
+            raise ParameterError("flushing fault", kind, " | ".join(kinds))
+        if self.drilling is None:
+            raise ParameterError("rig", self.cfg.name, "a rig with a drill travel")
+        from jumboctl.hydraulics._drilling import DS_FLUSH_FAULT
+
+        self.drilling.ds[DS_FLUSH_FAULT] = kinds[kind]
 
     def inject_pump_fault(self, on: bool = True) -> None:
         """Inverter fault: the inverter stops and reports pump.fault."""
