@@ -60,6 +60,7 @@ from jumboctl.hydraulics._params import DATA_DIR, ParamModel
     D_RBIT, D_EPSF,
 ) = range(47)  # fmt: skip
 N_DRILL_PARAMS = 47
+_REF_BIT = 0.045  # m, the bit the rotation-pressure settings of the data set are for
 
 # ---- rock zones rock[k, ...] (travel-independent: depth from the collar, m) ---------------------
 R_Z0, R_Z1, R_ES, R_JAM, R_GRIP, R_TFREE = range(6)
@@ -210,6 +211,12 @@ class RockDrillParams(ParamModel):
         d[D_FLPMIN], d[D_FLQMIN], d[D_FLT] = fl.p_min, fl.flow_min, fl.t_fault
         d[D_KC], d[D_CC] = ct.stiffness, ct.damping
         d[D_RBIT] = bit_diameter / 2.0
+        # the anti-jam trip and the RPCF start are set for the reference bit (45 mm); another
+        # bit shifts them by its normal rotation pressure's difference (the bit-size setting)
+        shift = ro.friction * fd.force_drilling * (bit_diameter - _REF_BIT) / 2.0
+        shift *= 2.0 * math.pi / (ro.displacement * ro.eta_mechanical)
+        d[D_PAJ] += shift
+        d[D_RPCF0] += shift
         return d
 
 

@@ -67,8 +67,13 @@ class RoundSettings:
     round_id: str = ""
     accept_tolerance: float = 0.05  # m, collar error accepted when the rig's own is not met
     bus: str | None = None  # None: direct I/O; 'virtual': over the CANopen bus (jumboctl.bus)
+    #: 'rig': each hole drilled on the rig through the 1 ms fast task (jumboctl.rig._drilling);
+    #: 'side': the coarse-step side model while the boom holds (jumboctl.plan._drilling)
+    drill_model: str = "rig"
 
     def __post_init__(self) -> None:
+        if self.drill_model not in ("rig", "side"):
+            raise ParameterError("drill_model", self.drill_model, "rig | side")
         if self.controller not in ("fuzzy", "pid"):
             raise ParameterError("controller", self.controller, "fuzzy | pid")
         if self.bus not in (None, "virtual"):
@@ -84,6 +89,7 @@ class RoundSettings:
             "max_failures": self.max_failures, "faults": [list(f) for f in self.faults],
             "estop_at": self.estop_at, "rig": self.rig, "round_id": self.round_id,
             "accept_tolerance": self.accept_tolerance, "bus": self.bus,
+            "drill_model": self.drill_model,
         }  # fmt: skip
 
     @staticmethod
@@ -96,6 +102,7 @@ class RoundSettings:
             faults=tuple((str(a), str(b), float(c)) for a, b, c in d["faults"]),
             estop_at=d["estop_at"], rig=d["rig"], round_id=str(d["round_id"]),
             accept_tolerance=float(d.get("accept_tolerance", 0.05)), bus=d.get("bus"),
+            drill_model=str(d.get("drill_model", "side")),  # records before it: the side model
         )  # fmt: skip
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -43,6 +44,12 @@ from jumboctl.boom import BoomMount, RigPose, base_in_tunnel, fk
 from jumboctl.boom._placement import transform_directions, transform_points, tunnel_to_base
 from jumboctl.errors import ParameterError
 from jumboctl.plan._drilling import DrillParams, drill_hole
+from jumboctl.plan.rock import RockProfile, generate_rock
+
+try:  # the MWD recorder (jumboctl.plan.mwd, issue 24's other half) when it is there
+    from jumboctl.plan.mwd import MwdRecorder as _MwdRecorder
+except ImportError:  # pragma: no cover - until merged
+    _MwdRecorder = None
 from jumboctl.plan._model import DrillPlan
 from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, Progress, RoundResult, RoundSettings, alarm_activations
@@ -84,6 +91,8 @@ class RoundRunner:
         max_holes: int | None = None,
         progress: Progress | None = None,
         drill_time_scale: float = 1.0,
+        drill_model: str | None = None,
+        rock: Mapping[str, RockProfile] | None = None,
     ) -> None:
         if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
             raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
@@ -95,6 +104,8 @@ class RoundRunner:
             raise ParameterError("pause_time", settings.pause_time, "a finite number of s >= 0")
         rid = settings.round_id or f"{plan.plan_id}-{int(time.time())}"
         self.plan = plan
+        if drill_model is not None:
+            settings = replace(settings, drill_model=drill_model)  # validated there
         self.settings = replace(settings, round_id=rid)
         self.round_id = rid
         self.pg = program
@@ -102,7 +113,17 @@ class RoundRunner:
         self.sim = sim
         self.memory = memory
         self.operator = operator
-        self.drill_in_rig_time = bool(drill_in_rig_time)
+        #: drilling on the rig (settings.drill_model 'rig'): always in rig time
+        self.rig_drilling = self.settings.drill_model == "rig" and program.drill is not None
+        self.drill_in_rig_time = bool(drill_in_rig_time) or self.rig_drilling
+        self.rock = dict(rock or {})
+        #: the MWD record of each hole drilled on the rig in this run (jumboctl.plan.mwd)
+        self.mwd: list[Any] = []
+        self._rec: Any = None
+        self._mwd_rows: list[list[float]] = []
+        self._t_mwd = -math.inf
+        self._t_drill0 = 0.0
+        self._last_hole: str | None = None
         self.drill_time_scale = float(drill_time_scale)
         self.max_holes = max_holes
         self.progress = progress
@@ -474,7 +495,12 @@ class RoundRunner:
         self._try += 1
         self._log.attempts += 1
         self._t_move = self.rt.t
-        ack = self.pg.move_joints(self._q[self.current], mode="sync")
+        travel = None
+        if self.rig_drilling:  # the drill at the rear of the feed: the whole travel to drill
+            i = self.pg.drill.it
+            lay = self.pg.layout
+            travel = float(lay.s0[i] + lay.ratio[i] * self.pg.x_min[i]) + 0.01
+        ack = self.pg.move_joints(self._q[self.current], mode="sync", travel=travel)
         if not ack.accepted:
             self._mv = None
             self._failed(ack.reason)
@@ -593,6 +619,8 @@ class RoundRunner:
         c = transform_points(T, pose.collar)
         u = transform_directions(T, pose.direction)
         u = u / np.linalg.norm(u)
+        if self.rig_drilling:
+            return self._rig_drill_start(c, u)
         res = drill_hole(h.length, h.diameter, self.drill, self.rng)
         dev = self.rng.normal(0.0, self.drill.deviation * res.depth, 3)
         dev -= dev.dot(u) * u
@@ -609,6 +637,98 @@ class RoundRunner:
         self._t_end = self.rt.t + res.total * self.drill_time_scale
         self._phase = "drilling"
         return self._ph_drilling()
+
+    # ---- drilling on the rig (jumboctl.rig._drilling) --------------------------------------
+    def rock_of(self, hole_id: str) -> RockProfile:
+        """The rock along a hole: given (``rock``) or seeded from the round's seed and the
+        hole's index in the plan (jumboctl.plan.rock.generate_rock)."""
+        if hole_id in self.rock:
+            return self.rock[hole_id]
+        h = self.plan.hole(hole_id)
+        k = [x.hole_id for x in self.plan.holes].index(hole_id)
+        rng = np.random.default_rng([self.settings.seed, 2000, k])
+        return generate_rock(h.length, rng)
+
+    def _rig_drill_start(self, c: np.ndarray, u: np.ndarray) -> bool:
+        assert self.current is not None and self.estimated_pose is not None and self.mount
+        h = self.plan.hole(self.current)
+        self.sim.set_rock(self.rock_of(self.current), bit_diameter=h.diameter)
+        ack = self.pg.drill_start(h.length, h.diameter, self.current)
+        if not ack.accepted:
+            self._failed(f"drilling refused: {ack.reason}")
+            return True
+        c_meas = transform_points(base_in_tunnel(self.estimated_pose, self.mount),
+                                  fk(self.boom, self.pg.q_meas).collar)  # fmt: skip
+        self._pending = (c, u, None, None, c_meas)
+        self._hole_state[self.current] = "drilling"
+        self._rec = _MwdRecorder(self.current) if _MwdRecorder is not None else None
+        self._mwd_rows = []
+        self._t_mwd = -math.inf
+        self._t_drill0 = self.rt.t
+        self._phase = "rig_drilling"
+        return False
+
+    def _mwd_sample(self) -> dict[str, float]:
+        st = self.pg.drill_status()
+        if self._rec is not None:
+            self._rec.sample(st["t_s"], st)
+        if st["t_s"] - self._t_mwd >= 0.25 - 1e-9:  # the hole record's own 4 Hz log
+            self._t_mwd = st["t_s"]
+            self._mwd_rows.append([
+                round(st["depth_m"], 5), round(st["penetration_rate_m_s"], 6),
+                round(st["feed_pressure_Pa"]), round(st["rotation_pressure_Pa"]),
+            ])  # fmt: skip
+        return st
+
+    def _ph_rig_drilling(self) -> bool:
+        from jumboctl.rig._drilling import PH_IDLE, PH_STOPPED, RS_FAULT, RS_SAFETY
+
+        dr = self.pg.drill
+        self._mwd_sample()
+        if dr.phase == PH_IDLE:
+            self._rig_drill_end(dr.result or {})
+            return True
+        if dr.phase != PH_STOPPED:
+            return False
+        res = dr.result or {}
+        rig_ok = self.pg.state == "active" and int(dr.dc[24]) not in (RS_SAFETY, RS_FAULT)
+        if rig_ok and self.pg.drill_retract().accepted:
+            return False  # back to the park travel, the reason kept; ends at idle
+        dr.abandon(f"rig {self.pg.state}: {res.get('reason', '')}")
+        self._rig_drill_end(res)
+        return True
+
+    def _rig_drill_end(self, res: dict[str, Any]) -> None:
+        """The hole's record from the drilling control's result (depth from the drill-travel
+        sensor, the as-drilled toe along the true feed line at that depth)."""
+        assert self._pending is not None and self._log is not None and self.current is not None
+        c, u, _r, _t, c_meas = self._pending
+        depth = float(res.get("depth_m", 0.0))
+        dev = self.rng.normal(0.0, self.drill.deviation * depth, 3)
+        dev -= dev.dot(u) * u
+        toe = c + depth * u + dev
+        t_ret = 0.0
+        log_t = [t for t, ph in self.pg.drill.log if ph == 5]
+        if log_t:
+            t_ret = self.rt.t - log_t[-1]
+        t_collar = float(res.get("t_collar_s", 0.0))
+        t_drill = float(res.get("t_drill_s", 0.0))
+        hole = _RigHole(depth, t_collar, t_drill, t_ret, int(res.get("anti_jams", 0)),
+                        self._mwd_rows)  # fmt: skip
+        self._pending = (c, u, hole, toe, c_meas)
+        reason = str(res.get("reason", "")) if res.get("status") != "drilled" else ""
+        if self._rec is not None:
+            status = "drilled" if not reason else "incomplete"
+            self.mwd.append(self._rec.finish(toe, status, reason or None))
+            self._rec = None
+        self._drill_end()
+        if reason:
+            assert self.logs and self.logs[-1].hole_id == self._last_hole
+            g = self.logs[-1]
+            length = self.plan.hole(g.hole_id).length
+            why = f"incomplete at {depth:.2f} m of {length:.2f} m: {reason}"
+            g.reason = (g.reason + "; " if g.reason else "") + why
+            self.memory.event(self.rt.t, "drilling", g.hole_id, g.reason)
 
     def _ph_drilling(self) -> bool:
         if self.pg.state != "active" or self._faulted():
@@ -632,6 +752,7 @@ class RoundRunner:
         h = self.plan.hole(self.current)
         log = self._log
         log.status = "drilled"
+        self._last_hole = self.current
         log.actual_collar = c.tolist()
         log.actual_toe = toe.tolist()
         # collar error in the face plane (the plan's collar is on the face)
@@ -643,7 +764,7 @@ class RoundRunner:
         log.t_collar, log.t_drill, log.t_retract = res.t_collar, res.t_drill, res.t_retract
         log.anti_jams = res.anti_jams
         log.depth = res.depth
-        log.mwd = np.round(res.mwd[:, 1:], 5).tolist()
+        log.mwd = res.mwd if isinstance(res, _RigHole) else np.round(res.mwd[:, 1:], 5).tolist()
         self.drill_time += res.total
         self.failures = 0
         if res.anti_jams:
@@ -688,6 +809,9 @@ class RoundRunner:
             t_p = self._t_pause
             self.pauses.append({"t_s": t_p, "reason": self._pause_reason, "resumed": False,
                                 "duration_s": self.rt.t - t_p})  # fmt: skip
+        if self._phase == "rig_drilling" and self.pg.drill is not None:
+            self.pg.drill.abandon("round paused or aborted")  # the next move pulls it back
+            self._rec = None
         self._pending = None
         if self.current is not None and self._hole_state.get(self.current) in (
             "positioning", "drilling",
@@ -830,3 +954,19 @@ def _soft_clip(pg: Any, q: np.ndarray) -> np.ndarray:
     out = np.array(q, dtype=float, copy=True)
     out[6] = float(np.clip(q[6] + (np.clip(s, s_lo, s_hi) - s), boom.lo[6], boom.hi[6]))
     return out
+
+
+@dataclass(frozen=True)
+class _RigHole:
+    """A hole drilled on the rig, in the side model's DrillResult shape for `_drill_end`."""
+
+    depth: float
+    t_collar: float
+    t_drill: float
+    t_retract: float
+    anti_jams: int
+    mwd: list[list[float]]
+
+    @property
+    def total(self) -> float:
+        return self.t_collar + self.t_drill + self.t_retract

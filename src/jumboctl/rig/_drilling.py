@@ -756,6 +756,21 @@ class DrillController:
             _set_phase(self.dc, PH_STOPPED)
             self.pg._log("drilling", self.hole, f"drilling stopped: {reason}")
 
+    def abandon(self, reason: str) -> None:
+        """End drilling at once without a retract (the drill stays where it is; the next move
+        takes it back): idle, the joint back to HOLD when the rig is active."""
+        if not self.active:
+            return
+        self.dout[:] = 0.0
+        _set_phase(self.dc, PH_IDLE)
+        i = self.it
+        pg = self.pg
+        if int(pg.cs[i, mo.CS_MODE]) != mo.MODE_FAULT and pg.state == "active":
+            pg._set_joint_mode(i, mo.MODE_HOLD)
+        pg._log("drilling", self.hole, f"drilling abandoned: {reason}")
+        self.log.append((pg.t, PH_IDLE))
+        self._prev = PH_IDLE
+
     def status(self) -> dict[str, float]:
         """The MWD sample (contract MWD_FIELDS) as the rig's sensors read it (SI)."""
         dc = self.dc
@@ -802,8 +817,8 @@ class DrillController:
                 self.result = self._result(t, reason)
             if ph == PH_IDLE:
                 i = self.it
-                if int(pg.cs[i, mo.CS_MODE]) != mo.MODE_FAULT and pg.state == "active":
-                    pg._set_joint_mode(i, mo.MODE_HOLD)
+                if int(pg.cs[i, mo.CS_MODE]) == mo.MODE_OFF and pg.state == "active":
+                    pg._set_joint_mode(i, mo.MODE_HOLD)  # (not when a move took it already)
                 for code in ("FLUSHING_LOW", "DRILL_STUCK", "DRILL_ANTIJAM_LIMIT"):
                     upd(t, code, src, False)
             self._prev = ph
