@@ -69,9 +69,9 @@ N_ROCK = 6
 # ---- drill plant state ds[...] -----------------------------------------------------------------
 (
     DS_PPERC, DS_PROT, DS_W, DS_PFL, DS_QFL, DS_ZB, DS_FC, DS_VPEN, DS_ZCOL, DS_FGRAV,
-    DS_GRIP_Z, DS_HAMMER, DS_FREED, DS_FLUSH_FAULT, DS_ACTIVE, DS_ZONE, DS_FROCK,
-) = range(17)  # fmt: skip
-N_DS = 17
+    DS_GRIP_Z, DS_HAMMER, DS_FREED, DS_FLUSH_FAULT, DS_ACTIVE, DS_ZONE, DS_FROCK, DS_GRIPK,
+) = range(18)  # fmt: skip
+N_DS = 18
 #: flushing faults (ds[DS_FLUSH_FAULT])
 FLUSH_OK, FLUSH_BLOCKED, FLUSH_BROKEN = 0.0, 1.0, 2.0
 
@@ -331,19 +331,28 @@ def drill_plant_ref(
         fc = d[D_KC] * (z - ds[DS_ZB]) + d[D_CC] * v
         if fc < 0.0:
             fc = 0.0
-    # a stuck zone: the bit held at the grip point until hammered free
-    grip = rock[k, R_GRIP] if depth_z > rock[k, R_Z0] - 0.05 and depth_b > rock[k, R_Z0] else 0.0
+    # a stuck zone: once the bottom is in it, the bit is held at the grip point (whichever
+    # zone the bit is in then) until it has been hammered t_free s; a freed zone stays free
+    gripped = ds[DS_GRIP_Z] == ds[DS_GRIP_Z]  # not NaN
+    if not gripped and rock[k, R_GRIP] > 0.0 and depth_b > rock[k, R_Z0] and ds[DS_GRIPK] != k + 1:
+        ds[DS_GRIP_Z] = z
+        ds[DS_GRIPK] = -(k + 1.0)  # negative: holding; positive: freed
+        ds[DS_FREED] = 0.0
+        gripped = True
     fg = 0.0
-    if grip > 0.0 and ds[DS_FREED] < rock[k, R_TFREE]:
-        if ds[DS_GRIP_Z] != ds[DS_GRIP_Z]:  # NaN: not gripped yet
-            ds[DS_GRIP_Z] = z
-        fg = d[D_KC] * (z - ds[DS_GRIP_Z])
-        fg = min(max(fg, -grip), grip)
+    held = False
+    if gripped:
+        kg = int(-ds[DS_GRIPK]) - 1
+        grip = rock[kg, R_GRIP]
+        fg = min(max(d[D_KC] * (z - ds[DS_GRIP_Z]), -grip), grip)
+        held = True
         if hammering:
             ds[DS_FREED] += dt
-    else:
-        ds[DS_GRIP_Z] = math.nan
-    held = grip > 0.0 and ds[DS_FREED] < rock[k, R_TFREE]
+        if ds[DS_FREED] >= rock[kg, R_TFREE]:
+            ds[DS_GRIP_Z] = math.nan
+            ds[DS_GRIPK] = kg + 1.0
+            fg = 0.0
+            held = False
     # the bottom advances at the penetration rate of the thrust it carries
     E_s = rock[k, R_ES]
     v_pen = _pen_nb(fc, p_perc, E_s, d) if hammering and fc > 0.0 and not held else 0.0

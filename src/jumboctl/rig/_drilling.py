@@ -20,8 +20,10 @@ phase           what the control does                       leaves for
                                                             or the end of the feed
 3 anti-jam      the bit back by jam_retract (speed          4 back by jam_retract; 6 not moving
   retract       control), rotation and flushing on          back with the rotation stalled
-4 re-feed       refeed_fraction of the force until          2 refeed_length past the jam depth;
-                refeed_length past the jam depth            3 on a new trip
+4 re-feed       down the free hole at v_approach (speed      2 refeed_length past the jam depth;
+                control), the last 3 cm at 0.05 m/s, then   3 on a new trip
+                refeed_fraction of the force until
+                refeed_length past the jam depth
 5 retract       percussion off, the bit back to the park    0 at the park travel (idle)
                 travel at v_retract
 6 stuck bit     full percussion, pull back with             4 freed (moved back); 7 after t_free
@@ -178,6 +180,8 @@ DRILL_SOURCES = np.array([DS_PPERC, DS_PROT, DS_PFL, DS_QFL, DS_W], dtype=np.int
 N_DAI = len(DRILL_SENSORS)
 _V_TAU = 0.02
 _VPEN_TAU = 0.2
+_E_MAX = 2.0e3  # N, the largest force error the feed force loop acts on (no overshoot at contact)
+_V_CREEP = 0.05  # m/s, bit speed limit in the last 3 cm back onto the bottom (re-feed)
 _CONTACT_T = 0.2  # s the bit must rest under half the collaring force to count as contact
 
 
@@ -297,6 +301,11 @@ def drill_control_ref(
         f_set = F_drill * f_rpcf
         if phase == PH_REFEED:
             f_set = min(f_set, d[D_JFEED] * F_drill)
+            if depth > dc[DC_RET_DEPTH] - 0.03:  # near the bottom: creep onto it
+                v_lim = _V_CREEP
+            else:  # back down the free hole at the approach speed (no force-loop wind-up)
+                speed_mode = True
+                v_target = d[D_VAPP]
             if depth >= dc[DC_JAM_DEPTH] + d[D_JLEN]:
                 _set_phase_nb(dc, PH_DRILL)
         x = (F - F_coll) / (F_drill - F_coll)
@@ -377,7 +386,7 @@ def drill_control_ref(
         if travel <= dc[DC_PARK] + 0.05 and v_target < 0.0:
             u = 0.5 * u
     else:
-        e = f_set - F
+        e = min(f_set - F, _E_MAX)  # the force rises in steps of at most _E_MAX
         u_f = d[D_KPF] * e + dc[DC_INT]
         vl = v_lim / ratio
         u_v = kff * vl + d[D_KV] * (vl - v_rod)
@@ -563,7 +572,8 @@ def drill_cycle_ref(
     plant: Any,
 ) -> None:  # fmt: skip
     """One fast cycle of the drilling path from Python, in `drill_chunk`'s order: the motion
-    task (``cycle``), the drilling control (``control``), the plant step, the drilling
+    task (``cycle``), the drilling control (``control``), the plant step (compiled
+    `plant_cycle_multirate`, as the unfused path steps the compiled plant), the drilling
     circuits (``plant``) and their transmitters. The runtime's unfused path (a test holds it
     equal to `drill_chunk` with the reference functions)."""
     dr = pg.drill
@@ -575,7 +585,9 @@ def drill_cycle_ref(
             dr.dout)  # fmt: skip
     sim.f_ext[it] = sd.ds[DS_FGRAV] - sim.ratio[it] * sd.ds[DS_FROCK]
     sim.t = t
-    sim.step(rt.outputs)
+    idle = sd.n_sub_idle if sd.n_sub_idle > 0 else sim.n_sub
+    plant_cycle_multirate(t, dt, sim.n_sub, idle, rt.outputs.ao, rt.outputs.do, *sim.plant_args())
+    sim.t = t + dt
     sim.read_inputs(rt.inputs)
     z = sim.s0[it] + sim.ratio[it] * sim.js[it, S_X]
     v = sim.ratio[it] * sim.js[it, S_V]

@@ -391,6 +391,7 @@ class Runtime:
     def _fast_drilling(self, n_steps: int) -> None:
         """The fast cycles while drilling (jumboctl.rig._drilling): `drill_chunk` fused, or
         `drill_cycle_ref` per cycle (the valve trace is not recorded while drilling)."""
+        from jumboctl.hydraulics._drilling import drill_plant, drill_plant_ref
         from jumboctl.rig import _drilling as dr
 
         pg = self.program
@@ -410,7 +411,7 @@ class Runtime:
         else:
             cycle = mo.motion_cycle if self.compiled else mo.motion_cycle_ref
             ctl = dr.drill_control if self.compiled else dr.drill_control_ref
-            plant = dr.drill_plant if self.compiled else dr.drill_plant_ref
+            plant = drill_plant if self.compiled else drill_plant_ref
             for k in range(n_steps):
                 dr.drill_cycle_ref(self, self.t + k * dt, dt, pg, sim, cycle, ctl, plant)
         self.t += n_steps * dt
