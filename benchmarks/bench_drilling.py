@@ -10,7 +10,10 @@ fidelity: the 1 ms fast task (every joint controller, the drilling control, the 
 and the supervision task every 20 ms (alarms and the status memory off), from `drill_start` to
 the drill back at its park travel. Each repeat starts from a fresh rig. The machine is shared
 with other agents: the figure is the MIN over the repeats (the run that had the CPU), the median
-is printed too, with the 1-minute load average before and after.
+is printed too, with the 1-minute load average before and after, and the cost floor
+(`floor_s`: every repeat drills the same deterministic hole; per supervision tick the least
+time over the repeats, summed: what the hole costs when it has the CPU, the figure to compare
+code by on a shared machine, as bench_rig.py's `floor`).
 
 Also printed: rig time per hole (collaring, drilling, retract), the mean penetration rate
 (m/min) against the cited 1-3 m/min, the feed force and the rotation, percussion and feed
@@ -56,8 +59,11 @@ def drill_one(length: float) -> dict[str, float]:
     c0 = time.thread_time()
     w0 = time.perf_counter()
     t0 = rt.t
+    ticks = []
     while pg.drill.active and rt.t - t0 < 1200.0:
+        w = time.perf_counter()
         rt.tick()
+        ticks.append(time.perf_counter() - w)
         rows.append(list(pg.drill_status().values()))
     wall = time.perf_counter() - w0
     cpu = time.thread_time() - c0
@@ -75,7 +81,7 @@ def drill_one(length: float) -> dict[str, float]:
         "rotation_pressure_bar": float(np.mean(a[drilling, 5])) / 1e5,
         "rotation_rpm": float(np.mean(a[drilling, 8])) * 60 / (2 * np.pi),
         "flushing_bar": float(np.mean(a[drilling, 6])) / 1e5,
-        "status": res.get("status", "?"),
+        "status": res.get("status", "?"), "ticks": ticks,
     }  # fmt: skip
 
 
@@ -89,7 +95,13 @@ def main() -> None:
     drill_one(0.5)  # warm-up: compile or load the kernels
     runs = [drill_one(a.length) for _ in range(a.repeats)]
     walls = [r["wall_s"] for r in runs]
+    # the cost floor: the same deterministic hole each repeat; per tick the least time over
+    # the repeats (a tick pre-empted in one run is timed unhindered in another), then the sum
+    n = min(len(r["ticks"]) for r in runs)
+    floor = float(np.sum(np.min(np.array([r["ticks"][:n] for r in runs]), axis=0)))
     out = dict(runs[int(np.argmin(walls))])
+    out.pop("ticks")
+    out["floor_s"] = floor
     out.update(
         wall_min_s=min(walls), wall_median_s=statistics.median(walls), repeats=a.repeats,
         length_m=a.length, wall_per_rig_s_ms=1e3 * min(walls) / out["rig_s"],
@@ -104,7 +116,7 @@ def main() -> None:
         f"{out['load_1min'][1]:.1f}); rig time {out['rig_s']:.1f} s "
         f"({out['wall_per_rig_s_ms']:.2f} ms wall per rig s)"
     )
-    for k in ("cpu_s", "wall_fast_s", "wall_super_s", "status", "depth_m", "t_collar_s",
+    for k in ("floor_s", "cpu_s", "wall_fast_s", "wall_super_s", "status", "depth_m", "t_collar_s",
               "t_drill_s", "penetration_m_min",
               "feed_force_kN", "feed_pressure_bar", "percussion_pressure_bar",
               "rotation_pressure_bar", "rotation_rpm", "flushing_bar"):  # fmt: skip

@@ -79,7 +79,7 @@ def test_round_cli_pid_and_resume(tmp_path: Path) -> None:
     p = save_plan(sub, tmp_path / "p.csv")
     db = tmp_path / "r.db"
     args = ["round", str(p), "--controller", "pid", "--db", str(db), "--outdir",
-            str(tmp_path / "o"), "--max-holes", "2", "--json"]  # fmt: skip
+            str(tmp_path / "o"), "--max-holes", "2", "--drill-model", "side", "--json"]  # fmt: skip
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)

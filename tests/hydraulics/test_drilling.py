@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from jumboctl.errors import ParameterError
-from jumboctl.hydraulics import load_joint
 from jumboctl.hydraulics import _drilling as hd
+from jumboctl.hydraulics import load_joint
 from jumboctl.plan.rock import RockProfile, RockZone, generate_rock, uniform_rock, zoned_rock
 
 
@@ -136,7 +136,7 @@ def test_rock_generator_is_seeded_and_covers_the_hole() -> None:
     for j in jams:  # one fractured zone of 0.25 m (split where the drillability zones change)
         if j:
             assert sum(z1 - z0 for z0, z1 in j) == pytest.approx(0.25)
-            assert 1.0 <= j[0][0] and j[-1][1] <= 4.5
+            assert j[0][0] >= 1.0 and j[-1][1] <= 4.5
     packed = a.pack()
     assert packed.shape == (len(a.zones), hd.N_ROCK)
     assert hd.rock_zone(4.49, packed) == len(a.zones) - 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -14,8 +15,15 @@ from lxml import etree
 from jumboctl.plan import example_plan
 from jumboctl.plan._drilling import DrillParams, drill_hole, penetration_rate
 from jumboctl.plan._report import write_outputs
-from jumboctl.plan._round import RoundSettings, resume_round, run_round
+from jumboctl.plan._round import RoundSettings as _RoundSettings
+from jumboctl.plan._round import resume_round, run_round
 from jumboctl.rig import MemoryReader
+
+
+def RoundSettings(**kw: Any) -> _RoundSettings:
+    """These tests are of the round's logic: the coarse-step side model (drilling on the rig:
+    tests/plan/test_drill_round.py)."""
+    return _RoundSettings(**{"drill_model": "side", **kw})
 
 
 def small_plan(k: int = 8):  # type: ignore[no-untyped-def]
@@ -145,7 +153,7 @@ def test_kill_9_then_resume(tmp_path: Path) -> None:
     p = save_plan(plan, tmp_path / "p.json")
     db = tmp_path / "kill.db"
     cmd = [sys.executable, "-m", "jumboctl.cli.main", "round", str(p), "--db", str(db),
-           "--outdir", str(tmp_path / "o1"), "--json"]  # fmt: skip
+           "--outdir", str(tmp_path / "o1"), "--drill-model", "side", "--json"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     n = 0
     deadline = time.monotonic() + 240.0
@@ -194,7 +202,7 @@ def test_round_time_is_the_sum_of_its_parts(tmp_path: Path) -> None:
 
 def test_a_round_over_the_canopen_bus_drills_like_the_direct_rig(tmp_path) -> None:
     """`jumboctl round --bus virtual`: the same holes, through the bus nodes, within tolerance."""
-    from jumboctl.plan._round import RoundSettings, run_round
+    from jumboctl.plan._round import run_round
 
     plan = example_plan()
     res = {}

@@ -15,8 +15,15 @@ import pytest
 from jumboctl.boom import fk
 from jumboctl.boom._placement import transform_directions, transform_points
 from jumboctl.plan import RoundRunner, example_plan
-from jumboctl.plan._round import RoundSettings, _rig
+from jumboctl.plan._round import RoundSettings as _RoundSettings
+from jumboctl.plan._round import _rig
 from jumboctl.rig import MemoryReader
+
+
+def RoundSettings(**kw: Any) -> _RoundSettings:
+    """These tests are of the round's logic: the coarse-step side model (drilling on the rig:
+    tests/plan/test_drill_round.py)."""
+    return _RoundSettings(**{"drill_model": "side", **kw})
 
 
 def small_plan(k: int = 12):  # type: ignore[no-untyped-def]

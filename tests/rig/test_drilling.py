@@ -13,7 +13,7 @@ from jumboctl import sensors as _s
 from jumboctl.hydraulics import S_X
 from jumboctl.hydraulics._drilling import DS_VPEN, load_rock_drill, penetration_rate
 from jumboctl.plan.rock import uniform_rock, zoned_rock
-from jumboctl.rig import RigConfig, MemoryReader
+from jumboctl.rig import MemoryReader, RigConfig
 from jumboctl.rig import _drilling as dr
 from jumboctl.rig._simrig import plant_cycle
 

@@ -53,6 +53,11 @@ def round_cmd(
         str | None,
         typer.Option("--bus", help="virtual: run the rig over the CANopen bus (jumboctl bus)."),
     ] = None,
+    drill_model: Annotated[
+        str,
+        typer.Option("--drill-model", help="rig: drill every hole on the rig (1 ms fast task); "
+                     "side: the coarse-step side model (fast)."),
+    ] = "rig",
     as_json: Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")] = False,
 ) -> None:
     """Drill a round: laser positioning, IK, sequencing, moves, drilling, as-drilled report."""
@@ -99,7 +104,7 @@ def round_cmd(
                 p = load(plan)  # type: ignore[arg-type]
                 s = RoundSettings(
                     controller=controller, seed=seed, faults=faults, estop_at=estop_at,
-                    rig=None if rig is None else str(rig), bus=bus,
+                    rig=None if rig is None else str(rig), bus=bus, drill_model=drill_model,
                 )  # fmt: skip
                 res = run_round(p, s, db, progress=tick, max_holes=max_holes)
         files = write_outputs(res, outdir)

@@ -284,6 +284,7 @@ class RuntimeHost:
             plan, settings, program=self.program, runtime=self.runtime, sim=self.sim,
             memory=self.memory, operator="hmi", drill_in_rig_time=True,
             drill_time_scale=self.cfg.drill_time_scale,
+            drill_model="side",  # issue 24: the HMI's demonstration timing (drill_time_scale)
         )  # fmt: skip
         ok, why = runner.prepare(prepared)
         if not ok:
