@@ -23,7 +23,7 @@ def test_a_round_drills_each_hole_on_the_rig(
     h = next(x for x in p.holes if x.hole_type == "stoping")
     plan = p.with_holes([h])
     jam = load_rock_drill().rock.jam_torque
-    rock = {h.hole_id: zoned_rock(h.length, 200e6, [(2.0, 2.2, {"jam": jam})])}
+    rock = {h.hole_id: zoned_rock(h.length, 200e6, [(0.45, 0.6, {"jam": jam})])}
     init = RoundRunner.__init__
 
     def with_rock(self, *a, **kw):  # type: ignore[no-untyped-def]

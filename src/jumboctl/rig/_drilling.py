@@ -181,6 +181,7 @@ N_DAI = len(DRILL_SENSORS)
 _V_TAU = 0.02
 _VPEN_TAU = 0.2
 _E_MAX = 2.0e3  # N, the largest force error the feed force loop acts on (no overshoot at contact)
+_REFEED_T = 30.0  # s, the longest re-feed (then it counts as an anti-jam: bounded by max_antijam)
 _V_CREEP = 0.05  # m/s, bit speed limit in the last 3 cm back onto the bottom (re-feed)
 _CONTACT_T = 0.2  # s the bit must rest under half the collaring force to count as contact
 
@@ -311,8 +312,10 @@ def drill_control_ref(
         x = (F - F_coll) / (F_drill - F_coll)
         p_perc = p_coll + (p_n - p_coll) * min(max(x, 0.0), 1.0)
         p_perc = max(p_perc, d[D_PFMIN])
-        # anti-jamming trip
+        # anti-jamming trip (a re-feed that has not got through in _REFEED_T counts as one)
         dc[DC_AJ_T] = dc[DC_AJ_T] + dt if dc[DC_PROT] > d[D_PAJ] else 0.0
+        if phase == PH_REFEED and dc[DC_T_PHASE] > _REFEED_T:
+            dc[DC_AJ_T] = d[D_TAJ]
         if dc[DC_AJ_T] >= d[D_TAJ]:
             dc[DC_AJ_T] = 0.0
             dc[DC_NJAM] += 1.0
