@@ -53,6 +53,10 @@ def round_cmd(
         str | None,
         typer.Option("--bus", help="virtual: run the rig over the CANopen bus (jumboctl bus)."),
     ] = None,
+    mwd: Annotated[
+        Path | None,
+        typer.Option("--mwd", help="MWD directory, a Parquet file per hole (default OUTDIR/mwd)."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print machine-readable JSON.")] = False,
 ) -> None:
     """Drill a round: laser positioning, IK, sequencing, moves, drilling, as-drilled report."""
@@ -83,6 +87,9 @@ def round_cmd(
         )
         if Path(the_db).exists():
             check_sqlite_file(the_db)
+        mwd_dir = mwd if mwd is not None else outdir / "mwd"
+        if mwd_dir.exists() and not mwd_dir.is_dir():
+            raise ParameterError("--mwd", str(mwd_dir), "a directory (this is a file)")
         prog = Progress(
             TextColumn("holes {task.completed:.0f}/{task.total:.0f}"), BarColumn(),
             TextColumn("{task.fields[t]:.0f} s simulated"), disable=as_json, transient=True,
@@ -102,8 +109,8 @@ def round_cmd(
                     rig=None if rig is None else str(rig), bus=bus,
                 )  # fmt: skip
                 res = run_round(p, s, db, progress=tick, max_holes=max_holes)
-        files = write_outputs(res, outdir)
-    out: dict[str, Any] = {**res.summary(), "files": files}
+        files = write_outputs(res, outdir, mwd_dir)
+    out: dict[str, Any] = {**res.summary(), "files": files, "mwd": res.mwd_files}
     if as_json:
         typer.echo(_dump(out))
     else:
@@ -116,6 +123,11 @@ def round_cmd(
             f"{ce.get('mean', math.nan) * 1000:.1f} mm, max {ce.get('max', math.nan) * 1000:.1f} mm"
         )
         typer.echo(f"report: {files['report']}; status memory: {out['db']}")
+        md = res.mwd_files or {"holes": {}}
+        rates = [h["rate_hz"] for h in md["holes"].values()]
+        if rates:
+            typer.echo(f"MWD: {len(rates)} holes at {min(rates):.1f}-{max(rates):.1f} Hz in "
+                       f"{md['dir']} (Parquet per hole), {md['iredes']} (IREDES-style)")
     caused = bool(faults) or estop_at is not None
     if res.state == "aborted" and not caused:
         raise typer.Exit(1)

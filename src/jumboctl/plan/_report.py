@@ -216,16 +216,158 @@ def md_text(text: str) -> str:
 #: The files `write_outputs` writes into its directory (checked against the inputs first).
 OUTPUT_FILES = (
     "face.png", "times.png", "collar_error.png", "as_drilled.csv", "as_drilled.parquet",
-    "mwd.parquet", "quality_log.xml", "summary.json", "report.md",
+    "mwd.parquet", "quality_log.xml", "summary.json", "report.md", "mwd_hole.png",
+    "mwd_overview.png", "mwd_iredes.xml",
 )  # fmt: skip
 
 
-def write_outputs(res: RoundResult, outdir: str | Path) -> dict[str, str]:
+def mwd_hole_figure(hole: Any, path: str | Path, title: str = "") -> Path:
+    """One hole's MWD against depth: penetration rate, the pressures, rotation speed
+    (matplotlib, Agg; fields the source does not measure are left out)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = hole.columns
+    down = np.isin(c["phase"], (1, 2, 4))  # collaring, drilling, re-feed: the bit advancing
+    d = c["depth_m"]
+    fig, axs = plt.subplots(1, 3, figsize=(9, 5), sharey=True)
+    ax = axs[0]
+    ax.plot(c["penetration_rate_m_s"][down] * 60.0, d[down], ".", ms=1.5, color="tab:blue")
+    ax.set_xlabel("penetration rate (m/min)")
+    ax.set_ylabel("depth from the collar (m)")
+    ax = axs[1]
+    for f, lab, col in (("feed_pressure_Pa", "feed", "tab:green"),
+                        ("percussion_pressure_Pa", "percussion", "tab:red"),
+                        ("rotation_pressure_Pa", "rotation", "tab:purple"),
+                        ("flushing_pressure_Pa", "flushing", "tab:cyan")):  # fmt: skip
+        v = c[f]
+        if np.any(np.isfinite(v[down])):
+            ax.plot(v[down] / 1e5, d[down], ".", ms=1.5, color=col, label=lab)
+    ax.set_xlabel("pressure (bar)")
+    ax.legend(fontsize=7, markerscale=6)
+    ax = axs[2]
+    rs = c["rotation_speed_rad_s"]
+    if np.any(np.isfinite(rs[down])):
+        ax.plot(rs[down] * 60 / (2 * math.pi), d[down], ".", ms=1.5, color="tab:orange")
+    else:
+        ax.text(0.5, 0.5, "rotation speed\nnot measured\n(side model)", ha="center",
+                va="center", transform=ax.transAxes, fontsize=8, color="0.4")  # fmt: skip
+    ax.set_xlabel("rotation speed (rpm)")
+    axs[0].invert_yaxis()
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    fig.suptitle(title or f"hole {hole.hole_id}: MWD, {hole.n} samples at "
+                 f"{hole.rate_hz():.1f} Hz")  # fmt: skip
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    plt.close(fig)
+    return Path(path)
+
+
+def mwd_overview_figure(res: RoundResult, path: str | Path, bins: int = 20) -> Path:
+    """The round's penetration rate along each hole: left, the face view with each drilled
+    collar coloured by its mean rate; right, one colour strip per hole (drilling order) of the
+    mean rate in ``bins`` depth intervals from the collar to the hole's depth."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    logs = {h.hole_id: h for h in res.holes}
+    ids, grid, xy, mean = [], [], [], []
+    d_max = max((float(np.nanmax(h.columns["depth_m"])) for h in res.mwd if h.n), default=1.0)
+    edges = np.linspace(0.0, max(d_max, 1e-3), bins + 1)
+    for hm in res.mwd:
+        c = hm.columns
+        m = np.isin(c["phase"], (1, 2, 4)) & np.isfinite(c["penetration_rate_m_s"])
+        lg = logs.get(hm.hole_id)
+        if not np.any(m) or lg is None or lg.actual_collar is None:
+            continue
+        v = c["penetration_rate_m_s"][m] * 60.0
+        k = np.clip(np.digitize(c["depth_m"][m], edges) - 1, 0, bins - 1)
+        col = np.full(bins, np.nan)
+        for b in np.unique(k):
+            col[b] = float(np.mean(v[k == b]))
+        ids.append(hm.hole_id)
+        grid.append(col)
+        xy.append((-lg.actual_collar[1], lg.actual_collar[2]))
+        mean.append(float(np.mean(v)))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5.5), width_ratios=(1.0, 1.2))
+    if res.plan.profile is not None:
+        o = res.plan.profile.outline()
+        ax.plot(-o[:, 0], o[:, 1], "k-", lw=1)
+    if grid:
+        g = np.array(grid).T
+        lo, hi = float(np.nanmin(g)), float(np.nanmax(g))
+        p = np.array(xy)
+        sc = ax.scatter(p[:, 0], p[:, 1], c=mean, cmap="viridis", vmin=lo, vmax=hi, s=30,
+                        edgecolors="k", linewidths=0.3)  # fmt: skip
+        im = ax2.imshow(g, aspect="auto", cmap="viridis", vmin=lo, vmax=hi, origin="upper",
+                        extent=(-0.5, len(ids) - 0.5, edges[-1], 0.0),
+                        interpolation="nearest")  # fmt: skip
+        step = max(1, len(ids) // 25)
+        ax2.set_xticks(range(0, len(ids), step), ids[::step], rotation=90, fontsize=6)
+        fig.colorbar(im, ax=ax2, label="penetration rate (m/min)")
+        del sc
+    ax.set_aspect("equal")
+    ax.set_xlabel("right of centreline (m)")
+    ax.set_ylabel("height above floor (m)")
+    ax.set_title("drilled collars: mean penetration rate", fontsize=9)
+    ax2.set_xlabel("hole (drilling order)")
+    ax2.set_ylabel("depth from the collar (m)")
+    ax2.set_title(f"penetration rate along each hole ({bins} depth bins)", fontsize=9)
+    fig.suptitle(f"{res.plan.plan_id}: measure while drilling, round overview")
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    plt.close(fig)
+    return Path(path)
+
+
+def featured_hole(res: RoundResult) -> Any | None:
+    """The hole the report's MWD figure shows: the most anti-jamming retracts, else the first
+    drilled (None without MWD)."""
+    if not res.mwd:
+        return None
+    return max(res.mwd, key=lambda h: int(np.sum(np.diff(
+        (h.columns["phase"] == 3).astype(int)) == 1)) if h.n > 1 else 0)  # fmt: skip
+
+
+def write_mwd(res: RoundResult, mwd_dir: str | Path, iredes_path: str | Path) -> dict[str, Any]:
+    """The round's MWD: one Parquet file per hole into ``mwd_dir`` and the IREDES-style log;
+    {dir, iredes, holes: {hole id: {path, samples, rate_hz}}}."""
+    from jumboctl.plan.mwd import write_mwd_iredes, write_mwd_parquet
+
+    paths = write_mwd_parquet(res.mwd, mwd_dir, plan_id=res.plan.plan_id,
+                              round_id=res.round_id)  # fmt: skip
+    x = write_mwd_iredes(res.mwd, iredes_path, res.plan, round_id=res.round_id)
+    return {
+        "dir": str(mwd_dir), "iredes": str(x),
+        "holes": {h.hole_id: {"path": str(paths[h.hole_id]), "samples": h.n,
+                              "rate_hz": round(h.rate_hz(), 3)} for h in res.mwd},
+    }  # fmt: skip
+
+
+def write_outputs(
+    res: RoundResult, outdir: str | Path, mwd_dir: str | Path | None = None
+) -> dict[str, str]:
     """Every output of a round into ``outdir``: report.md, PNGs, CSV, Parquet, quality log,
-    summary.json. Returns {kind: path}."""
+    summary.json, the MWD (Parquet per hole into ``mwd_dir``, default outdir/mwd; the
+    IREDES-style log mwd_iredes.xml). Returns {kind: path}; the MWD detail (`write_mwd`) is
+    in ``res.mwd_files`` afterwards."""
     d = Path(outdir)
     d.mkdir(parents=True, exist_ok=True)
     figs = _figures(res, d)
+    md = write_mwd(res, Path(mwd_dir) if mwd_dir is not None else d / "mwd",
+                   d / "mwd_iredes.xml")  # fmt: skip
+    res.mwd_files = md
+    hm = featured_hole(res)
+    if hm is not None:
+        figs["mwd_hole"] = "mwd_hole.png"
+        mwd_hole_figure(hm, d / "mwd_hole.png")
+        figs["mwd_overview"] = "mwd_overview.png"
+        mwd_overview_figure(res, d / "mwd_overview.png")
     files = {k: str(d / v) for k, v in figs.items()}
     files["csv"] = str(write_csv(res, d / "as_drilled.csv"))
     write_parquet(res, d / "as_drilled.parquet", d / "mwd.parquet")
@@ -234,8 +376,29 @@ def write_outputs(res: RoundResult, outdir: str | Path) -> dict[str, str]:
     files["quality_log"] = str(atomic_write_bytes(d / "quality_log.xml", quality_log_bytes(res)))
     s = res.summary()
     files["summary"] = str(atomic_write_text(d / "summary.json", dump_json(s, indent=1) + "\n"))
+    files["mwd_dir"] = md["dir"]
+    files["mwd_iredes"] = md["iredes"]
     files["report"] = str(atomic_write_text(d / "report.md", report_markdown(res, figs)))
     return files
+
+
+def _mwd_lines(res: RoundResult, figs: dict[str, str]) -> list[str]:
+    """The report's MWD section."""
+    if not res.mwd:
+        return []
+    rates = [h.rate_hz() for h in res.mwd]
+    n = sum(h.n for h in res.mwd)
+    hm = featured_hole(res)
+    md = getattr(res, "mwd_files", None) or {}
+    out = ["", "## Measure while drilling",
+           f"- {len(res.mwd)} holes, {n} samples, {min(rates):.1f} .. {max(rates):.1f} Hz per "
+           f"hole; Parquet per hole in `{md.get('dir', 'mwd/')}`, IREDES-style log "
+           "`mwd_iredes.xml`"]  # fmt: skip
+    if hm is not None and "mwd_hole" in figs:
+        out += ["", f"Hole {md_text(hm.hole_id)} (the most anti-jamming retracts):", "",
+                f"![MWD of one hole]({figs['mwd_hole']})", "",
+                f"![penetration rate along each hole]({figs['mwd_overview']})"]  # fmt: skip
+    return out
 
 
 def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
@@ -296,6 +459,7 @@ def report_markdown(res: RoundResult, figs: dict[str, str]) -> str:
             lines.append(
                 f"| {a['t_s']:.2f} | {a['code']} | {a['source']} | {a['priority']} | {v} |"
             )
+    lines += _mwd_lines(res, figs)
     skipped = [h for h in res.holes if h.status != "drilled" or h.reason]
     if skipped:
         lines += ["", "## Holes with a remark", "", "| hole | status | reason |", "|---|---|---|"]

@@ -151,6 +151,8 @@ class RoundResult:
     db: str
     settings: RoundSettings
     skipped_ik: dict[str, str] = field(default_factory=dict)
+    mwd: list[Any] = field(default_factory=list)  # jumboctl.plan.mwd.HoleMwd, this run's holes
+    mwd_files: dict[str, Any] | None = None  # what write_outputs wrote (jumboctl.plan._report)
 
     def summary(self, collar_tolerance: float = 0.02) -> dict[str, Any]:
         """JSON-able totals and accuracy."""

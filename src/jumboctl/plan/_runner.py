@@ -34,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -47,6 +48,7 @@ from jumboctl.plan._model import DrillPlan
 from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, Progress, RoundResult, RoundSettings, alarm_activations
 from jumboctl.plan._sequence import MotionLimits, Targets, plan_targets, rig_envelope, sequence
+from jumboctl.plan.mwd import HoleMwd, MwdRecorder, side_model_samples
 
 ROUND_STATES = ("idle", "prepared", "running", "paused", "done", "aborted", "interrupted")
 HOLE_STATES = ("planned", "positioning", "drilling", "drilled", "skipped")
@@ -148,6 +150,11 @@ class RoundRunner:
         self._pause_reason = ""
         self._pending: tuple[Any, ...] | None = None
         self._partial: dict[str, HoleLog] = {}  # paused holes: positioning time, attempts so far
+        self.mwd_rate_hz = 20.0
+        self.mwd_holes: list[HoleMwd] = []  # this run's drilled holes, in drilling order
+        self.on_mwd: Callable[[HoleMwd], None] | None = None  # called with each finished hole
+        self._mwd: HoleMwd | None = None
+        self._t_drill0 = 0.0
 
     # ---- planning ---------------------------------------------------------------------------
     def prepare(self, prepared: PreparedRound | None = None) -> Reply:
@@ -404,7 +411,7 @@ class RoundRunner:
             estimated_pose=self.estimated_pose, rig_time=self.rt.t - self.t_begin,
             drill_time=self.drill_time, pauses=list(self.pauses), alarms=alarms,
             wall_time=wall_time, db=str(self.memory.path), settings=self.settings,
-            skipped_ik=self.skipped_ik,
+            skipped_ik=self.skipped_ik, mwd=list(self.mwd_holes),
         )  # fmt: skip
 
     # ---- the machine ------------------------------------------------------------------------
@@ -603,6 +610,8 @@ class RoundRunner:
                                   fk(self.boom, self.pg.q_meas).collar)  # fmt: skip
         self._pending = (c, u, res, toe, c_meas)
         self._hole_state[self.current] = "drilling"
+        self._t_drill0 = self.rt.t + (0.0 if self.drill_in_rig_time else self.drill_time)
+        self._mwd = self._side_mwd(self.current, res, self._t_drill0)
         if not self.drill_in_rig_time:
             self._drill_end()
             return True
@@ -610,9 +619,35 @@ class RoundRunner:
         self._phase = "drilling"
         return self._ph_drilling()
 
+    def _side_mwd(self, hole_id: str, res: Any, t0: float) -> HoleMwd:
+        """The hole's MWD log from the side model on the recorder's grid (jumboctl.plan.mwd;
+        t_s on the round clock from the start of collaring; no end point yet)."""
+        rec = MwdRecorder(hole_id, self.mwd_rate_hz)
+        p = self.drill
+        for t, v in side_model_samples(res.mwd, res.t_retract, rate_hz=self.mwd_rate_hz,
+                                       feed_area=p.feed_area, collar_depth=p.collar_depth,
+                                       v_retract=p.v_retract, t0=t0):  # fmt: skip
+            rec.sample(t, v)
+        return rec.finish(None, "drilling")
+
+    def drill_values(self) -> dict[str, float] | None:
+        """The MWD values (MWD_FIELDS) of the hole being drilled now, None when none is: the
+        side model's sample at the elapsed drilling time (over drill_time_scale)."""
+        h = self._mwd
+        if h is None or self._phase != "drilling" or self.state != "running" or not h.n:
+            return None
+        t = self._t_drill0 + (self.rt.t - self._t_drill0) / self.drill_time_scale
+        c = h.columns
+        i = min(int(np.searchsorted(c["t_s"], t, side="right")) - 1, h.n - 1)
+        i = max(i, 0)
+        out = {f: float(a[i]) for f, a in c.items()}
+        out["phase"] = int(c["phase"][i])
+        return out
+
     def _ph_drilling(self) -> bool:
         if self.pg.state != "active" or self._faulted():
             self._pending = None
+            self._mwd = None  # the hole is drilled afresh: its log starts again
             assert self.current is not None
             self._hole_state[self.current] = "positioning"
             why = f"while drilling: rig {self.pg.state} ({self.pg.state_reason})"
@@ -644,6 +679,13 @@ class RoundRunner:
         log.anti_jams = res.anti_jams
         log.depth = res.depth
         log.mwd = np.round(res.mwd[:, 1:], 5).tolist()
+        if self._mwd is not None:
+            hm = self._mwd
+            hm.end_point, hm.status, hm.reason = toe.copy(), "drilled", log.reason or None
+            self._mwd = None
+            self.mwd_holes.append(hm)
+            if self.on_mwd is not None:
+                self.on_mwd(hm)
         self.drill_time += res.total
         self.failures = 0
         if res.anti_jams:
@@ -689,6 +731,7 @@ class RoundRunner:
             self.pauses.append({"t_s": t_p, "reason": self._pause_reason, "resumed": False,
                                 "duration_s": self.rt.t - t_p})  # fmt: skip
         self._pending = None
+        self._mwd = None
         if self.current is not None and self._hole_state.get(self.current) in (
             "positioning", "drilling",
         ):  # fmt: skip
