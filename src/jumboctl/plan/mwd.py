@@ -78,16 +78,17 @@ class MwdRecorder:
 
     def sample(self, t: float, values: Mapping[str, float]) -> bool:
         """Offer a sample at time ``t`` (s); kept (True) when a grid time has come, else
-        dropped. Missing fields are NaN; ``t_s`` is ``t``."""
+        dropped. Missing fields are NaN; ``t_s`` is ``t``; a ``t`` before the last kept
+        sample is a ParameterError."""
         t = float(t)
         if not math.isfinite(t):
             raise ParameterError("mwd.t", t, "a finite time in s")
+        if self.n and t < self._cols["t_s"][-1]:
+            raise ParameterError("mwd.t", t, f">= the last sample's {self._cols['t_s'][-1]} s")
         if t < self._due - 1e-9 * max(1.0, abs(t)):
             return False
         if math.isnan(self._t0):
             self._t0 = t
-        elif t < self._cols["t_s"][-1]:
-            raise ParameterError("mwd.t", t, f">= the last sample's {self._cols['t_s'][-1]} s")
         self._k = max(self._k + 1, math.floor((t - self._t0) / self._period + 1e-6) + 1)
         self._due = self._t0 + self._k * self._period
         row: dict[str, float] = {}
