@@ -531,6 +531,27 @@ def create_app(svc: RigService, tokens: TokenStore | None = None,
         """The loaded drill plan: holes in the face (tunnel) and boom base frames."""
         return svc.plan_view()
 
+    @app.get(f"{PREFIX}/mwd", tags=["mwd"])
+    async def mwd(who: Who) -> dict[str, Any]:
+        """Measure while drilling: the round's drilled holes, each with its summary (samples,
+        rate in Hz, depth, mean penetration rate, peak pressures, as-drilled end point)."""
+        return svc.mwd_index()
+
+    @app.get(f"{PREFIX}/mwd/{{hole_id}}", tags=["mwd"])
+    async def mwd_hole(who: Who, hole_id: str) -> dict[str, Any]:
+        """A drilled hole's MWD log: the columns (jumboctl.plan.mwd.MWD_FIELDS, SI; null for
+        a value not measured), their units, the end point, status and reason."""
+        from jumboctl.plan.mwd import PHASES, UNITS
+
+        h = await asyncio.to_thread(svc.mwd_hole, hole_id)
+        if h is None:
+            raise HTTPException(404, f"no MWD for hole {_printable(hole_id)!r} in this round")
+        cols = {k: [None if x != x else x for x in v.tolist()] for k, v in h.columns.items()}
+        return {"hole_id": h.hole_id, "status": h.status, "reason": h.reason,
+                "end_point_m": None if h.end_point is None else h.end_point.tolist(),
+                "rate_hz": h.rate_hz(), "units": UNITS, "phases": list(PHASES),
+                "columns": cols}  # fmt: skip
+
     @app.put(f"{PREFIX}/plan", tags=["plan"])
     async def put_plan(request: Request, who: Who, format: str = "xml") -> dict[str, Any]:
         """Load a drill plan (operator): the request body is an IREDES DRPPlan XML, a JSON or a

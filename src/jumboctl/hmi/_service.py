@@ -175,6 +175,14 @@ class RigService:
         """The loaded plan's holes in the face (tunnel) and boom base frames."""
         return self._c().plan_view()  # type: ignore[no-any-return]
 
+    def mwd_index(self) -> dict[str, Any]:
+        """The round's drilled holes with their MWD summaries (RuntimeClient.mwd_index)."""
+        return self._c().mwd_index()  # type: ignore[no-any-return]
+
+    def mwd_hole(self, hole_id: str) -> Any | None:
+        """A drilled hole's MWD log, None if none (RuntimeClient.mwd_hole)."""
+        return self._c().mwd_hole(hole_id)
+
     def diagnostics(self, last: int | None = None) -> dict[str, Any]:
         """The runtime's scan time and lateness, ticks, overruns; this server's clients."""
         return {**self._c().diagnostics(last), "clients": self.clients}

@@ -277,6 +277,30 @@ class RuntimeClient:
         """The rig's static description (runtime/_host.RuntimeHost.info)."""
         return dict(self._info)
 
+    def mwd_index(self) -> dict[str, Any]:
+        """The MWD of the round's drilled holes as the runtime's MWD thread wrote it
+        (run_dir/mwd/index.json: round_id, plan_id, seq, holes: summaries with their file);
+        an empty list before the first hole."""
+        try:
+            d = load_json(self.run_dir / "mwd" / "index.json")
+        except (OSError, ValueError):
+            return {"round_id": None, "plan_id": None, "seq": 0, "holes": []}
+        return d if isinstance(d, dict) else {"round_id": None, "holes": []}
+
+    def mwd_hole(self, hole_id: str) -> Any | None:
+        """A drilled hole's MWD log (jumboctl.plan.mwd.HoleMwd) from its Parquet file; None
+        for a hole not in `mwd_index` (files are looked up there, never built from the id)."""
+        from jumboctl.plan.mwd import read_mwd_parquet
+
+        for h in self.mwd_index().get("holes", []):
+            if isinstance(h, dict) and h.get("hole_id") == hole_id:
+                base = (self.run_dir / "mwd").resolve()
+                p = (self.run_dir / str(h.get("file", ""))).resolve()
+                if not p.is_relative_to(base):
+                    return None
+                return read_mwd_parquet(p)
+        return None
+
     def diagnostics(self, last: int | None = None) -> dict[str, Any]:
         """Scan time and lateness over the last ``last`` ticks (s; default: up to 4096), ticks,
         overruns, the runtime's scheduling (read off the board)."""

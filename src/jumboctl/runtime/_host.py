@@ -186,6 +186,9 @@ class RuntimeHost:
         self.plan: Any = None
         self.runner: Any = None
         self.plan_seq = 0
+        self._mwd_pool: concurrent.futures.ThreadPoolExecutor | None = None
+        self._mwd_index: dict[str, Any] = {}  # the MWD thread's (module `_mwd_write`)
+        self._mwd_seq = 0
         self.selected_hole: str | None = None
         plan = _load_plan(cfg.plan)
         if plan is not None:
@@ -288,7 +291,44 @@ class RuntimeHost:
         ok, why = runner.prepare(prepared)
         if not ok:
             raise ParameterError("plan", plan.plan_id, f"a plan the rig can prepare ({why})")
+        runner.on_mwd = self._mwd_finished
+        import pyarrow.parquet  # noqa: F401  (loaded here, off the loop: the MWD thread writes)
+
         return runner
+
+    # ---- measure while drilling ----------------------------------------------------------
+    def _mwd_finished(self, hole: Any) -> None:
+        """A drilled hole's MWD log (RoundRunner.on_mwd, on the loop): handed to the MWD
+        thread, which writes it as Parquet into run_dir/mwd/<round>/ and rewrites
+        run_dir/mwd/index.json (the round's holes with their summaries; `RuntimeClient.mwd`
+        reads both). Nothing but the hand-over costs the loop."""
+        if self._mwd_pool is None:
+            self._mwd_pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="mwd")
+        rn = self.runner
+        rid = "" if rn is None else rn.round_id
+        pid = "" if rn is None else rn.plan.plan_id
+        self._mwd_pool.submit(self._mwd_write, hole, rid, pid)
+
+    def _mwd_write(self, hole: Any, round_id: str, plan_id: str) -> None:
+        from jumboctl.plan.mwd import hole_file_name, write_mwd_parquet
+
+        try:
+            idx = self._mwd_index
+            if idx.get("round_id") != round_id:
+                idx = {"round_id": round_id, "plan_id": plan_id, "holes": []}
+            sub = Path("mwd") / hole_file_name(round_id).removeprefix("hole_").removesuffix(
+                ".parquet")  # fmt: skip
+            paths = write_mwd_parquet([hole], self.run_dir / sub, plan_id=plan_id,
+                                      round_id=round_id)  # fmt: skip
+            rel = str(paths[hole.hole_id].relative_to(self.run_dir))
+            holes = [h for h in idx["holes"] if h["hole_id"] != hole.hole_id]
+            holes.append({**hole.summary(), "file": rel})
+            idx = {**idx, "holes": holes, "seq": self._mwd_seq + 1}
+            _atomic_json(self.run_dir / "mwd" / "index.json", idx)
+            self._mwd_index = idx
+            self._mwd_seq += 1
+        except Exception:  # a full disk must not stop the rig: logged, the hole's file lost
+            _log.exception("MWD of hole %s not written", getattr(hole, "hole_id", "?"))
 
     def _install(self, plan: Any, runner: Any, view: dict[str, Any] | None,
                  view_text: str | None = None) -> None:  # fmt: skip
@@ -440,6 +480,8 @@ class RuntimeHost:
 
     def _close(self) -> None:
         self._intake.shutdown(wait=False, cancel_futures=True)
+        if self._mwd_pool is not None:  # the holes' files finish (a hole's write is short)
+            self._mwd_pool.shutdown(wait=True)
         for c in list(self._conns.values()):
             self._drop(c)
         with contextlib.suppress(Exception):
@@ -1021,6 +1063,10 @@ class RuntimeHost:
             "bit_base_m": _finite(collar + max(0.0, pg.travel_meas) * u).tolist(),
         }
         out["round"] = None if self.runner is None else self.runner.status()
+        # measure while drilling: the hole being drilled now (MWD_FIELDS, SI) and the number of
+        # holes whose MWD is on file (GET /api/v1/mwd re-reads the list when it changes)
+        out["drilling"] = None if self.runner is None else self.runner.drill_values()
+        out["mwd_seq"] = self._mwd_seq
         out["plan_seq"] = self.plan_seq
         out["selected_hole"] = self.selected_hole
         out["jog"] = pg.jogging()
