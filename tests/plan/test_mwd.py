@@ -26,6 +26,7 @@ from jumboctl.plan.mwd import (
     mwd_iredes_bytes,
     read_mwd_iredes,
     read_mwd_parquet,
+    side_model_columns,
     side_model_samples,
     write_mwd_iredes,
     write_mwd_parquet,
@@ -102,6 +103,11 @@ def test_the_side_model_on_the_recorders_grid() -> None:
     assert np.all(c["penetration_rate_m_s"][c["phase"] == 3] < 0)
     assert np.all(c["feed_force_N"] == pytest.approx(c["feed_pressure_Pa"] * p.feed_area))
     assert np.all(np.isnan(c["percussion_pressure_Pa"]))  # the side model has none
+    # what the round uses, computed at once, is what the recorder kept
+    at_once = side_model_columns(res.mwd, res.t_retract, rate_hz=20.0, feed_area=p.feed_area,
+                                 collar_depth=p.collar_depth, v_retract=p.v_retract)  # fmt: skip
+    for f in MWD_FIELDS:
+        assert np.array_equal(at_once[f], c[f], equal_nan=True), f
     assert len(PHASES) == 8
 
 
@@ -313,8 +319,9 @@ def test_mwd_of_the_hole_being_drilled_in_rig_time(tmp_path: Path, plan: Any) ->
                 live.append(v)
         assert r.state == "done" and len(got) == 1 and got[0].hole_id == "CUT01"
         depth = [v["depth_m"] for v in live]
-        assert len(live) > 100 and max(depth) == pytest.approx(np.nanmax(got[0].columns["depth_m"]),
-                                                               abs=0.01)  # fmt: skip
+        # a tick of rig time is ts / scale = 0.67 s of drilling here: the top to ~0.03 m
+        top = float(np.nanmax(got[0].columns["depth_m"]))
+        assert len(live) > 100 and max(depth) == pytest.approx(top, abs=0.05)
         assert {int(v["phase"]) for v in live} >= {1, 2, 5}
         assert r.drill_values() is None  # nothing drilled now
         assert math.isclose(got[0].rate_hz(), 20.0, rel_tol=1e-6)

@@ -48,7 +48,7 @@ from jumboctl.plan._model import DrillPlan
 from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, Progress, RoundResult, RoundSettings, alarm_activations
 from jumboctl.plan._sequence import MotionLimits, Targets, plan_targets, rig_envelope, sequence
-from jumboctl.plan.mwd import HoleMwd, MwdRecorder, side_model_samples
+from jumboctl.plan.mwd import HoleMwd, side_model_columns
 
 ROUND_STATES = ("idle", "prepared", "running", "paused", "done", "aborted", "interrupted")
 HOLE_STATES = ("planned", "positioning", "drilling", "drilled", "skipped")
@@ -621,14 +621,13 @@ class RoundRunner:
 
     def _side_mwd(self, hole_id: str, res: Any, t0: float) -> HoleMwd:
         """The hole's MWD log from the side model on the recorder's grid (jumboctl.plan.mwd;
-        t_s on the round clock from the start of collaring; no end point yet)."""
-        rec = MwdRecorder(hole_id, self.mwd_rate_hz)
+        t_s on the round clock from the start of collaring; no end point yet): computed at
+        once, as MwdRecorder would keep it (< 1 ms: this runs on the runtime's loop)."""
         p = self.drill
-        for t, v in side_model_samples(res.mwd, res.t_retract, rate_hz=self.mwd_rate_hz,
-                                       feed_area=p.feed_area, collar_depth=p.collar_depth,
-                                       v_retract=p.v_retract, t0=t0):  # fmt: skip
-            rec.sample(t, v)
-        return rec.finish(None, "drilling")
+        cols = side_model_columns(res.mwd, res.t_retract, rate_hz=self.mwd_rate_hz,
+                                  feed_area=p.feed_area, collar_depth=p.collar_depth,
+                                  v_retract=p.v_retract, t0=t0)  # fmt: skip
+        return HoleMwd(hole_id, cols, None, "drilling", None, self.mwd_rate_hz)
 
     def drill_values(self) -> dict[str, float] | None:
         """The MWD values (MWD_FIELDS) of the hole being drilled now, None when none is: the

@@ -170,15 +170,16 @@ class HoleMwd:
 
 
 # ---- the side model ---------------------------------------------------------------------------
-def side_model_samples(
+def side_model_columns(
     rows: np.ndarray, t_retract: float, *, rate_hz: float, feed_area: float,
     collar_depth: float, v_retract: float, t0: float = 0.0,
-) -> Iterator[tuple[float, dict[str, float]]]:  # fmt: skip
-    """(t, values) on a 1/rate_hz grid from the side model's rows (t, depth, rate, p_feed,
-    p_rot; jumboctl.plan._drilling.DrillResult.mwd) and its final retract (module
+) -> dict[str, np.ndarray]:  # fmt: skip
+    """The MWD_FIELDS columns on a 1/rate_hz grid from the side model's rows (t, depth, rate,
+    p_feed, p_rot; jumboctl.plan._drilling.DrillResult.mwd) and its final retract (module
     docstring); t from ``t0`` at collaring. A row holds from the previous row's time to its
     own; its phase: anti-jam retract (rate < 0), collaring (starting above collar_depth),
-    re-feed (feed pressure below the full one), else drilling; then the retract."""
+    re-feed (feed pressure below the full one), else drilling; then the retract. What
+    `MwdRecorder` keeps of `side_model_samples` (the same grid), computed at once."""
     rows = np.asarray(rows, dtype=float).reshape(-1, 5)
     dt = 1.0 / rate_hz
     t_drill = float(rows[-1, 0]) if len(rows) else 0.0
@@ -202,12 +203,29 @@ def side_model_samples(
         frac = np.where(span > 0, (t[m] - t_start[i]) / np.where(span > 0, span, 1.0), 1.0)
         depth[m] = d_start[i] + frac * (rows[i, 1] - d_start[i])
         v[m], pf[m], pr[m], phase[m] = rows[i, 2], rows[i, 3], rows[i, 4], ph[i]
-    for k in range(n):
-        yield t0 + float(t[k]), {
-            "depth_m": float(depth[k]), "penetration_rate_m_s": float(v[k]),
-            "feed_pressure_Pa": float(pf[k]), "rotation_pressure_Pa": float(pr[k]),
-            "feed_force_N": float(pf[k]) * feed_area, "phase": int(phase[k]),
-        }  # fmt: skip
+    nan = np.full(n, np.nan)
+    return {
+        "t_s": t0 + t, "depth_m": depth, "penetration_rate_m_s": v, "feed_pressure_Pa": pf,
+        "percussion_pressure_Pa": nan, "rotation_pressure_Pa": pr,
+        "flushing_pressure_Pa": nan.copy(), "flushing_flow_m3_s": nan.copy(),
+        "rotation_speed_rad_s": nan.copy(), "feed_force_N": pf * feed_area, "phase": phase,
+    }  # fmt: skip
+
+
+def side_model_samples(
+    rows: np.ndarray, t_retract: float, *, rate_hz: float, feed_area: float,
+    collar_depth: float, v_retract: float, t0: float = 0.0,
+) -> Iterator[tuple[float, dict[str, float]]]:  # fmt: skip
+    """(t, values) of `side_model_columns`, one sample at a time (as a sensor would give
+    them to `MwdRecorder.sample`; the fields the side model has)."""
+    c = side_model_columns(rows, t_retract, rate_hz=rate_hz, feed_area=feed_area,
+                           collar_depth=collar_depth, v_retract=v_retract, t0=t0)  # fmt: skip
+    keys = ("depth_m", "penetration_rate_m_s", "feed_pressure_Pa", "rotation_pressure_Pa",
+            "feed_force_N")  # fmt: skip
+    for k in range(len(c["t_s"])):
+        row: dict[str, float] = {f: float(c[f][k]) for f in keys}
+        row["phase"] = int(c["phase"][k])
+        yield float(c["t_s"][k]), row
 
 
 # ---- Parquet ----------------------------------------------------------------------------------

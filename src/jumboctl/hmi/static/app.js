@@ -604,6 +604,7 @@ function bindControls() {
   const select = (hid) => { if (hid && !whyDisabled("select_hole", controlInfo())) command("select_hole", { hole_id: hid }); };
   $("face-holes").addEventListener("click", (ev) => { const g = ev.target.closest(".hole"); if (g) select(g.dataset.hole); });
   $("holes-body").addEventListener("click", (ev) => { const r = ev.target.closest("tr[data-hole]"); if (r) select(r.dataset.hole); });
+  $("mwd-body").addEventListener("click", (ev) => { const r = ev.target.closest("tr[data-hole]"); if (r) showMwdHole(r.dataset.hole); });
   $("login-btn").addEventListener("click", () => openLogin());
   $("login-form").addEventListener("submit", () => useToken($("login-token").value.trim()));
   $("login-cancel").addEventListener("click", () => $("login").close());
@@ -728,6 +729,7 @@ function render(d) {
   renderHoles(d);
   renderMoveRound(d);
   if (S.tab === "holes") renderHolesTable(d);
+  mwdLive(d);
   const sel = d.selected_hole || null;
   setText($("selected-hole"), sel || "none");
   setText($("selected-info"), sel ? holeInfo(d, sel) : "");
@@ -952,13 +954,125 @@ function showTab(tab) {
     b.classList.toggle("on", on);
     b.setAttribute("aria-selected", on ? "true" : "false");
   }
-  for (const p of ["face", "holes", "history"]) $("pane-" + p).hidden = p !== tab;
+  for (const p of ["face", "holes", "history", "mwd"]) $("pane-" + p).hidden = p !== tab;
   clearInterval(S.historyTimer);
   S.historyTimer = 0;
   if (tab === "face" && S.faceStale && S.plan) { buildFace(S.plan); if (S.status) renderHoles(S.status); }
   if (tab === "holes") { S.holesSig = ""; renderHolesTable(S.status || {}); }
   if (tab === "history") { loadHistory(); S.historyTimer = setInterval(loadHistory, HISTORY_MS); }
+  if (tab === "mwd") { S.mwdSeq = -1; if (S.status) renderMwd(S.status); }
 }
+
+// ---------------------------------------------------------------- measure while drilling
+// The live strip: the snapshot's `drilling` values (the hole being drilled) kept for 60 s of
+// rig time; the MWD tab: GET /mwd when the snapshot's mwd_seq changes, GET /mwd/{hole} on a tap.
+const MWD_SPAN_S = 60;
+const MWD_COLORS = { penetration_rate_m_s: "#0047b3", feed_pressure_Pa: "#2a7d2a", percussion_pressure_Pa: "#c8102e", rotation_pressure_Pa: "#7a4fb3" };
+// the live strip's full scales: 5 m/min (penetration rate), 250 bar (the pressures)
+const MWD_SCALE = { penetration_rate_m_s: 5 / 60, feed_pressure_Pa: 250e5, percussion_pressure_Pa: 250e5, rotation_pressure_Pa: 250e5 };
+const PHASE_NAMES = ["idle", "collaring", "drilling", "anti-jam retract", "re-feed", "retract", "stuck bit", "stopped on fault"];
+
+function mwdLive(d) {
+  const v = d.drilling || null;
+  const box = $("mwd-live");
+  if (!S.mwdLive) S.mwdLive = [];
+  const buf = S.mwdLive;
+  if (v && num(v.t_s)) {
+    if (!buf.length || v.t_s > buf[buf.length - 1].t_s) buf.push(v);
+    if (buf.length && v.t_s < buf[buf.length - 1].t_s) buf.length = 0;   // a new hole
+    while (buf.length && buf[0].t_s < v.t_s - MWD_SPAN_S) buf.shift();
+  }
+  box.dataset.on = v ? "true" : "false";
+  const hole = d.round && d.round.current;
+  setText($("mwd-live-line"), v
+    ? `MWD ${hole || ""}: ${PHASE_NAMES[v.phase] || v.phase} · depth ${v.depth_m.toFixed(2)} m · ${(v.penetration_rate_m_s * 60).toFixed(2)} m/min · feed ${mwdBar(v.feed_pressure_Pa)} · perc. ${mwdBar(v.percussion_pressure_Pa)} · rot. ${mwdBar(v.rotation_pressure_Pa)}`
+    : "MWD: not drilling");
+  if (v) drawStrip($("mwd-strip"), buf);
+  if (S.tab === "mwd") renderMwd(d);
+}
+
+function mwdBar(p) { return num(p) ? (p / 1e5).toFixed(0) + " bar" : "–"; }
+
+function drawStrip(cv, buf) {
+  const g = cv.getContext("2d");
+  const W = cv.width, H = cv.height;
+  g.clearRect(0, 0, W, H);
+  if (buf.length < 2) return;
+  const t1 = buf[buf.length - 1].t_s, t0 = t1 - MWD_SPAN_S;
+  for (const [k, col] of Object.entries(MWD_COLORS)) {
+    const hi = MWD_SCALE[k];
+    g.strokeStyle = col;
+    g.lineWidth = 1.5;
+    g.beginPath();
+    let first = true;
+    for (const r of buf) {
+      if (!num(r[k])) { first = true; continue; }
+      const x = (r.t_s - t0) / MWD_SPAN_S * W, y = H - 2 - Math.min(1, Math.max(0, r[k]) / hi) * (H - 4);
+      if (first) g.moveTo(x, y); else g.lineTo(x, y);
+      first = false;
+    }
+    g.stroke();
+  }
+}
+
+async function renderMwd(d) {
+  const seq = d.mwd_seq || 0;
+  if (seq === S.mwdSeq || S.mwdBusy) return;
+  S.mwdBusy = true;
+  try {
+    const r = await api("/mwd");
+    const st = $("mwd-state");
+    if (!r.ok) { setText(st, "MWD not available: " + detailText(r.data)); st.dataset.level = "warn"; return; }
+    S.mwdSeq = seq;
+    st.dataset.level = "none";
+    const holes = (r.data && r.data.holes) || [];
+    setText(st, holes.length ? `${holes.length} holes drilled with MWD · round ${r.data.round_id} · tap a hole` : "no hole drilled in this round");
+    const body = $("mwd-body");
+    body.textContent = "";
+    for (const h of holes) {
+      const tr = document.createElement("tr");
+      tr.dataset.hole = h.hole_id;
+      if (h.hole_id === S.mwdHole) tr.dataset.chosen = "true";
+      const pr = num(h.penetration_rate_mean_m_s) ? (h.penetration_rate_mean_m_s * 60).toFixed(2) + " m/min" : "–";
+      const cells = [h.hole_id, num(h.depth_max_m) ? h.depth_max_m.toFixed(2) + " m" : "–", pr, (h.rate_hz || 0).toFixed(0) + " Hz"];
+      cells.forEach((t, k) => { const td = document.createElement("td"); td.textContent = t; if (k) td.className = "r"; tr.append(td); });
+      body.append(tr);
+    }
+  } finally { S.mwdBusy = false; }
+}
+
+async function showMwdHole(hid) {
+  S.mwdHole = hid;
+  for (const tr of $("mwd-body").querySelectorAll("tr")) tr.dataset.chosen = tr.dataset.hole === hid ? "true" : "false";
+  const r = await api("/mwd/" + encodeURIComponent(hid));
+  const cv = $("mwd-hole");
+  const g = cv.getContext("2d");
+  g.clearRect(0, 0, cv.width, cv.height);
+  if (!r.ok || !r.data) { g.fillText("MWD of " + hid + " not available", 10, 20); cv.dataset.hole = ""; return; }
+  const c = r.data.columns;
+  const idx = c.depth_m.map((_, i) => i).filter((i) => [1, 2, 4].includes(c.phase[i]));   // the bit advancing
+  const dmax = Math.max(...idx.map((i) => c.depth_m[i]), 0.1);
+  const W = cv.width, H = cv.height, top = 18, bot = H - 4;
+  g.font = "11px sans-serif";
+  g.fillStyle = "#0d0d0d";
+  g.fillText(`${hid}: ${r.data.columns.t_s.length} samples at ${r.data.rate_hz.toFixed(1)} Hz · depth down, 0-${dmax.toFixed(1)} m`, 4, 12);
+  let lane = 0;
+  for (const [k, col] of Object.entries(MWD_COLORS)) {
+    const vals = idx.map((i) => c[k][i]).filter(num);
+    if (!vals.length) continue;
+    const hi = Math.max(...vals, 1e-9), x0 = lane * W / 4, w = W / 4 - 6;
+    g.fillStyle = col;
+    g.fillText(k === "penetration_rate_m_s" ? `rate ≤${(hi * 60).toFixed(1)} m/min` : `${k.split("_")[0]} ≤${(hi / 1e5).toFixed(0)} bar`, x0 + 2, top + 10);
+    for (const i of idx) {
+      const v = c[k][i];
+      if (!num(v)) continue;
+      g.fillRect(x0 + Math.max(0, v) / hi * w, top + 14 + c.depth_m[i] / dmax * (bot - top - 14), 1.5, 1.5);
+    }
+    lane += 1;
+  }
+  cv.dataset.hole = hid;
+}
+
 
 function renderHolesTable(d) {
   const plan = S.plan;
