@@ -77,6 +77,8 @@ READERS: tuple[tuple[str, str, str], ...] = (
     ("jumboctl.plan._forms", "read_json_plan", "json"),
     ("jumboctl.plan._forms", "read_csv_plan", "csv"),
     ("jumboctl.plan._iredes", "read_iredes", "xml"),
+    ("jumboctl.plan.mwd", "read_mwd_iredes", "xml"),
+    ("jumboctl.plan.mwd", "read_mwd_parquet", "parquet"),
     ("jumboctl.fuzzy._fisfile", "read_fis", "fis"),
     ("jumboctl.sim._result", "SimResult.from_csv", "csv"),
     ("jumboctl.sim._result", "SimResult.from_parquet", "parquet"),

@@ -284,14 +284,18 @@ def write_mwd_parquet(
     return out
 
 
-def read_mwd_parquet(path: str | Path) -> HoleMwd:
-    """A hole's MWD from its Parquet file; ConfigFormatError naming the file and problem."""
+def read_mwd_parquet(path: str | Path, limit: int | None = None) -> HoleMwd:
+    """A hole's MWD from its Parquet file (size-capped as every input, jumboctl._io);
+    ConfigFormatError naming the file and the problem."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from jumboctl._io import read_bytes_capped
+
     p = Path(path)
+    data = read_bytes_capped(p, limit)
     try:
-        t = pq.read_table(p)
+        t = pq.read_table(pa.BufferReader(data))
     except (OSError, pa.ArrowException) as exc:
         raise ConfigFormatError(p, None, f"not a readable Parquet file: {exc}") from None
     raw = (t.schema.metadata or {}).get(META_KEY)

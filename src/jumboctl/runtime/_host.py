@@ -292,8 +292,7 @@ class RuntimeHost:
         if not ok:
             raise ParameterError("plan", plan.plan_id, f"a plan the rig can prepare ({why})")
         runner.on_mwd = self._mwd_finished
-        import pyarrow.parquet  # noqa: F401  (loaded here, off the loop: the MWD thread writes)
-
+        _warm_mwd()
         return runner
 
     # ---- measure while drilling ----------------------------------------------------------
@@ -1106,6 +1105,28 @@ def _load_plan(spec: str | None) -> Any:
     from jumboctl.plan import example_plan, load_plan
 
     return example_plan() if spec == "example" else load_plan(spec)
+
+
+_MWD_WARM = False
+
+
+def _warm_mwd() -> None:
+    """One MWD table written to memory, off the loop: pyarrow's first conversion imports
+    pandas (~1 s of held GIL on this machine), which on the MWD thread would stall the loop."""
+    global _MWD_WARM
+    if _MWD_WARM:
+        return
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from jumboctl.plan.mwd import MwdRecorder, mwd_table
+
+    rec = MwdRecorder("warm-up")
+    rec.sample(0.0, {"depth_m": 0.0, "phase": 1})
+    hole = rec.finish(None, "drilled")
+    pq.write_table(mwd_table(hole), pa.BufferOutputStream())
+    json.dumps(hole.summary())
+    _MWD_WARM = True
 
 
 def _atomic_json(path: Path, obj: Any) -> None:

@@ -1056,13 +1056,13 @@ async function showMwdHole(hid) {
   g.font = "11px sans-serif";
   g.fillStyle = "#0d0d0d";
   g.fillText(`${hid}: ${r.data.columns.t_s.length} samples at ${r.data.rate_hz.toFixed(1)} Hz · depth down, 0-${dmax.toFixed(1)} m`, 4, 12);
+  const series = Object.entries(MWD_COLORS).filter(([k]) => idx.some((i) => num(c[k][i])));   // what was measured
   let lane = 0;
-  for (const [k, col] of Object.entries(MWD_COLORS)) {
+  for (const [k, col] of series) {
     const vals = idx.map((i) => c[k][i]).filter(num);
-    if (!vals.length) continue;
-    const hi = Math.max(...vals, 1e-9), x0 = lane * W / 4, w = W / 4 - 6;
+    const hi = Math.max(...vals, 1e-9), x0 = lane * W / series.length, w = W / series.length - 8;
     g.fillStyle = col;
-    g.fillText(k === "penetration_rate_m_s" ? `rate ≤${(hi * 60).toFixed(1)} m/min` : `${k.split("_")[0]} ≤${(hi / 1e5).toFixed(0)} bar`, x0 + 2, top + 10);
+    g.fillText(k === "penetration_rate_m_s" ? `0-${(hi * 60).toFixed(1)} m/min` : `${k.split("_")[0].slice(0, 4)}. 0-${(hi / 1e5).toFixed(0)} bar`, x0 + 2, top + 10);
     for (const i of idx) {
       const v = c[k][i];
       if (!num(v)) continue;
