@@ -295,9 +295,14 @@ def test_the_report_shows_the_mwd(cli_round: dict[str, Any]) -> None:
     assert cli_round["out"]["files"]["mwd_iredes"].endswith("mwd_iredes.xml")
 
 
-def test_mwd_of_the_hole_being_drilled_in_rig_time(tmp_path: Path, plan: Any) -> None:
+def test_mwd_live_in_rig_time_and_from_the_rigs_own_sensors(tmp_path: Path, plan: Any) -> None:
+    """One rig: a round hole held for its drilling time (the side model's values live), then a
+    1 m hole drilled on the rig through the 1 ms fast task, recorded from RigProgram.drill_status
+    each supervision period (50 Hz offered, 20 Hz kept)."""
+    from jumboctl.hydraulics._drilling import load_rock_drill
     from jumboctl.plan import RoundRunner
     from jumboctl.plan._round import RoundSettings, _rig
+    from jumboctl.plan.rock import uniform_rock
 
     s = RoundSettings(seed=3, round_id="r1")
     pg, rt, sim, mem, _ = _rig(s, tmp_path / "m.db")
@@ -325,6 +330,30 @@ def test_mwd_of_the_hole_being_drilled_in_rig_time(tmp_path: Path, plan: Any) ->
         assert {int(v["phase"]) for v in live} >= {1, 2, 5}
         assert r.drill_values() is None  # nothing drilled now
         assert math.isclose(got[0].rate_hz(), 20.0, rel_tol=1e-6)
+        # ---- the same rig drills 1 m itself; the runner's recorder reads its sensors
+        pg.move_joints(pg.q_meas, travel=0.03)
+        rt.run_move()
+        sim.set_rock(uniform_rock(1.0, load_rock_drill().rock.specific_energy))
+        assert pg.drill_start(1.0).accepted
+        r.mwd_begin("RIG1")
+        t_end = rt.t + 300.0
+        while pg.drill.active and rt.t < t_end:
+            rt.tick()
+            r.mwd_tick()
+            if len(live) < 10_000 and r.drill_values() is not None:
+                live.append(r.drill_values())
+        res = pg.drill.result
+        h = r.mwd_end(None, res["status"], res["reason"])
+        assert h is not None and got[-1] is h and res["status"] == "drilled"
+        assert 10.0 <= h.rate_hz() == pytest.approx(20.0, rel=1e-6)  # issue 24 item 5
+        c = h.columns
+        assert np.nanmax(c["depth_m"]) == pytest.approx(res["depth_m"], abs=0.01)
+        assert {1, 2, 5} <= set(np.unique(c["phase"]).tolist())
+        drilling = c["phase"] == 2
+        for f in MWD_FIELDS:  # every field measured by a sensor while drilling
+            assert np.all(np.isfinite(c[f][drilling])), f
+        assert np.all(c["percussion_pressure_Pa"][drilling] > 5e6)
+        assert np.all(c["rotation_speed_rad_s"][drilling] > 0)
     finally:
         mem.close()
 

@@ -48,7 +48,7 @@ from jumboctl.plan._model import DrillPlan
 from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, Progress, RoundResult, RoundSettings, alarm_activations
 from jumboctl.plan._sequence import MotionLimits, Targets, plan_targets, rig_envelope, sequence
-from jumboctl.plan.mwd import HoleMwd, side_model_columns
+from jumboctl.plan.mwd import HoleMwd, MwdRecorder, side_model_columns
 
 ROUND_STATES = ("idle", "prepared", "running", "paused", "done", "aborted", "interrupted")
 HOLE_STATES = ("planned", "positioning", "drilling", "drilled", "skipped")
@@ -154,6 +154,7 @@ class RoundRunner:
         self.mwd_holes: list[HoleMwd] = []  # this run's drilled holes, in drilling order
         self.on_mwd: Callable[[HoleMwd], None] | None = None  # called with each finished hole
         self._mwd: HoleMwd | None = None
+        self._rec: MwdRecorder | None = None
         self._t_drill0 = 0.0
 
     # ---- planning ---------------------------------------------------------------------------
@@ -629,9 +630,36 @@ class RoundRunner:
                                   v_retract=p.v_retract, t0=t0)  # fmt: skip
         return HoleMwd(hole_id, cols, None, "drilling", None, self.mwd_rate_hz)
 
+    # ---- MWD of a hole drilled on the rig (the rig's sensors, RigProgram.drill_status) --------
+    def mwd_begin(self, hole_id: str) -> None:
+        """Start recording a hole drilled on the rig (call when drilling starts)."""
+        self._rec = MwdRecorder(hole_id, self.mwd_rate_hz)
+
+    def mwd_tick(self) -> None:
+        """Offer the rig's drilling sensors to the recorder (each supervision period while
+        drilling; the recorder keeps mwd_rate_hz of them)."""
+        if self._rec is not None:
+            self._rec.sample(float(self.rt.t), self.pg.drill_status())
+
+    def mwd_end(self, end_point: Any | None, status: str, reason: str | None) -> HoleMwd | None:
+        """Finish the hole's record (status 'drilled' or why it stopped): kept in mwd_holes,
+        handed to on_mwd."""
+        rec, self._rec = self._rec, None
+        if rec is None:
+            return None
+        hm = rec.finish(end_point, status, reason)
+        self.mwd_holes.append(hm)
+        if self.on_mwd is not None:
+            self.on_mwd(hm)
+        return hm
+
     def drill_values(self) -> dict[str, float] | None:
         """The MWD values (MWD_FIELDS) of the hole being drilled now, None when none is: the
-        side model's sample at the elapsed drilling time (over drill_time_scale)."""
+        rig's sensors while its drill is active (RigProgram.drill_status), else the side
+        model's sample at the elapsed drilling time (over drill_time_scale)."""
+        drill = getattr(self.pg, "drill", None)
+        if drill is not None and getattr(drill, "active", False):
+            return dict(self.pg.drill_status())
         h = self._mwd
         if h is None or self._phase != "drilling" or self.state != "running" or not h.n:
             return None
@@ -646,7 +674,7 @@ class RoundRunner:
     def _ph_drilling(self) -> bool:
         if self.pg.state != "active" or self._faulted():
             self._pending = None
-            self._mwd = None  # the hole is drilled afresh: its log starts again
+            self._mwd = self._rec = None  # the hole is drilled afresh: its log starts again
             assert self.current is not None
             self._hole_state[self.current] = "positioning"
             why = f"while drilling: rig {self.pg.state} ({self.pg.state_reason})"
@@ -730,7 +758,7 @@ class RoundRunner:
             self.pauses.append({"t_s": t_p, "reason": self._pause_reason, "resumed": False,
                                 "duration_s": self.rt.t - t_p})  # fmt: skip
         self._pending = None
-        self._mwd = None
+        self._mwd = self._rec = None
         if self.current is not None and self._hole_state.get(self.current) in (
             "positioning", "drilling",
         ):  # fmt: skip

@@ -1064,7 +1064,11 @@ class RuntimeHost:
         out["round"] = None if self.runner is None else self.runner.status()
         # measure while drilling: the hole being drilled now (MWD_FIELDS, SI) and the number of
         # holes whose MWD is on file (GET /api/v1/mwd re-reads the list when it changes)
-        out["drilling"] = None if self.runner is None else self.runner.drill_values()
+        if self.runner is not None:
+            out["drilling"] = self.runner.drill_values()
+        else:  # a hole drilled by command, without a round
+            drill = getattr(pg, "drill", None)
+            out["drilling"] = pg.drill_status() if getattr(drill, "active", False) else None
         out["mwd_seq"] = self._mwd_seq
         out["plan_seq"] = self.plan_seq
         out["selected_hole"] = self.selected_hole
