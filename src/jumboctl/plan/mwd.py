@@ -433,16 +433,18 @@ def mwd_iredes_bytes(
             pe = _sub(params, DR_NS, "Parameter", code)
             pe.set("Unit", unit)
             pe.set("Full", full)
-        scaled = [np.asarray(h.columns[f], dtype=float) / IREDES_PARAMS[f][3] for f in fields]
-        ts = h.columns["t_s"]
-        for i in range(h.n):
-            s = _sub(data, DR_NS, "Sample")
-            _sub(s, DR_NS, "TiStamp", _iso(t_origin + timedelta(seconds=float(ts[i]))))
-            _sub(s, DR_NS, "Val", " ".join(_num(c[i]) for c in scaled))
+        _sub(data, JC_NS, _MARK)  # the samples go here (`_sample_lines`, as text: fast)
     tr = _sub(root, IR_NS, "GenTrailer")
     _sub(tr, IR_NS, "FileCloseDate", when[:19])
     _sub(tr, IR_NS, "ChkSum", "0")
     out = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+    parts = out.split(f"<jc:{_MARK}/>".encode())
+    assert len(parts) == len(holes) + 1
+    chunks = [parts[0]]
+    for h, rest in zip(holes, parts[1:], strict=True):
+        chunks.append(_sample_lines(h, fields, t_origin).encode())
+        chunks.append(rest)
+    out = b"".join(chunks)
     import zlib
 
     crc = zlib.crc32(out) & 0xFFFFFFFF
@@ -451,11 +453,22 @@ def mwd_iredes_bytes(
     return out[: m.start(2)] + str(crc).encode() + out[m.end(2) :]
 
 
-def _num(v: float) -> str:
-    v = float(v)
-    if math.isnan(v):
-        return "NaN"
-    return format(v, ".10g")  # 10 significant digits: far finer than any sensor
+_MARK = "SamplesGoHere"
+
+
+def _sample_lines(h: HoleMwd, fields: list[str], origin: datetime) -> str:
+    """The hole's Sample elements as XML text (numbers and ISO times only: nothing to escape);
+    values with 10 significant digits, NaN as ``NaN``."""
+    scaled = np.column_stack([np.asarray(h.columns[f], dtype=float) / IREDES_PARAMS[f][3]
+                              for f in fields])  # fmt: skip
+    fmt = " ".join(["%.10g"] * len(fields))
+    base = origin.astimezone(UTC).replace(tzinfo=None)
+    out = []
+    for t, row in zip(h.columns["t_s"].tolist(), scaled.tolist(), strict=True):
+        ts = (base + timedelta(seconds=t)).isoformat(timespec="microseconds")
+        out.append(f"<Sample><TiStamp>{ts}</TiStamp><Val>{fmt % tuple(row)}</Val></Sample>")
+    text = "\n      ".join(out).replace("nan", "NaN")
+    return text + "\n    " if out else ""
 
 
 def write_mwd_iredes(
@@ -526,6 +539,12 @@ def read_mwd_iredes(path: str | Path, limit: int | None = None) -> MwdLog:
     return MwdLog(plan_id, report_id, holes, rd.warnings)
 
 
+def _val_of(s: Any) -> Any:
+    """The Val child of a Sample (for an error's line)."""
+    vals = [e for e in s if isinstance(e.tag, str) and e.tag.rsplit("}", 1)[-1] in ("Val", "val")]
+    return vals[0]
+
+
 def _read_mwd_hole(el: Any, rd: Any, origin: datetime | None) -> HoleMwd:
     from jumboctl.plan._iredes import DR_NS, JC_NS, _children
 
@@ -557,39 +576,65 @@ def _read_mwd_hole(el: Any, rd: Any, origin: datetime | None) -> HoleMwd:
         cols.append((f, si))
     if not cols:
         raise rd.fail(params, "no Parameter")
-    out: dict[str, list[float]] = {f: [] for f in MWD_FIELDS}
+    k = len(cols)
+    times: list[float] = []
+    rows: list[list[str]] = []
     t_first: datetime | None = None
-    for s in _children(data, "Sample"):
-        ts_el = rd.child(s, DR_NS, "TiStamp")
+    extra = 0
+    for s in data:
+        if not (isinstance(s.tag, str) and s.tag.rsplit("}", 1)[-1] == "Sample"):
+            continue
+        ts_el = val = None
+        for e in s:
+            if isinstance(e.tag, str):
+                name = e.tag.rsplit("}", 1)[-1]
+                if name == "TiStamp":
+                    ts_el = e
+                elif name in ("Val", "val"):
+                    if val is not None:
+                        raise rd.fail(e, "one Val expected in a Sample")
+                    val = e
+        if ts_el is None:
+            raise rd.fail(s, "missing TiStamp")
+        if val is None:
+            raise rd.fail(s, "one Val expected in a Sample")
         t = _parse_time(ts_el.text or "")
         if t is None:
             raise rd.fail(ts_el, f"{(ts_el.text or '').strip()!r} is not an ISO date-time")
         if t_first is None:
             t_first = t
-        val = _children(s, "Val") or _children(s, "val")
-        if len(val) != 1:
-            raise rd.fail(s, "one Val expected in a Sample")
-        parts = (val[0].text or "").split()
-        if len(parts) < len(cols):
-            raise rd.fail(val[0], f"{len(parts)} values for {len(cols)} parameters")
-        if len(parts) > len(cols):
-            rd.warnings.append(f"line {val[0].sourceline}: {len(parts) - len(cols)} extra values")
-        row: dict[str, float] = {}
-        for (f, si), txt in zip(cols, parts, strict=False):
-            if f is None:
-                continue
-            try:
-                v = float(txt)
-            except ValueError:
-                raise rd.fail(val[0], f"{txt!r} is not a number") from None
-            if math.isinf(v):
-                raise rd.fail(val[0], f"{txt!r} is not a finite number")
-            row[f] = v * si
         base = origin if origin is not None else t_first
-        out["t_s"].append((t - base).total_seconds())
-        for f in MWD_FIELDS[1:]:
-            out[f].append(row.get(f, math.nan))
-    c = {f: np.asarray(v, dtype=float) for f, v in out.items()}
+        times.append((t - base).total_seconds())
+        parts = (val.text or "").split()
+        if len(parts) < k:
+            raise rd.fail(val, f"{len(parts)} values for {k} parameters")
+        if len(parts) > k:
+            extra += 1
+            if extra == 1:
+                rd.warnings.append(f"line {val.sourceline}: {len(parts) - k} extra values "
+                                   "(and in every later such sample; not read)")  # fmt: skip
+            parts = parts[:k]
+        rows.append(parts)
+    try:
+        a = np.array(rows, dtype=float).reshape(len(rows), k)
+    except ValueError:
+        a = None
+    if a is None or np.any(np.isinf(a)):  # find the sample and the value for the message
+        for s, parts in zip([x for x in data if isinstance(x.tag, str)
+                             and x.tag.endswith("Sample")], rows, strict=False):  # fmt: skip
+            for txt in parts:
+                try:
+                    v = float(txt)
+                except ValueError:
+                    raise rd.fail(_val_of(s), f"{txt!r} is not a number") from None
+                if math.isinf(v):
+                    raise rd.fail(_val_of(s), f"{txt!r} is not a finite number")
+    assert a is not None
+    c = {f: np.full(len(rows), np.nan) for f in MWD_FIELDS}
+    c["t_s"] = np.asarray(times, dtype=float)
+    for j, (f, si) in enumerate(cols):
+        if f is not None:
+            c[f] = a[:, j] * si
     c["phase"] = np.nan_to_num(c["phase"], nan=0.0).astype(np.int8)
     if len(c["t_s"]) > 1 and np.any(np.diff(c["t_s"]) < 0):
         raise rd.fail(data, "TiStamp goes back in time")
