@@ -252,10 +252,18 @@ def mwd_hole_figure(hole: Any, path: str | Path, title: str = "") -> Path:
     if np.any(np.isfinite(rs[down])):
         ax.plot(rs[down] * 60 / (2 * math.pi), d[down], ".", ms=1.5, color="tab:orange")
     else:
-        ax.text(0.5, 0.5, "rotation speed\nnot measured\n(side model)", ha="center",
+        ax.text(0.5, 0.5, "rotation speed\nnot measured\nby the source", ha="center",
                 va="center", transform=ax.transAxes, fontsize=8, color="0.4")  # fmt: skip
     ax.set_xlabel("rotation speed (rpm)")
     axs[0].invert_yaxis()
+    ph = c["phase"]
+    starts = np.flatnonzero((ph[1:] == 3) & (ph[:-1] != 3)) + 1  # anti-jamming retracts
+    for k, i in enumerate(starts):
+        for ax in axs:
+            ax.axhline(d[i], color="tab:red", ls="--", lw=0.8,
+                       label="anti-jam retract" if k == 0 and ax is axs[0] else None)  # fmt: skip
+    if len(starts):
+        axs[0].legend(fontsize=7, loc="lower left")
     for ax in axs:
         ax.grid(alpha=0.3)
     fig.suptitle(title or f"hole {hole.hole_id}: MWD, {hole.n} samples at "
