@@ -1064,8 +1064,9 @@ class RuntimeHost:
         out["round"] = None if self.runner is None else self.runner.status()
         # measure while drilling: the hole being drilled now (MWD_FIELDS, SI) and the number of
         # holes whose MWD is on file (GET /api/v1/mwd re-reads the list when it changes)
+        values = getattr(self.runner, "drill_values", None)  # a runner without MWD: none
         if self.runner is not None:
-            out["drilling"] = self.runner.drill_values()
+            out["drilling"] = values() if values is not None else None
         else:  # a hole drilled by command, without a round
             drill = getattr(pg, "drill", None)
             out["drilling"] = pg.drill_status() if getattr(drill, "active", False) else None
