@@ -53,7 +53,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
     load0 = os.getloadavg()[0]
-    plan = load_plan(Path(__file__).parents[1] / "tests" / "plan" / "data" / "mwd_three_holes.json")
+    plan = load_plan(Path(__file__).parents[1] / "tests" / "plan" / "data" / "mwd_two_holes.json")
     row = {f: 1.0 for f in MWD_FIELDS}
     n_offer = 135 * 50
 

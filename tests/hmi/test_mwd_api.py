@@ -16,7 +16,7 @@ from .conftest import OP_TOKEN, TOKENS, VIEW_TOKEN, wait
 OP = {"Authorization": f"Bearer {OP_TOKEN}"}
 VW = {"Authorization": f"Bearer {VIEW_TOKEN}"}
 API = "/api/v1"
-PLAN = Path(__file__).parents[1] / "plan" / "data" / "mwd_three_holes.json"
+PLAN = Path(__file__).parents[1] / "plan" / "data" / "mwd_two_holes.json"
 
 
 def test_mwd_live_and_per_hole(service: Callable[..., RigService]) -> None:

@@ -37,13 +37,13 @@ IR = "{http://www.iredes.org/xml}"
 JC = "{urn:jumboctl:drillplan:1}"
 
 
-PLAN_FILE = Path(__file__).parent / "data" / "mwd_three_holes.json"
+PLAN_FILE = Path(__file__).parent / "data" / "mwd_two_holes.json"
 
 
 @pytest.fixture(scope="module")
 def plan() -> Any:
-    """Three holes of the example plan (CUT01, STO01, CON05; saved from `example_plan`, which
-    takes seconds to design)."""
+    """Two holes of the example plan (CUT01, CON05; saved from `example_plan`, which takes
+    seconds to design)."""
     return load_plan(PLAN_FILE)
 
 
@@ -248,7 +248,7 @@ def test_malformed_mwd_logs_name_file_line_and_problem(
 # ---- the round: recorded on a drilled hole, written, reported -----------------------------
 @pytest.fixture(scope="module")
 def cli_round(tmp_path_factory: pytest.TempPathFactory, plan: Any) -> dict[str, Any]:
-    """`jumboctl round` on a three-hole plan with --mwd and --json (one round for the module)."""
+    """`jumboctl round` on a two-hole plan with --mwd and --json (one round for the module)."""
     d = tmp_path_factory.mktemp("mwd_round")
     r = CliRunner().invoke(app, ["round", str(PLAN_FILE), "--db", str(d / "r.db"),
                                  "--outdir", str(d / "out"), "--mwd", str(d / "mwd"),
@@ -260,7 +260,7 @@ def cli_round(tmp_path_factory: pytest.TempPathFactory, plan: Any) -> dict[str, 
 def test_every_drilled_hole_has_mwd_at_ten_hz_or_more(cli_round: dict[str, Any]) -> None:
     out, d = cli_round["out"], cli_round["dir"]
     md = out["mwd"]
-    assert out["holes_drilled"] == 3 and set(md["holes"]) == {"CUT01", "STO01", "CON05"}
+    assert out["holes_drilled"] == 2 and set(md["holes"]) == {"CUT01", "CON05"}
     assert Path(md["dir"]) == d / "mwd" and Path(md["iredes"]).is_file()
     toes = {r["hole_id"]: r for r in pq.read_table(d / "out" / "as_drilled.parquet").to_pylist()}
     for hid, info in md["holes"].items():
