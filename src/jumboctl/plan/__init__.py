@@ -28,6 +28,10 @@ Round (on jumboctl.rig; imports the rig layer on first use)
     HoleLog, RoundResult                     the as-drilled record of a hole, of a round
     DrillParams, drill_hole, penetration_rate   coarse-step drilling model (jumboctl.plan._drilling)
     write_outputs(result, outdir)            report.md, PNGs, CSV, Parquet, quality log (_report)
+Measure while drilling (jumboctl.plan.mwd)
+    MWD_FIELDS, UNITS, PHASES, MwdRecorder(hole_id, rate_hz) -> HoleMwd   the per-hole log
+    write_mwd_parquet / read_mwd_parquet     one Parquet file per hole, units in the metadata
+    write_mwd_iredes / read_mwd_iredes       IREDES-style DRMWD log of a round, safe reader
 """
 
 from jumboctl.plan._design import (
