@@ -20,7 +20,7 @@ PLAN = Path(__file__).parents[1] / "plan" / "data" / "mwd_two_holes.json"
 
 
 def test_mwd_live_and_per_hole(service: Callable[..., RigService]) -> None:
-    svc = service(speed=10.0, plan=str(PLAN), drill_time_scale=0.05, allow_hosts=("testserver",))
+    svc = service(speed=10.0, plan=str(PLAN), allow_hosts=("testserver",))  # 1 m holes
     app = create_app(svc, TokenStore.from_tokens(TOKENS))
     svc.start()
     with TestClient(app) as c:
@@ -46,12 +46,14 @@ def test_mwd_live_and_per_hole(service: Callable[..., RigService]) -> None:
         idx = c.get(f"{API}/mwd", headers=VW).json()
         h = idx["holes"][0]
         assert idx["round_id"] == svc.snapshot_data["round"]["round_id"]
-        assert h["rate_hz"] >= 10.0 and h["samples"] > 1000 and len(h["end_point_m"]) == 3
+        assert h["rate_hz"] >= 10.0 and h["samples"] > 300 and len(h["end_point_m"]) == 3
         one = c.get(f"{API}/mwd/{h['hole_id']}", headers=VW).json()
         assert one["units"] == UNITS and set(one["columns"]) == set(MWD_FIELDS)
         assert len(one["columns"]["depth_m"]) == h["samples"]
         assert one["rate_hz"] >= 10.0
-        assert one["columns"]["percussion_pressure_Pa"][0] is None  # not measured: null
+        pp = [v for v, ph in zip(one["columns"]["percussion_pressure_Pa"], one["columns"]["phase"],
+                                 strict=True) if ph == 2]  # fmt: skip
+        assert pp and all(v is not None and v > 5e6 for v in pp)  # the rig's sensor, drilling
         r = c.get(f"{API}/mwd/NOPE", headers=VW)
         assert r.status_code == 404 and "no MWD for hole 'NOPE'" in r.json()["detail"]
         assert c.get(f"{API}/mwd/..%2Fplan_view.json", headers=VW).status_code == 404

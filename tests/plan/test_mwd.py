@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -42,8 +43,8 @@ PLAN_FILE = Path(__file__).parent / "data" / "mwd_two_holes.json"
 
 @pytest.fixture(scope="module")
 def plan() -> Any:
-    """Two holes of the example plan (CUT01, CON05; saved from `example_plan`, which takes
-    seconds to design)."""
+    """Two holes of the example plan shortened to 1 m (CUT01, CON05; saved from `example_plan`,
+    which takes seconds to design; a 4.5 m hole drilled on the rig is 150 s of rig time)."""
     return load_plan(PLAN_FILE)
 
 
@@ -248,7 +249,8 @@ def test_malformed_mwd_logs_name_file_line_and_problem(
 # ---- the round: recorded on a drilled hole, written, reported -----------------------------
 @pytest.fixture(scope="module")
 def cli_round(tmp_path_factory: pytest.TempPathFactory, plan: Any) -> dict[str, Any]:
-    """`jumboctl round` on a two-hole plan with --mwd and --json (one round for the module)."""
+    """`jumboctl round` on a two-hole plan with --mwd and --json (one round for the module; the
+    round drills on the rig, so the MWD is the rig's sensors')."""
     d = tmp_path_factory.mktemp("mwd_round")
     r = CliRunner().invoke(app, ["round", str(PLAN_FILE), "--db", str(d / "r.db"),
                                  "--outdir", str(d / "out"), "--mwd", str(d / "mwd"),
@@ -265,7 +267,7 @@ def test_every_drilled_hole_has_mwd_at_ten_hz_or_more(cli_round: dict[str, Any])
     toes = {r["hole_id"]: r for r in pq.read_table(d / "out" / "as_drilled.parquet").to_pylist()}
     for hid, info in md["holes"].items():
         h = read_mwd_parquet(info["path"])
-        assert h.n == info["samples"] > 1000 and h.rate_hz() >= 10.0  # issue 24 item 5
+        assert h.n == info["samples"] > 300 and h.rate_hz() >= 10.0  # issue 24 item 5
         assert info["rate_hz"] == pytest.approx(h.rate_hz(), abs=1e-3)
         t = toes[hid]
         assert np.allclose(h.end_point, [t["actual_toe_x_m"], t["actual_toe_y_m"],
@@ -274,6 +276,9 @@ def test_every_drilled_hole_has_mwd_at_ten_hz_or_more(cli_round: dict[str, Any])
         assert h.meta["plan_id"] == cli_round["plan"].plan_id
         assert h.meta["round_id"] == out["round_id"]
         assert np.all(np.diff(h.columns["t_s"]) > 0)
+        drilling = h.columns["phase"] == 2
+        for f in MWD_FIELDS:  # every field a sensor's while drilling on the rig
+            assert np.all(np.isfinite(h.columns[f][drilling])), f
     log = read_mwd_iredes(md["iredes"])
     assert [h.hole_id for h in log.holes] == list(md["holes"])
     for h in log.holes:
@@ -296,64 +301,61 @@ def test_the_report_shows_the_mwd(cli_round: dict[str, Any]) -> None:
 
 
 def test_mwd_live_in_rig_time_and_from_the_rigs_own_sensors(tmp_path: Path, plan: Any) -> None:
-    """One rig: a round hole held for its drilling time (the side model's values live), then a
-    1 m hole drilled on the rig through the 1 ms fast task, recorded from RigProgram.drill_status
-    each supervision period (50 Hz offered, 20 Hz kept)."""
-    from jumboctl.hydraulics._drilling import load_rock_drill
+    """One rig, two rounds of one 1 m hole: the side model held for its drilling time (its values
+    live), then the hole drilled on the rig through the 1 ms fast task, recorded from
+    RigProgram.drill_status each supervision period (50 Hz offered, 20 Hz kept)."""
     from jumboctl.plan import RoundRunner
     from jumboctl.plan._round import RoundSettings, _rig
-    from jumboctl.plan.rock import uniform_rock
 
     s = RoundSettings(seed=3, round_id="r1")
     pg, rt, sim, mem, _ = _rig(s, tmp_path / "m.db")
     plan = plan.with_holes([plan.hole("CUT01")])
     got: list[HoleMwd] = []
-    try:
-        assert rt.start_up()
-        r = RoundRunner(plan, s, program=pg, runtime=rt, sim=sim, memory=mem, operator="hmi",
-                        drill_in_rig_time=True, drill_time_scale=0.03)  # fmt: skip
+
+    def run(r: RoundRunner) -> list[dict[str, float]]:
         r.on_mwd = got.append
         assert r.prepare()[0] and r.start()[0]
         live: list[dict[str, float]] = []
-        t_end = rt.t + 120.0
+        t_end = rt.t + 200.0
         while not r.ended and rt.t < t_end:
             rt.tick()
             r.on_tick()
             v = r.drill_values()
             if v is not None:
                 live.append(v)
-        assert r.state == "done" and len(got) == 1 and got[0].hole_id == "CUT01"
-        depth = [v["depth_m"] for v in live]
-        # a tick of rig time is ts / scale = 0.67 s of drilling here: the top to ~0.03 m
-        top = float(np.nanmax(got[0].columns["depth_m"]))
-        assert len(live) > 100 and max(depth) == pytest.approx(top, abs=0.05)
-        assert {int(v["phase"]) for v in live} >= {1, 2, 5}
+        assert r.state == "done", r.status()
         assert r.drill_values() is None  # nothing drilled now
+        return live
+
+    try:
+        assert rt.start_up()
+        live = run(RoundRunner(plan, s, program=pg, runtime=rt, sim=sim, memory=mem,
+                               operator="hmi", drill_in_rig_time=True, drill_time_scale=0.1,
+                               drill_model="side"))  # fmt: skip
+        assert len(got) == 1 and got[0].hole_id == "CUT01"
+        # a tick of rig time is ts / scale = 0.2 s of drilling here: the top to ~0.01 m
+        top = float(np.nanmax(got[0].columns["depth_m"]))
+        assert len(live) > 100 and max(v["depth_m"] for v in live) == pytest.approx(top, abs=0.02)
+        assert {int(v["phase"]) for v in live} >= {1, 2, 5}
         assert math.isclose(got[0].rate_hz(), 20.0, rel_tol=1e-6)
-        # ---- the same rig drills 1 m itself; the runner's recorder reads its sensors
-        pg.move_joints(pg.q_meas, travel=0.03)
-        rt.run_move()
-        sim.set_rock(uniform_rock(1.0, load_rock_drill().rock.specific_energy))
-        assert pg.drill_start(1.0).accepted
-        r.mwd_begin("RIG1")
-        t_end = rt.t + 300.0
-        while pg.drill.active and rt.t < t_end:
-            rt.tick()
-            r.mwd_tick()
-            if len(live) < 10_000 and r.drill_values() is not None:
-                live.append(r.drill_values())
-        res = pg.drill.result
-        h = r.mwd_end(None, res["status"], res["reason"])
-        assert h is not None and got[-1] is h and res["status"] == "drilled"
-        assert 10.0 <= h.rate_hz() == pytest.approx(20.0, rel=1e-6)  # issue 24 item 5
+        # ---- the same hole drilled on the rig: the runner's recorder reads its sensors
+        r = RoundRunner(plan, replace(s, round_id="r2"), program=pg, runtime=rt, sim=sim,
+                        memory=mem, operator="hmi", drill_model="rig")  # fmt: skip
+        live = run(r)
+        assert len(got) == 2 and r.mwd == [got[1]]
+        h, rec = got[1], r.result().holes[-1]
+        assert h.status == "drilled" and 10.0 <= h.rate_hz() == pytest.approx(20.0, rel=1e-3)
+        assert np.allclose(h.end_point, rec.actual_toe)  # the as-drilled end point
         c = h.columns
-        assert np.nanmax(c["depth_m"]) == pytest.approx(res["depth_m"], abs=0.01)
+        assert np.nanmax(c["depth_m"]) == pytest.approx(rec.depth, abs=0.01)
         assert {1, 2, 5} <= set(np.unique(c["phase"]).tolist())
         drilling = c["phase"] == 2
         for f in MWD_FIELDS:  # every field measured by a sensor while drilling
             assert np.all(np.isfinite(c[f][drilling])), f
         assert np.all(c["percussion_pressure_Pa"][drilling] > 5e6)
         assert np.all(c["rotation_speed_rad_s"][drilling] > 0)
+        assert len(live) > 100 and {int(v["phase"]) for v in live} >= {1, 2, 5}
+        assert all(np.isfinite(v["percussion_pressure_Pa"]) for v in live)  # live: the rig's
     finally:
         mem.close()
 
