@@ -73,6 +73,10 @@ def round_cmd(
         float, typer.Option("--time-limit", help="With --booms/--carrier: the allocation's "
                             "OR-Tools search (s).")
     ] = 5.0,
+    mwd: Annotated[
+        Path | None,
+        typer.Option("--mwd", help="MWD directory, a Parquet file per hole (default OUTDIR/mwd)."),
+    ] = None,
     drill_model: Annotated[
         str,
         typer.Option("--drill-model", help="rig: drill every hole on the rig (1 ms fast task); "
@@ -114,6 +118,9 @@ def round_cmd(
         )
         if Path(the_db).exists():
             check_sqlite_file(the_db)
+        mwd_dir = mwd if mwd is not None else outdir / "mwd"
+        if mwd_dir.exists() and not mwd_dir.is_dir():
+            raise ParameterError("--mwd", str(mwd_dir), "a directory (this is a file)")
         prog = Progress(
             TextColumn("holes {task.completed:.0f}/{task.total:.0f}"), BarColumn(),
             TextColumn("{task.fields[t]:.0f} s simulated"), disable=as_json, transient=True,
@@ -149,8 +156,9 @@ def round_cmd(
 
             files = write_carrier_outputs(cres, outdir)
         else:
-            files = write_outputs(res, outdir)
-    out: dict[str, Any] = {**(res.summary() if cres is None else cres.summary()), "files": files}
+            files = write_outputs(res, outdir, mwd_dir)
+    out: dict[str, Any] = {**(res.summary() if cres is None else cres.summary()), "files": files,
+                      "mwd": None if cres is not None else res.mwd_files}
     if as_json:
         typer.echo(_dump(out))
     else:
@@ -174,6 +182,11 @@ def round_cmd(
                 f"boom-tunnel {_m(c['min_distance_true_m']['boom_tunnel_m'])}"
             )  # fmt: skip
         typer.echo(f"report: {files['report']}; status memory: {out['db']}")
+        md = res.mwd_files or {"holes": {}}
+        rates = [h["rate_hz"] for h in md["holes"].values()]
+        if rates:
+            typer.echo(f"MWD: {len(rates)} holes at {min(rates):.1f}-{max(rates):.1f} Hz in "
+                       f"{md['dir']} (Parquet per hole), {md['iredes']} (IREDES-style)")
     caused = bool(faults) or estop_at is not None
     if res.state == "aborted" and not caused:
         raise typer.Exit(1)

@@ -34,6 +34,10 @@ Round (on jumboctl.rig; imports the rig layer on first use)
     write_outputs(result, outdir)            report.md, PNGs, CSV, Parquet, quality log (_report)
     run_carrier_round(plan, carrier, settings, db) -> CarrierRoundResult   the round on N booms
         (CarrierRoundRunner on a jumboctl.rig.CarrierRig; _carrier_round); write_carrier_outputs
+Measure while drilling (jumboctl.plan.mwd)
+    MWD_FIELDS, UNITS, PHASES, MwdRecorder(hole_id, rate_hz) -> HoleMwd   the per-hole log
+    write_mwd_parquet / read_mwd_parquet     one Parquet file per hole, units in the metadata
+    write_mwd_iredes / read_mwd_iredes       IREDES-style DRMWD log of a round, safe reader
 """
 
 from jumboctl.plan._design import (

@@ -34,7 +34,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -44,16 +44,12 @@ from jumboctl.boom import BoomMount, RigPose, base_in_tunnel, fk
 from jumboctl.boom._placement import transform_directions, transform_points, tunnel_to_base
 from jumboctl.errors import ParameterError
 from jumboctl.plan._drilling import DrillParams, drill_hole
-from jumboctl.plan.rock import RockProfile, generate_rock
-
-try:  # the MWD recorder (jumboctl.plan.mwd, issue 24's other half) when it is there
-    from jumboctl.plan.mwd import MwdRecorder as _MwdRecorder
-except ImportError:  # pragma: no cover - until merged
-    _MwdRecorder = None
 from jumboctl.plan._model import DrillPlan
 from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, Progress, RoundResult, RoundSettings, alarm_activations
 from jumboctl.plan._sequence import MotionLimits, Targets, plan_targets, rig_envelope, sequence
+from jumboctl.plan.mwd import HoleMwd, MwdRecorder, side_model_columns
+from jumboctl.plan.rock import RockProfile, generate_rock
 
 ROUND_STATES = ("idle", "prepared", "running", "paused", "done", "aborted", "interrupted")
 HOLE_STATES = ("planned", "positioning", "drilling", "drilled", "skipped")
@@ -117,12 +113,8 @@ class RoundRunner:
         self.rig_drilling = self.settings.drill_model == "rig" and program.drill is not None
         self.drill_in_rig_time = bool(drill_in_rig_time) or self.rig_drilling
         self.rock = dict(rock or {})
-        #: the MWD record of each hole drilled on the rig in this run (jumboctl.plan.mwd)
-        self.mwd: list[Any] = []
-        self._rec: Any = None
         self._mwd_rows: list[list[float]] = []
         self._t_mwd = -math.inf
-        self._t_drill0 = 0.0
         self._last_hole: str | None = None
         self.drill_time_scale = float(drill_time_scale)
         self.max_holes = max_holes
@@ -169,6 +161,13 @@ class RoundRunner:
         self._pause_reason = ""
         self._pending: tuple[Any, ...] | None = None
         self._partial: dict[str, HoleLog] = {}  # paused holes: positioning time, attempts so far
+        self.mwd_rate_hz = 20.0
+        #: the MWD record of each hole drilled in this run, in drilling order (jumboctl.plan.mwd)
+        self.mwd: list[HoleMwd] = []
+        self.on_mwd: Callable[[HoleMwd], None] | None = None  # called with each finished hole
+        self._mwd: HoleMwd | None = None
+        self._rec: MwdRecorder | None = None
+        self._t_drill0 = 0.0
 
     # ---- planning ---------------------------------------------------------------------------
     def prepare(self, prepared: PreparedRound | None = None) -> Reply:
@@ -425,7 +424,7 @@ class RoundRunner:
             estimated_pose=self.estimated_pose, rig_time=self.rt.t - self.t_begin,
             drill_time=self.drill_time, pauses=list(self.pauses), alarms=alarms,
             wall_time=wall_time, db=str(self.memory.path), settings=self.settings,
-            skipped_ik=self.skipped_ik,
+            skipped_ik=self.skipped_ik, mwd=list(self.mwd),
         )  # fmt: skip
 
     # ---- the machine ------------------------------------------------------------------------
@@ -631,12 +630,66 @@ class RoundRunner:
                                   fk(self.boom, self.pg.q_meas).collar)  # fmt: skip
         self._pending = (c, u, res, toe, c_meas)
         self._hole_state[self.current] = "drilling"
+        self._t_drill0 = self.rt.t + (0.0 if self.drill_in_rig_time else self.drill_time)
+        self._mwd = self._side_mwd(self.current, res, self._t_drill0)
         if not self.drill_in_rig_time:
             self._drill_end()
             return True
         self._t_end = self.rt.t + res.total * self.drill_time_scale
         self._phase = "drilling"
         return self._ph_drilling()
+
+    def _side_mwd(self, hole_id: str, res: Any, t0: float) -> HoleMwd:
+        """The hole's MWD log from the side model on the recorder's grid (jumboctl.plan.mwd;
+        t_s on the round clock from the start of collaring; no end point yet): computed at
+        once, as MwdRecorder would keep it (< 1 ms: this runs on the runtime's loop)."""
+        p = self.drill
+        cols = side_model_columns(res.mwd, res.t_retract, rate_hz=self.mwd_rate_hz,
+                                  feed_area=p.feed_area, collar_depth=p.collar_depth,
+                                  v_retract=p.v_retract, t0=t0)  # fmt: skip
+        return HoleMwd(hole_id, cols, None, "drilling", None, self.mwd_rate_hz)
+
+    # ---- MWD of a hole drilled on the rig (the rig's sensors, RigProgram.drill_status) --------
+    def mwd_begin(self, hole_id: str) -> None:
+        """Start recording a hole drilled on the rig (call when drilling starts)."""
+        self._rec = MwdRecorder(hole_id, self.mwd_rate_hz)
+
+    def mwd_tick(self) -> None:
+        """Offer the rig's drilling sensors to the recorder (each supervision period while
+        drilling; the recorder keeps mwd_rate_hz of them)."""
+        if self._rec is not None:
+            st = self.pg.drill_status()
+            self._rec.sample(float(st.get("t_s", self.rt.t)), st)
+
+    def mwd_end(self, end_point: Any | None, status: str, reason: str | None) -> HoleMwd | None:
+        """Finish the hole's record (status 'drilled' or 'incomplete' with the reason): kept
+        in `mwd`, handed to on_mwd."""
+        rec, self._rec = self._rec, None
+        if rec is None:
+            return None
+        hm = rec.finish(end_point, status, reason)
+        self.mwd.append(hm)
+        if self.on_mwd is not None:
+            self.on_mwd(hm)
+        return hm
+
+    def drill_values(self) -> dict[str, float] | None:
+        """The MWD values (MWD_FIELDS) of the hole being drilled now, None when none is: the
+        rig's sensors while its drill is active (RigProgram.drill_status), else the side
+        model's sample at the elapsed drilling time (over drill_time_scale)."""
+        drill = getattr(self.pg, "drill", None)
+        if drill is not None and getattr(drill, "active", False):
+            return dict(self.pg.drill_status())
+        h = self._mwd
+        if h is None or self._phase != "drilling" or self.state != "running" or not h.n:
+            return None
+        t = self._t_drill0 + (self.rt.t - self._t_drill0) / self.drill_time_scale
+        c = h.columns
+        i = min(int(np.searchsorted(c["t_s"], t, side="right")) - 1, h.n - 1)
+        i = max(i, 0)
+        out = {f: float(a[i]) for f, a in c.items()}
+        out["phase"] = int(c["phase"][i])
+        return out
 
     # ---- drilling on the rig (jumboctl.rig._drilling) --------------------------------------
     def rock_of(self, hole_id: str) -> RockProfile:
@@ -661,7 +714,7 @@ class RoundRunner:
                                   fk(self.boom, self.pg.q_meas).collar)  # fmt: skip
         self._pending = (c, u, None, None, c_meas)
         self._hole_state[self.current] = "drilling"
-        self._rec = _MwdRecorder(self.current) if _MwdRecorder is not None else None
+        self.mwd_begin(self.current)
         self._mwd_rows = []
         self._t_mwd = -math.inf
         self._t_drill0 = self.rt.t
@@ -717,10 +770,7 @@ class RoundRunner:
                         self._mwd_rows)  # fmt: skip
         self._pending = (c, u, hole, toe, c_meas)
         reason = str(res.get("reason", "")) if res.get("status") != "drilled" else ""
-        if self._rec is not None:
-            status = "drilled" if not reason else "incomplete"
-            self.mwd.append(self._rec.finish(toe, status, reason or None))
-            self._rec = None
+        self.mwd_end(toe, "drilled" if not reason else "incomplete", reason or None)
         self._drill_end()
         if reason:
             assert self.logs and self.logs[-1].hole_id == self._last_hole
@@ -733,6 +783,7 @@ class RoundRunner:
     def _ph_drilling(self) -> bool:
         if self.pg.state != "active" or self._faulted():
             self._pending = None
+            self._mwd = self._rec = None  # the hole is drilled afresh: its log starts again
             assert self.current is not None
             self._hole_state[self.current] = "positioning"
             why = f"while drilling: rig {self.pg.state} ({self.pg.state_reason})"
@@ -765,6 +816,13 @@ class RoundRunner:
         log.anti_jams = res.anti_jams
         log.depth = res.depth
         log.mwd = res.mwd if isinstance(res, _RigHole) else np.round(res.mwd[:, 1:], 5).tolist()
+        if self._mwd is not None:
+            hm = self._mwd
+            hm.end_point, hm.status, hm.reason = toe.copy(), "drilled", log.reason or None
+            self._mwd = None
+            self.mwd.append(hm)
+            if self.on_mwd is not None:
+                self.on_mwd(hm)
         self.drill_time += res.total
         self.failures = 0
         if res.anti_jams:
@@ -813,6 +871,7 @@ class RoundRunner:
             self.pg.drill.abandon("round paused or aborted")  # the next move pulls it back
             self._rec = None
         self._pending = None
+        self._mwd = self._rec = None
         if self.current is not None and self._hole_state.get(self.current) in (
             "positioning", "drilling",
         ):  # fmt: skip
