@@ -159,6 +159,11 @@ def test_every_reader_is_listed_and_importable() -> None:
         # the runtime's launcher reads its child's own log; the OPC UA server certificates
         # (size-capped, parsed by `cryptography`)
         "jumboctl.runtime._launch", "jumboctl.opcua._security",
+        # data sets through load_toml (the rock drill's, the carriers'); the HMI reads the rig
+        # data set's boom name for its 3D view
+        "jumboctl.hydraulics._drilling", "jumboctl.rig._carrier", "jumboctl.hmi._app",
+        # the package's own source (numba's cache key); the round report it has just written
+        "jumboctl._cachedir", "jumboctl.plan._report",
     }  # fmt: skip
     assert readers_in_src - listed - delegating == set()
 

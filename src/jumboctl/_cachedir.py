@@ -18,6 +18,8 @@ import shutil
 import sys
 from pathlib import Path
 
+from jumboctl._io import read_bytes_capped
+
 KEEP = 8  # folders of other source versions kept (worktrees, branches)
 
 
@@ -27,7 +29,7 @@ def source_key(root: Path) -> str:
     for p in sorted(root.rglob("*.py")):
         h.update(p.relative_to(root).as_posix().encode())
         h.update(b"\0")
-        h.update(p.read_bytes())
+        h.update(read_bytes_capped(p))
         h.update(b"\0")
     return h.hexdigest()[:16]
 

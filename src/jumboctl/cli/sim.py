@@ -27,6 +27,7 @@ METRIC_UNITS = {
     "disturbance_peak_time": "s from the impact",
     "ripple_step_pp": "fraction of the step (peak-to-peak from 1.5 s after the step)",
     "ripple_impact_pp": "fraction of the step (peak-to-peak from 1.5 s after the impact)",
+    "disturbance_exit_slope": "fraction of the step per s (where the recovery leaves its band)",
 }
 
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from jumboctl._io import atomic_write, atomic_write_bytes, atomic_write_text
+from jumboctl._io import atomic_write, atomic_write_bytes, atomic_write_text, read_text_capped
 from jumboctl._json import dump_json
 from jumboctl.plan._round import RoundResult
 
@@ -535,7 +535,7 @@ def write_carrier_outputs(cres: Any, outdir: str | Path) -> dict[str, str]:
     files = write_outputs(cres.round, outdir)
     d = Path(outdir)
     atomic_write_text(d / "summary.json", dump_json(cres.summary(), indent=1) + "\n")
-    text = (d / "report.md").read_text(encoding="utf-8").split("\n")
+    text = read_text_capped(d / "report.md").split("\n")
     text[4:4] = carrier_markdown(cres)
     atomic_write_text(d / "report.md", "\n".join(text))
     return files
