@@ -470,6 +470,9 @@ class RuntimeHost:
                 self.scheduling = f"SCHED_FIFO {p}"
             except (AttributeError, OSError) as exc:
                 self.scheduling = f"normal (SCHED_FIFO {p} refused: {exc})"
+            fifo = self.scheduling.startswith("SCHED_FIFO")
+            if fifo and self.master is not None and not self.in_thread and p > 1:
+                g["bus threads"] = _bus_threads_fifo(max(1, p - 1))
         g["scheduling"] = self.scheduling
         if self.cfg.mlock and not self.in_thread:
             g["mlock"] = _mlockall()
@@ -1141,6 +1144,29 @@ def _atomic_json(path: Path, obj: Any) -> None:
     tmp = path.with_name(path.name + ".new")
     tmp.write_text(json.dumps(obj, default=json_default), encoding="utf-8")
     os.replace(tmp, path)
+
+
+def _bus_threads_fifo(prio: int) -> str:
+    """SCHED_FIFO `prio` for the process's other threads (the bus's: python-can's and
+    canopen's, started before the loop). They hand the process image to the loop and share its
+    GIL: left at normal priority, one of them pre-empted by another process while it holds the
+    GIL stalls the real-time loop behind it (priority inversion; seen as a 60 ms overrun under
+    load). Threads started later from these or from the loop inherit their policy."""
+    me = threading.get_native_id()
+    done = failed = 0
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return "not set (no /proc/self/task)"
+    for tid in tids:
+        if tid == me:
+            continue
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(prio))
+            done += 1
+        except OSError:
+            failed += 1
+    return f"SCHED_FIFO {prio} ({done} threads" + (f", {failed} refused)" if failed else ")")
 
 
 def _mlockall() -> str:
