@@ -121,12 +121,16 @@ from jumboctl.hydraulics._params import P_PT
 from jumboctl.rig import _motion as mo
 from jumboctl.rig._simrig import (
     E_G_DUMP,
+    E_G_EXT,
     E_G_LINE,
+    E_G_VALVES,
     E_LEAK,
     E_LEVEL,
     E_LOSS,
     E_P_BLOCK,
+    E_PUMP_EXT,
     E_PUMP_FAULT,
+    E_Q_EXT,
     E_Q_VALVES,
     E_T_OIL,
     E_T_VISC,
@@ -475,12 +479,16 @@ def plant_cycle_multirate_ref(
         g_sum += js[i, S_GS]
         loss += js[i, S_PLOSS]
     env[E_Q_VALVES] = q_sum
-    f_cmd = ao[io_fixed[0]] if (do[io_fixed[2]] >= 0.5 and env[E_PUMP_FAULT] == 0.0) else 0.0
-    g_dump = (env[E_G_DUMP] if do[io_fixed[3]] >= 0.5 else 0.0) + env[E_LEAK]
-    q_dump = g_dump * (p_pump - p_t)
-    g_tot = g_sum + g_dump
-    pump_step(ps, f_cmd, q_sum + q_dump, g_tot, pq, dt, n_sub)
-    env[E_LOSS] = loss + ps[PS_LOSS]
+    env[E_G_VALVES] = g_sum
+    if env[E_PUMP_EXT] == 0.0:  # as plant_cycle: a station shared by booms is stepped outside
+        f_cmd = ao[io_fixed[0]] if (do[io_fixed[2]] >= 0.5 and env[E_PUMP_FAULT] == 0.0) else 0.0
+        g_dump = (env[E_G_DUMP] if do[io_fixed[3]] >= 0.5 else 0.0) + env[E_LEAK]
+        q_dump = g_dump * (p_pump - p_t)
+        g_tot = g_sum + g_dump + env[E_G_EXT]
+        pump_step(ps, f_cmd, q_sum + q_dump + env[E_Q_EXT], g_tot, pq, dt, n_sub)
+        env[E_LOSS] = loss + ps[PS_LOSS]
+    else:
+        env[E_LOSS] = loss
     # ---- sensors ----
     tn = t + dt
     q = q_guess
