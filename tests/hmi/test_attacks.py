@@ -106,7 +106,8 @@ def hmi(live_server: Callable[..., Server]) -> Iterator[Callable[..., Server]]:
     loggers = [logging.getLogger(n) for n in ("uvicorn.error", "asyncio")]
 
     def make(**kw: Any) -> Server:
-        s = live_server(speed=5.0, plan=None, tokens=TOKENS, **kw)
+        kw.setdefault("speed", 5.0)
+        s = live_server(plan=None, tokens=TOKENS, **kw)
         for lg in loggers:  # after uvicorn has configured its logging
             lg.addHandler(errors)
         return s
@@ -304,13 +305,15 @@ def test_the_estop_port_serves_the_estop_through_a_flood(hmi: Callable[..., Serv
 
 
 def test_a_500_hole_plan_upload_does_not_stall_the_rig(hmi: Callable[..., Server]) -> None:
-    """The plan is parsed, solved and sequenced in the worker process: during the upload the
-    runtime keeps its ticks and an e-stop is served."""
+    """The plan is parsed, solved and sequenced in the worker process (in the background): during
+    the upload the runtime keeps its ticks and an e-stop is served. At speed 1, the rig's own
+    deadline (60 ms): the worker keeps a core busy for seconds, and on CI's 2 cores beside
+    another test a 12 ms deadline (speed 5) tests the machine, not the process structure."""
     import threading
 
     from jumboctl.hmi._load import big_plan_json
 
-    s = hmi()
+    s = hmi(speed=1.0)
     _armed(s)
     data = big_plan_json(500)
     box: dict[str, Any] = {}
@@ -333,7 +336,7 @@ def test_a_500_hole_plan_upload_does_not_stall_the_rig(hmi: Callable[..., Server
     code, body = box["reply"]
     assert code == 200 and body["holes"] == 500, box["reply"]
     assert wait(lambda: s.service.plan_view()["plan_id"] == "BIG-500")
-    assert s.service.diagnostics()["overruns"] == 0
+    assert s.service.diagnostics()["overruns"] == 0, s.service.diagnostics()
 
 
 def test_a_body_that_does_not_come_is_given_up(hmi: Callable[..., Server]) -> None:

@@ -4,6 +4,7 @@ frame; refused with the reason."""
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -88,6 +89,10 @@ def test_a_plan_is_uploaded_through_the_worker_and_installed(runtime: Factory) -
     data = __import__("json").dumps(d).encode()
     prep = c.prepare_plan(data, "json")
     assert prep["plan_id"] == "UPLOADED-1" and prep["holes"] == 12
+    # the worker runs in the background: nice 10 and SCHED_BATCH below the runtime and the HMI
+    own = os.getpriority(os.PRIO_PROCESS, 0)
+    assert c._pool().submit(os.getpriority, os.PRIO_PROCESS, 0).result() == min(own + 10, 19)
+    assert c._pool().submit(os.sched_getscheduler, 0).result() == os.SCHED_BATCH
     with pytest.raises(CommandError) as ei:  # a viewer may not load a plan
         c.install_plan(prep, VIEWER)
     assert ei.value.status == 403

@@ -206,8 +206,10 @@ class RuntimeClient:
         if self._worker is None:
             import multiprocessing as mp
 
+            from jumboctl.runtime._plans import background
+
             self._worker = concurrent.futures.ProcessPoolExecutor(
-                1, mp_context=mp.get_context("spawn")
+                1, mp_context=mp.get_context("spawn"), initializer=background
             )
         return self._worker
 

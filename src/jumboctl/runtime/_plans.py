@@ -2,20 +2,22 @@
 process of their own; only the prepared plan crosses over to the runtime.
 
 `prepare_upload` runs in the worker (a `concurrent.futures.ProcessPoolExecutor` of one spawned
-process, owned by a client): it parses the bytes as a file named upload.<fmt> (safe XML, no
-entities, no network; errors name the line), prepares the round exactly as
-`RoundRunner.prepare` does (`jumboctl.plan.prepare_round`, from the rig's measured joints that
-the client read off the status board), and returns JSON-able data: the plan (its JSON form),
-the `PreparedRound`, the plan view and the validation findings. The runtime re-reads the plan
-from that JSON and checks the prepared data against it, so a worker's output is input like
-any other.
+process at nice 10 and SCHED_BATCH, owned by a client): it parses the bytes as a file named
+upload.<fmt> (safe XML, no entities, no network; errors name the line), prepares the round
+exactly as `RoundRunner.prepare` does (`jumboctl.plan.prepare_round`, from the rig's measured
+joints that the client read off the status board), and returns JSON-able data: the plan (its
+JSON form), the `PreparedRound`, the plan view and the validation findings. The runtime re-reads
+the plan from that JSON and checks the prepared data against it, so a worker's output is input
+like any other.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
+import os
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -36,6 +38,15 @@ def _program(rig: str, controller: str | None) -> Any:
     if controller is not None:
         rcfg = with_controller(rcfg, controller)
     return RigProgram(rcfg)
+
+
+def background() -> None:
+    """The worker's scheduling (its initializer): nice 10 and, on Linux, SCHED_BATCH, so that
+    preparing a plan yields the CPU to the runtime, the HMI and the bus (sched(7))."""
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(10)
+    with contextlib.suppress(OSError, AttributeError):
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
 
 def warm(rig: str, controller: str | None) -> None:
