@@ -174,7 +174,7 @@ def test_a_stuck_bit_runs_the_sequence_then_stops(cfg: RigConfig) -> None:
 
 
 def test_drilling_compiled_equals_the_reference_path(cfg: RigConfig) -> None:
-    """Two paths, one truth: `drill_chunk` against the unfused cycle-by-cycle path with the
+    """Two paths, one truth: `drill_tick` against the unfused cycle-by-cycle path with the
     readable references (motion task, drilling control, drilling circuits), through contact."""
     runs = []
     for compiled in (True, False):
@@ -189,6 +189,44 @@ def test_drilling_compiled_equals_the_reference_path(cfg: RigConfig) -> None:
     np.testing.assert_allclose(a_js, b_js, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(a_ds, b_ds, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(a_dc, b_dc, rtol=1e-9, atol=1e-9, equal_nan=True)
+
+
+def test_drill_tick_is_drill_chunk_bit_for_bit(cfg: RigConfig) -> None:
+    """The runtime's entry (`drill_tick`: the arrays through an ArgTable, borrowed views)
+    computes what `drill_chunk` on the same arrays computes, bit for bit."""
+    from jumboctl._numba import ArgTable
+    from jumboctl.sensors import seed_sensors
+
+    rig = Rig(cfg, seed=4).start()
+    rig.sim.set_rock(uniform_rock(1.0, E_S), gap=0.003)
+    assert rig.pg.drill_start(1.0).accepted
+    rig.rt.run(0.3)
+    rt, pg, sim = rig.rt, rig.pg, rig.sim
+    d, sd = pg.drill, sim.drilling
+    arrays = rt._drill_arrays()
+    start = [a.copy() for a in arrays]
+    tab = ArgTable(arrays, dr.DRILL_SPEC)
+    ends = []
+    for entry in ("tick", "chunk"):
+        for a, a0 in zip(arrays, start, strict=True):
+            a[...] = a0
+        seed_sensors(11)
+        if entry == "tick":
+            dr.drill_tick(tab.address, tab.size, 20, rt.t, pg.dt, sim.n_sub, 1, sim.n_boom, d.it,
+                          d.ch_pa, d.ch_pb)  # fmt: skip
+        else:
+            dr.drill_chunk(
+                20, rt.t, pg.dt, sim.n_sub, 1, rt.inputs.ai, rt.inputs.di, rt.outputs.ao,
+                rt.outputs.do, *pg.fast_args(), *sim.plant_args()[2:], d.dc, d.dp, d.dai, d.it,
+                d.ch_pa, d.ch_pb, d.sc_p, d.dsc, d.geo, d.dout, sd.ds, sd.rock,
+                dr.DRILL_SOURCES, sd.dsp, sd.dss,
+            )  # fmt: skip
+        ends.append([a.copy() for a in arrays])
+    changed = 0
+    for a0, a, b in zip(start, *ends, strict=True):
+        np.testing.assert_array_equal(a, b)  # NaN == NaN here
+        changed += not np.array_equal(a0, a, equal_nan=True)
+    assert changed >= 10  # the call did work: images, states, the drill's
 
 
 def test_multirate_plant_is_plant_cycle_and_a_parked_boom_stays(cfg: RigConfig) -> None:

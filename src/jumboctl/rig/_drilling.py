@@ -60,7 +60,9 @@ from numba import njit
 from numpy.typing import NDArray
 
 from jumboctl import sensors as _s
+from jumboctl._numba import take1, take2, take3, view
 from jumboctl.boom import actuators_to_joints_nb
+from jumboctl.fuzzy._lookup import PackedLUT
 from jumboctl.hydraulics import (
     PS_F,
     PS_LOSS,
@@ -576,6 +578,91 @@ def drill_chunk(
         v = ratio[it] * js[it, S_V]
         drill_plant(ds, dout, dp, rock, z, v, dt)
         drill_sensors(t + dt, ds, dsrc, dsp, dss, dai)
+
+
+F8, I8 = np.float64, np.int64
+#: ArgTable layout of `drill_tick` (dtype, ndim), in order: the images ai, di, ao, do; the
+#: program's fast_args (the lookup table as g0, g1, table); the plant's plant_args after its
+#: input card without n_boom (as jumboctl.rig._runtime.FUSED_SPEC up to the trace); then the
+#: drilling arrays dc, dp, dai, sc_p, dsc, geo, dout (the program's), ds, rock (the plant's),
+#: DRILL_SOURCES, dsp, dss.
+DRILL_SPEC: tuple[tuple[Any, int], ...] = (
+    (F8, 1), (F8, 1), (F8, 1), (F8, 1),
+    (F8, 2), (F8, 2), (F8, 2), (F8, 2), (F8, 2), (F8, 1), (F8, 1), (F8, 3), (F8, 1),
+    (I8, 1), (I8, 1), (I8, 1), (F8, 1),
+    (F8, 2), (F8, 2), (F8, 2), (F8, 1), (F8, 1), (F8, 1), (F8, 1),
+    (F8, 1), (F8, 1), (F8, 1), (F8, 1), (F8, 1), (I8, 2), (I8, 1), (F8, 2), (F8, 2),
+    (I8, 1), (I8, 1),
+    (F8, 1), (F8, 1), (F8, 1), (F8, 1), (F8, 2), (F8, 1), (F8, 1),
+    (F8, 1), (F8, 2), (I8, 1), (F8, 2), (F8, 2),
+)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def drill_tick(
+    tab_addr: int, n_tab: int, n_steps: int, t0: float, dt: float, n_sub: int, n_sub_idle: int,
+    n_boom: int, it: int, ch_pa: int, ch_pb: int,
+) -> None:  # fmt: skip
+    """`drill_chunk` on the arrays of an ArgTable (layout DRILL_SPEC) at address tab_addr:
+    one call of numba's dispatcher with scalars only (the ~47 arrays cost ~0.2 us each to
+    pass, ~30 us per 20 ms tick), and views that cost no reference counting
+    (jumboctl._numba). Values are those of `drill_chunk` bit for bit."""
+    tab = view(tab_addr, (n_tab,), I8)
+    k = 0
+    ai, k = take1(tab, k, F8)
+    di, k = take1(tab, k, F8)
+    ao, k = take1(tab, k, F8)
+    do, k = take1(tab, k, F8)
+    mp, k = take2(tab, k, F8)
+    sp, k = take2(tab, k, F8)
+    cs, k = take2(tab, k, F8)
+    pr, k = take2(tab, k, F8)
+    fz, k = take2(tab, k, F8)
+    g0, k = take1(tab, k, F8)
+    g1, k = take1(tab, k, F8)
+    table, k = take3(tab, k, F8)
+    gs, k = take1(tab, k, F8)
+    pos_idx, k = take1(tab, k, I8)
+    valve_idx, k = take1(tab, k, I8)
+    lever_idx, k = take1(tab, k, I8)
+    gains, k = take1(tab, k, F8)
+    js, k = take2(tab, k, F8)
+    jp, k = take2(tab, k, F8)
+    jpe, k = take2(tab, k, F8)
+    f_ext, k = take1(tab, k, F8)
+    m_eff, k = take1(tab, k, F8)
+    ps, k = take1(tab, k, F8)
+    pq, k = take1(tab, k, F8)
+    env, k = take1(tab, k, F8)
+    s0, k = take1(tab, k, F8)
+    ratio, k = take1(tab, k, F8)
+    q_guess, k = take1(tab, k, F8)
+    cyl, k = take1(tab, k, F8)
+    sen_src, k = take2(tab, k, I8)
+    sen_ch, k = take1(tab, k, I8)
+    ssp, k = take2(tab, k, F8)
+    sss, k = take2(tab, k, F8)
+    valve_ch, k = take1(tab, k, I8)
+    io_fixed, k = take1(tab, k, I8)
+    dc, k = take1(tab, k, F8)
+    dp, k = take1(tab, k, F8)
+    dai, k = take1(tab, k, F8)
+    sc_p, k = take1(tab, k, F8)
+    dsc, k = take2(tab, k, F8)
+    geo, k = take1(tab, k, F8)
+    dout, k = take1(tab, k, F8)
+    ds, k = take1(tab, k, F8)
+    rock, k = take2(tab, k, F8)
+    dsrc, k = take1(tab, k, I8)
+    dsp, k = take2(tab, k, F8)
+    dss, k = take2(tab, k, F8)
+    drill_chunk(
+        n_steps, t0, dt, n_sub, n_sub_idle, ai, di, ao, do, mp, sp, cs, pr, fz,
+        PackedLUT(g0, g1, table), gs, pos_idx, valve_idx, lever_idx, gains, js, jp, jpe, f_ext,
+        m_eff, ps, pq, env, s0, ratio, q_guess, cyl, n_boom, sen_src, sen_ch, ssp, sss,
+        valve_ch, io_fixed, dc, dp, dai, it, ch_pa, ch_pb, sc_p, dsc, geo, dout, ds, rock, dsrc,
+        dsp, dss,
+    )  # fmt: skip
 
 
 def drill_cycle_ref(

@@ -36,6 +36,7 @@ from jumboctl._numba import ArgTable, borrowed, take1, take2, take3, view
 from jumboctl.boom import GRAVITY, actuators_to_joints_nb
 from jumboctl.fuzzy._lookup import PackedLUT
 from jumboctl.hydraulics import PS_P, S_X
+from jumboctl.rig import _drilling as dr
 from jumboctl.rig import _motion as mo
 from jumboctl.rig._image import InputImage, OutputImage
 from jumboctl.rig._program import RigProgram
@@ -451,6 +452,7 @@ class Runtime:
         self.trace = np.zeros((trace_cycles, 2 + len(program.names)))
         self.k_trace = 0
         self._table: ArgTable | None = None
+        self._drill_table: ArgTable | None = None  # drill_tick's (jumboctl.rig._drilling)
         self.wall_fast = 0.0
         self.wall_super = 0.0
         self.ticks = 0
@@ -474,6 +476,20 @@ class Runtime:
             self.inputs.ai, self.inputs.di, self.outputs.ao, self.outputs.do, *fa[:5], lut.g0,
             lut.g1, lut.table, *fa[6:], *pa[2:14], *pa[15:], self.trace, P.geo, P.body_frame,
             P.body_mass, P.body_com, P.drill, GRAVITY,
+        )  # fmt: skip
+
+    def _drill_arrays(self) -> tuple[Any, ...]:
+        """The arrays of `jumboctl.rig._drilling.drill_tick`, in DRILL_SPEC's order."""
+        pg = self.program
+        sim: SimulatedRig = self.provider  # type: ignore[assignment]
+        d, sd = pg.drill, sim.drilling
+        fa = pg.fast_args()
+        pa = sim.plant_args()
+        lut = fa[5]
+        return (
+            self.inputs.ai, self.inputs.di, self.outputs.ao, self.outputs.do, *fa[:5], lut.g0,
+            lut.g1, lut.table, *fa[6:], *pa[2:14], *pa[15:], d.dc, d.dp, d.dai, d.sc_p, d.dsc,
+            d.geo, d.dout, sd.ds, sd.rock, dr.DRILL_SOURCES, sd.dsp, sd.dss,
         )  # fmt: skip
 
     def _fast(self, n_steps: int, loads: bool = False) -> None:
@@ -515,11 +531,9 @@ class Runtime:
         self.t += n_steps * dt
 
     def _fast_drilling(self, n_steps: int) -> None:
-        """The fast cycles while drilling (jumboctl.rig._drilling): `drill_chunk` fused, or
-        `drill_cycle_ref` per cycle (the valve trace is not recorded while drilling)."""
-        from jumboctl.hydraulics._drilling import drill_plant, drill_plant_ref
-        from jumboctl.rig import _drilling as dr
-
+        """The fast cycles while drilling (jumboctl.rig._drilling): `drill_tick` (`drill_chunk`
+        on an ArgTable) fused, or `drill_cycle_ref` per cycle (the valve trace is not recorded
+        while drilling)."""
         pg = self.program
         sim: SimulatedRig = self.provider  # type: ignore[assignment]
         d = pg.drill
@@ -527,14 +541,18 @@ class Runtime:
         dt = pg.dt
         idle = sd.n_sub_idle if sd.n_sub_idle > 0 else sim.n_sub
         if self.fused:
-            dr.drill_chunk(
-                n_steps, self.t, dt, sim.n_sub, idle, self.inputs.ai, self.inputs.di,
-                self.outputs.ao, self.outputs.do, *pg.fast_args(), *sim.plant_args()[2:], d.dc,
-                d.dp, d.dai, d.it, d.ch_pa, d.ch_pb, d.sc_p, d.dsc, d.geo, d.dout, sd.ds,
-                sd.rock, dr.DRILL_SOURCES, sd.dsp, sd.dss,
+            arrays = self._drill_arrays()
+            tab = self._drill_table
+            if tab is None or not tab.matches(arrays):
+                tab = self._drill_table = ArgTable(arrays, dr.DRILL_SPEC)
+            dr.drill_tick(
+                tab.address, tab.size, n_steps, self.t, dt, sim.n_sub, idle, sim.n_boom, d.it,
+                d.ch_pa, d.ch_pb,
             )  # fmt: skip
             sim.t = self.t + n_steps * dt
         else:
+            from jumboctl.hydraulics._drilling import drill_plant, drill_plant_ref
+
             cycle = mo.motion_cycle if self.compiled else mo.motion_cycle_ref
             ctl = dr.drill_control if self.compiled else dr.drill_control_ref
             plant = drill_plant if self.compiled else drill_plant_ref
