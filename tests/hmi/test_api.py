@@ -292,7 +292,8 @@ def test_every_command_is_logged_with_who_sent_it(hmi: tuple[TestClient, RigServ
 
 @pytest.fixture
 def hmi_plan(service: Callable[..., RigService]) -> Iterator[tuple[TestClient, RigService]]:
-    svc = service(speed=10.0, plan="example", drill_time_scale=0.01, allow_hosts=TEST_HOSTS)
+    svc = service(speed=10.0, plan="example", drill_time_scale=0.01, drill_model="side",
+                  allow_hosts=TEST_HOSTS)
     app = create_app(svc, TokenStore.from_tokens(TOKENS))
     svc.start()
     with TestClient(app) as client:

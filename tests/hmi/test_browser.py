@@ -449,7 +449,8 @@ def test_a_dropped_connection_stops_a_jog(live_server: Any, browser: Browser) ->
 def test_a_hole_can_be_selected_and_reached(live_server: Any, browser: Browser) -> None:
     shot = os.environ.get("JUMBOCTL_SCREENSHOT")
     # for the screenshot's round, drilling waits a tenth of the model's time (demonstration)
-    server = live_server(speed=5.0, drill_time_scale=0.1 if shot else 1.0)
+    server = live_server(speed=5.0, drill_time_scale=0.1 if shot else 1.0,
+                         drill_model="side" if shot else "rig")
     page, errors = open_page(browser, server.url)
     start_rig(server)
     plan = get(server.url, "plan")
@@ -768,7 +769,7 @@ def near_now(clock: str, slack_s: float = 120.0) -> bool:
 def test_the_cab_screen_shows_the_rounds_progress_history_and_trends(
     live_server: Any, browser: Browser
 ) -> None:
-    server = live_server(speed=5.0, drill_time_scale=0.1)
+    server = live_server(speed=5.0, drill_time_scale=0.1, drill_model="side")
     page, errors = open_page(browser, server.url)
     click_until_accepted(page, server, "#btn-round-start", "round_start")
 
@@ -939,7 +940,8 @@ def test_the_3d_view_renders_and_its_kinematics_match_the_servers(
     from jumboctl.boom import fk, load_boom
 
     shot = os.environ.get("JUMBOCTL_SCREENSHOT_3D")
-    server = live_server(speed=5.0, drill_time_scale=0.1 if shot else 1.0)
+    server = live_server(speed=5.0, drill_time_scale=0.1 if shot else 1.0,
+                         drill_model="side" if shot else "rig")
     page, errors = open_page(browser, server.url)
     loaded = "() => performance.getEntriesByType('resource').some(e => e.name.includes('three'))"
     assert not page.evaluate(loaded)  # three.js waits for the tab

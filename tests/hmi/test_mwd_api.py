@@ -20,7 +20,7 @@ PLAN = Path(__file__).parents[1] / "plan" / "data" / "mwd_two_holes.json"
 
 
 def test_mwd_live_and_per_hole(service: Callable[..., RigService]) -> None:
-    svc = service(speed=10.0, plan=str(PLAN), drill_time_scale=0.2, allow_hosts=("testserver",))
+    svc = service(speed=10.0, plan=str(PLAN), allow_hosts=("testserver",))  # drilled on the rig
     app = create_app(svc, TokenStore.from_tokens(TOKENS))
     svc.start()
     with TestClient(app) as c:
@@ -51,9 +51,11 @@ def test_mwd_live_and_per_hole(service: Callable[..., RigService]) -> None:
         assert one["units"] == UNITS and set(one["columns"]) == set(MWD_FIELDS)
         assert len(one["columns"]["depth_m"]) == h["samples"]
         assert one["rate_hz"] >= 10.0
-        # the HMI's round uses the side model (its demonstration timing): no percussion signal
-        assert set(one["columns"]["percussion_pressure_Pa"]) == {None}  # not measured: null
-        assert all(v is not None for v in one["columns"]["feed_pressure_Pa"])
+        # the HMI's round drills on the rig: every channel from the rig's own transmitters
+        for f in ("percussion_pressure_Pa", "feed_pressure_Pa", "rotation_pressure_Pa"):
+            assert all(v is not None for v in one["columns"][f]), f
+        assert max(one["columns"]["percussion_pressure_Pa"]) > 100e5  # hammering (> 100 bar)
+        assert max(one["columns"]["depth_m"]) > 0.9  # the 1 m hole
         r = c.get(f"{API}/mwd/NOPE", headers=VW)
         assert r.status_code == 404 and "no MWD for hole 'NOPE'" in r.json()["detail"]
         assert c.get(f"{API}/mwd/..%2Fplan_view.json", headers=VW).status_code == 404

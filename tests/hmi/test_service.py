@@ -41,10 +41,16 @@ def test_config_limits_name_the_key() -> None:
                     ({"rt_priority": 120}, "rt_priority"), ({"db": None}, "db"),
                     ({"deadman": 5.0, "speed": 20.0}, "deadman"),
                     ({"runtime_mode": "fiber"}, "runtime_mode"), ({"cpus": (99,)}, "cpus"),
-                    ({"control_timeout": 0.0}, "control_timeout")]:  # fmt: skip
+                    ({"control_timeout": 0.0}, "control_timeout"),
+                    ({"drill_model": "fast"}, "drill_model"),
+                    ({"drill_time_scale": 0.1}, "drill_time_scale"),  # on the rig: 1 only
+                    ({"drill_time_scale": 0.0, "drill_model": "side"},
+                     "drill_time_scale")]:  # fmt: skip
         with pytest.raises(ParameterError) as ei:
             HMIConfig(**kw)
         assert ei.value.key == key
+    side = HMIConfig(drill_time_scale=0.1, drill_model="side").runtime_config()
+    assert side.drill_model == "side" and side.drill_time_scale == 0.1
 
 
 def test_the_runtime_process_runs_in_real_time_and_publishes(

@@ -107,7 +107,7 @@ def start_rig(
     if svc is None:
         svc = make_service(HMIConfig(
             speed=speed, plan=plan, db=str(tmp / "hmi.db"),
-            rt_priority=20 if os.geteuid() == 0 else 0, drill_time_scale=0.05,
+            rt_priority=20 if os.geteuid() == 0 else 0, drill_time_scale=0.05, drill_model="side",
         ))  # fmt: skip
         svc.start()
     port = free_port()

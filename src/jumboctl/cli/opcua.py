@@ -75,8 +75,15 @@ def opcua_cmd(
     serial: Annotated[str, typer.Option("--serial", help="Machine serial number.")] = "SIM-0001",
     year: Annotated[int, typer.Option("--year", help="Year of construction.")] = 2026,
     drill_time_scale: Annotated[
-        float, typer.Option("--drill-time-scale", help="Shorten drilling in the round (0-1].")
+        float,
+        typer.Option("--drill-time-scale",
+                     help="With --drill-model side: shorten drilling in the round (0-1]."),
     ] = 1.0,
+    drill_model: Annotated[
+        str,
+        typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
+                     "side: the side model (with --drill-time-scale < 1)."),
+    ] = "rig",
     rt_priority: Annotated[
         int, typer.Option("--rt-priority", help="Rig thread under SCHED_FIFO at this priority.")
     ] = 0,
@@ -109,7 +116,8 @@ def opcua_cmd(
             raise ParameterError("--tokens", None, "a token file, --user-cert or --anonymous: "
                                  "otherwise no session can log in")
         rcfg = HMIConfig(speed=speed, plan=plan, rig=rig, db=str(db),
-                         drill_time_scale=drill_time_scale, rt_priority=rt_priority,
+                         drill_time_scale=drill_time_scale, drill_model=drill_model,
+                         rt_priority=rt_priority,
                          runtime_dir=None if runtime_dir is None else str(runtime_dir))  # fmt: skip
         if export_nodeset is not None:
             _export(rcfg, cfg, export_nodeset, as_json)

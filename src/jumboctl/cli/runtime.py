@@ -61,8 +61,15 @@ def run_cmd(
         str | None, typer.Option("--bus", help="virtual: the I/O over CANopen nodes.")
     ] = None,
     drill_time_scale: Annotated[
-        float, typer.Option("--drill-time-scale", help="Shorten drilling in the round (0-1].")
+        float,
+        typer.Option("--drill-time-scale",
+                     help="With --drill-model side: shorten drilling in the round (0-1]."),
     ] = 1.0,
+    drill_model: Annotated[
+        str,
+        typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
+                     "side: the side model (with --drill-time-scale < 1)."),
+    ] = "rig",
 ) -> None:
     """Run the control runtime in the foreground until Ctrl-C or `jumboctl runtime stop`."""
     with clean_errors():
@@ -74,7 +81,7 @@ def run_cmd(
         cfg = RuntimeConfig(
             speed=speed, rig=rig, controller=controller, plan=None if plan == "none" else plan,
             db=str(db), seed=seed, rt_priority=rt_priority, cpus=tuple(cpu or ()), mlock=mlock,
-            bus=bus, drill_time_scale=drill_time_scale,
+            bus=bus, drill_time_scale=drill_time_scale, drill_model=drill_model,
         )  # fmt: skip
         host = RuntimeHost(cfg, d)
         for sig in (signal.SIGTERM, signal.SIGINT):

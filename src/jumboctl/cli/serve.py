@@ -93,8 +93,15 @@ def serve_cmd(
         typer.Option("--allow-host", help="Extra Host name, no wildcards (repeatable)."),
     ] = None,
     drill_time_scale: Annotated[
-        float, typer.Option("--drill-time-scale", help="Shorten drilling in the round (0-1].")
+        float,
+        typer.Option("--drill-time-scale",
+                     help="With --drill-model side: shorten drilling in the round (0-1]."),
     ] = 1.0,
+    drill_model: Annotated[
+        str,
+        typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
+                     "side: the side model (with --drill-time-scale < 1)."),
+    ] = "rig",
     seed: Annotated[int, typer.Option("--seed", help="Noise seed.")] = 0,
     rt_priority: Annotated[
         int, typer.Option("--rt-priority", help="Rig thread under SCHED_FIFO at this priority.")
@@ -163,7 +170,8 @@ def serve_cmd(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),
             allow_hosts=tuple(allow_host or ()), drill_time_scale=drill_time_scale,
-            rt_priority=rt_priority, bus=bus, cab=cab, cpus=tuple(cpu or ()), mlock=mlock,
+            drill_model=drill_model, rt_priority=rt_priority, bus=bus, cab=cab,
+            cpus=tuple(cpu or ()), mlock=mlock,
             runtime_dir=None if runtime_dir is None else str(runtime_dir),
         )  # fmt: skip
 

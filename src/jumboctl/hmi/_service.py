@@ -61,6 +61,7 @@ class HMIConfig:
     allow_hosts: tuple[str, ...] = ()
     anonymous: str | None = "auto"
     drill_time_scale: float = 1.0
+    drill_model: str = "rig"
     rt_priority: int = 0
     bus: str | None = None
     runtime_dir: str | None = None
@@ -88,8 +89,8 @@ class HMIConfig:
         return RuntimeConfig(
             speed=self.speed, rig=self.rig, controller=self.controller, plan=self.plan,
             db=self.db, seed=self.seed, publish_hz=self.publish_hz, deadman=self.deadman,
-            drill_time_scale=self.drill_time_scale, rt_priority=self.rt_priority,
-            cpus=tuple(self.cpus), mlock=self.mlock, bus=self.bus,
+            drill_time_scale=self.drill_time_scale, drill_model=self.drill_model,
+            rt_priority=self.rt_priority, cpus=tuple(self.cpus), mlock=self.mlock, bus=self.bus,
             control_timeout=self.control_timeout,
         )  # fmt: skip
 

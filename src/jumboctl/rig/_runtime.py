@@ -492,6 +492,18 @@ class Runtime:
             d.geo, d.dout, sd.ds, sd.rock, dr.DRILL_SOURCES, sd.dsp, sd.dss,
         )  # fmt: skip
 
+    def warm_drilling(self) -> None:
+        """Load the drilling path's compiled code (`drill_tick` with no cycles: nothing
+        changes), so that a real-time runtime's first hole does not load it inside a tick."""
+        pg = self.program
+        sim = self.provider
+        if not self.fused or pg.drill is None or getattr(sim, "drilling", None) is None:
+            return
+        tab = ArgTable(self._drill_arrays(), dr.DRILL_SPEC)
+        d = pg.drill
+        dr.drill_tick(tab.address, tab.size, 0, self.t, pg.dt, sim.n_sub, 1, sim.n_boom, d.it,
+                      d.ch_pa, d.ch_pb)  # type: ignore[attr-defined]  # fmt: skip
+
     def _fast(self, n_steps: int, loads: bool = False) -> None:
         """n_steps fast cycles; with ``loads`` (a fused tick) the plant's pose loads after
         them in the same compiled call (SimulatedRig.update_loads, otherwise the tick's)."""

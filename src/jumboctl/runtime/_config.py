@@ -20,7 +20,10 @@ class RuntimeConfig:
     cpus: the CPUs the runtime is pinned to (empty: not pinned); mlock: lock its memory
     (mlockall); publish_hz: status snapshots per wall second; deadman: wall seconds a remote
     jog lives without a refresh; control_timeout: wall seconds a hand-over request waits for
-    the holder; door_rate / door_burst: frames per second a client connection may send.
+    the holder; door_rate / door_burst: frames per second a client connection may send;
+    drill_model: 'rig' (each hole drilled on the rig, the 1 ms fast task, in rig time) or
+    'side' (the side model, whose drilling time drill_time_scale < 1 shortens for a
+    demonstration).
     """
 
     speed: float = 1.0
@@ -32,6 +35,7 @@ class RuntimeConfig:
     publish_hz: float = 50.0
     deadman: float = 0.5
     drill_time_scale: float = 1.0
+    drill_model: str = "rig"
     rt_priority: int = 0
     cpus: tuple[int, ...] = ()
     mlock: bool = False
@@ -54,6 +58,11 @@ class RuntimeConfig:
         for key, v, lo, hi in checks:
             if not (isinstance(v, int | float) and math.isfinite(v) and lo <= v <= hi):
                 raise ParameterError(key, v, f"{lo:g} <= {key} <= {hi:g}")
+        if self.drill_model not in ("rig", "side"):
+            raise ParameterError("drill_model", self.drill_model, "rig | side")
+        if self.drill_model == "rig" and self.drill_time_scale != 1.0:
+            raise ParameterError("drill_time_scale", self.drill_time_scale, "1 when drilling on "
+                                 "the rig (drill_model side shortens drilling)")  # fmt: skip
         if self.bus not in (None, "virtual"):
             raise ParameterError("bus", self.bus, "none | virtual (CANopen on a virtual channel)")
         if not (isinstance(self.rt_priority, int) and 0 <= self.rt_priority <= 99):

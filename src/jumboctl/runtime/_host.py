@@ -183,6 +183,7 @@ class RuntimeHost:
         # warm-up, unpaced: the first input image and every compiled kernel of a tick loaded
         for _ in range(5):
             self.runtime.tick()
+        self.runtime.warm_drilling()  # and the drilling path's (the round drills on the rig)
         self.plan: Any = None
         self.runner: Any = None
         self.plan_seq = 0
@@ -287,7 +288,7 @@ class RuntimeHost:
             plan, settings, program=self.program, runtime=self.runtime, sim=self.sim,
             memory=self.memory, operator="hmi", drill_in_rig_time=True,
             drill_time_scale=self.cfg.drill_time_scale,
-            drill_model="side",  # issue 24: the HMI's demonstration timing (drill_time_scale)
+            drill_model=self.cfg.drill_model,
         )  # fmt: skip
         ok, why = runner.prepare(prepared)
         if not ok:
