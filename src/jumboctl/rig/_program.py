@@ -331,6 +331,13 @@ class RigProgram:
             from jumboctl.rig._drilling import DrillController
 
             self.drill = DrillController(self)
+        # the handles of the conditions reported every tick (supervise skips the call of an
+        # unchanged condition with nothing pending, as AlarmManager.update would return)
+        al = self.alarms
+        self._h_disagree = [al.instance("SENSOR_DISAGREE", e[4].joint) for e in self.encoders]
+        self._h_rig = [al.instance(c, "rig") for c in ("ESTOP", "WATCHDOG")]
+        self._h_pump = [al.instance(c, "pump") for c in ("PUMP_START_FAILED", "PUMP_PRESSURE_LOW",
+                                                          "OIL_LEVEL_LOW", "INVERTER_FAULT")]
         self._log("event", "program", "program started", {"rig": cfg.name, "actuators": n})
 
     # ---- the fast task's arguments ---------------------------------------------------------
@@ -867,9 +874,12 @@ class RigProgram:
             self.q_meas = self._q_guess.copy()
         if self._i_travel >= 0:
             self.travel_meas = v[SC_TRAVEL]
-        for k, (_j, _sc, _ch, guards, e) in enumerate(self.encoders):
+        upd_h = self.alarms.update_instance
+        for k, (_j, _sc, _ch, guards, _e) in enumerate(self.encoders):
             disagree = v[SC_ENC + 2 * k + 1] != 0.0
-            self.alarms.update(t, "SENSOR_DISAGREE", e.joint, disagree, v[SC_ENC + 2 * k])
+            h = self._h_disagree[k]
+            if disagree is not h.raw or h.pending:
+                upd_h(h, t, disagree, v[SC_ENC + 2 * k])
             if disagree:
                 for i in guards:
                     if int(self.cs[i, mo.CS_MODE]) != mo.MODE_FAULT:
@@ -877,10 +887,13 @@ class RigProgram:
                         self.cs[i, mo.CS_FAULT] = float(mo.FAULT_DISAGREE)
                         mo.reset_controller(self.cs[i])
         # ---- safety ----
-        self.alarms.update(t, "ESTOP", "rig", estop_in or self.gs[mo.GS_ESTOP] != 0.0)
-        self.alarms.update(
-            t, "WATCHDOG", "rig", self.gs[mo.GS_WATCHDOG] != 0.0, float(self.gs[mo.GS_LATE])
-        )
+        h_estop, h_wd = self._h_rig
+        a = estop_in or self.gs[mo.GS_ESTOP] != 0.0
+        if a is not h_estop.raw or h_estop.pending:
+            upd_h(h_estop, t, a)
+        a = self.gs[mo.GS_WATCHDOG] != 0.0
+        if a is not h_wd.raw or h_wd.pending:
+            upd_h(h_wd, t, a, float(self.gs[mo.GS_LATE]))
         if self.gs[mo.GS_ESTOP] != 0.0 and self.state != "safe_stop":
             self._safe_stop("e-stop")
         if self.gs[mo.GS_WATCHDOG] != 0.0 and self.state != "safe_stop":
@@ -934,17 +947,24 @@ class RigProgram:
             self._start_failed = True
         elif self.pump.state != "fault":
             self._start_failed = False
-        self.alarms.update(t, "PUMP_START_FAILED", "pump", self._start_failed)
+        h_start, h_low, h_level, h_inv = self._h_pump
+        a = self._start_failed
+        if a is not h_start.raw or h_start.pending:
+            upd_h(h_start, t, a)
         running = self.pump.state == "running"
         self.gs[mo.GS_SUPPLY_OK] = 1.0 if (p_ok and p_sup >= ctl.p_low) else 0.0
         self.alarms.update_limit(t, "PUMP_PRESSURE_HIGH", "pump", p_sup, ctl.p_high)
-        self.alarms.update(t, "PUMP_PRESSURE_LOW", "pump", running and p_sup < ctl.p_low, p_sup)
+        a = running and p_sup < ctl.p_low
+        if a is not h_low.raw or h_low.pending:
+            upd_h(h_low, t, a, p_sup)
         self.alarms.update_limit(t, "OIL_TEMP_HIGH", "pump", t_oil, ctl.t_oil_warn)
         self.alarms.update_limit(t, "OIL_TEMP_TRIP", "pump", t_oil, ctl.t_oil_trip)
-        self.alarms.update(
-            t, "OIL_LEVEL_LOW", "pump", rd.oil_level < ctl.oil_level_min, rd.oil_level
-        )
-        self.alarms.update(t, "INVERTER_FAULT", "pump", rd.inverter_fault)
+        a = rd.oil_level < ctl.oil_level_min
+        if a is not h_level.raw or h_level.pending:
+            upd_h(h_level, t, a, rd.oil_level)
+        a = rd.inverter_fault
+        if a is not h_inv.raw or h_inv.pending:
+            upd_h(h_inv, t, a)
         if self.state == "safe_stop" and self.pump.state in ("checks", "starting", "running"):
             self.pump.trip(t, self.state_reason)
         outputs.ao[self._ao_freq] = self.pump.f_cmd
