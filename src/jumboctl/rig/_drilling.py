@@ -61,21 +61,10 @@ from numpy.typing import NDArray
 
 from jumboctl import sensors as _s
 from jumboctl._numba import take1, take2, take3, view
-from jumboctl.boom import actuators_to_joints_nb
 from jumboctl.fuzzy._lookup import PackedLUT
 from jumboctl.hydraulics import (
-    PS_F,
-    PS_LOSS,
-    PS_P,
-    S_GS,
-    S_PA,
-    S_PB,
-    S_PLOSS,
-    S_QS,
     S_V,
     S_X,
-    S_XV,
-    pump_step,
 )
 from jumboctl.hydraulics._drilling import (
     D_DROT,
@@ -119,31 +108,10 @@ from jumboctl.hydraulics._drilling import (
     O_QROT,
     drill_plant,
 )
-from jumboctl.hydraulics._params import P_PT
 from jumboctl.rig import _motion as mo
 from jumboctl.rig._simrig import (
-    E_G_DUMP,
-    E_G_EXT,
-    E_G_LINE,
-    E_G_VALVES,
-    E_LEAK,
-    E_LEVEL,
-    E_LOSS,
-    E_P_BLOCK,
-    E_PUMP_EXT,
-    E_PUMP_FAULT,
-    E_Q_EXT,
-    E_Q_VALVES,
-    E_T_OIL,
-    E_T_VISC,
-    SRC_ACTUATOR,
-    SRC_JOINT,
-    SRC_PA,
-    SRC_PB,
-    SRC_SUPPLY,
-    _joint_step_inl,
     _signal,
-    effective_params,
+    plant_cycle_multirate,
 )
 
 if TYPE_CHECKING:
@@ -441,100 +409,6 @@ def drill_sensors_ref(
 
 
 drill_sensors = njit(cache=True, error_model="numpy")(drill_sensors_ref)
-
-
-def plant_cycle_multirate_ref(
-    t: float, dt: float, n_sub: int, n_sub_idle: int, ao: NDArray[np.float64],
-    do: NDArray[np.float64], ai: NDArray[np.float64], di: NDArray[np.float64],
-    js: NDArray[np.float64], jp: NDArray[np.float64], jpe: NDArray[np.float64],
-    f_ext: NDArray[np.float64], m_eff: NDArray[np.float64], ps: NDArray[np.float64],
-    pq: NDArray[np.float64], env: NDArray[np.float64], s0: NDArray[np.float64],
-    ratio: NDArray[np.float64], q_guess: NDArray[np.float64], cyl: NDArray[np.float64],
-    n_boom: int, sen_src: NDArray[np.int64], sen_ch: NDArray[np.int64],
-    sp: NDArray[np.float64], ss: NDArray[np.float64], valve_ch: NDArray[np.int64],
-    io_fixed: NDArray[np.int64],
-) -> None:  # fmt: skip
-    """`jumboctl.rig._simrig.plant_cycle` with ``n_sub_idle`` substeps for an IDLE actuator:
-    valve command 0 V (or the valves disabled) and its spool centred (|x_v| < 1e-3, inside
-    the overlap: no metering edge open), i.e. a joint parked at hold while drilling; the
-    others take n_sub. With n_sub_idle = n_sub it is plant_cycle line for line (a test holds
-    both equal; another bounds a parked boom's difference to n_sub over drilling)."""
-    n = js.shape[0]
-    if env[E_T_VISC] != env[E_T_OIL]:  # NaN: jp changed
-        effective_params(jp, env[E_T_OIL], jpe)
-        env[E_T_VISC] = env[E_T_OIL]
-    enable = do[io_fixed[1]] >= 0.5
-    p_t = jp[0, P_PT]
-    p_pump = ps[PS_P]
-    p_block = p_pump - env[E_Q_VALVES] / env[E_G_LINE]
-    if p_block < p_t:
-        p_block = p_t
-    env[E_P_BLOCK] = p_block
-    q_sum = 0.0
-    g_sum = 0.0
-    loss = 0.0
-    for i in range(n):
-        u = ao[valve_ch[i]] if enable else 0.0
-        k = n_sub_idle if (u == 0.0 and abs(js[i, S_XV]) < 1e-3) else n_sub
-        _joint_step_inl(js[i], u, f_ext[i], m_eff[i], jpe[i], dt, k, p_block, 0.0)
-        q_sum += js[i, S_QS]
-        g_sum += js[i, S_GS]
-        loss += js[i, S_PLOSS]
-    env[E_Q_VALVES] = q_sum
-    env[E_G_VALVES] = g_sum
-    if env[E_PUMP_EXT] == 0.0:  # as plant_cycle: a station shared by booms is stepped outside
-        f_cmd = ao[io_fixed[0]] if (do[io_fixed[2]] >= 0.5 and env[E_PUMP_FAULT] == 0.0) else 0.0
-        g_dump = (env[E_G_DUMP] if do[io_fixed[3]] >= 0.5 else 0.0) + env[E_LEAK]
-        q_dump = g_dump * (p_pump - p_t)
-        g_tot = g_sum + g_dump + env[E_G_EXT]
-        pump_step(ps, f_cmd, q_sum + q_dump + env[E_Q_EXT], g_tot, pq, dt, n_sub)
-        env[E_LOSS] = loss + ps[PS_LOSS]
-    else:
-        env[E_LOSS] = loss
-    # ---- sensors ----
-    tn = t + dt
-    q = q_guess
-    have_q = False
-    for j in range(sen_src.shape[0]):
-        src = sen_src[j, 0]
-        k = sen_src[j, 1]
-        period = sp[j, _s.P_SAMPLE_PERIOD]
-        if (
-            period > 0.0
-            and sp[j, _s.P_TAU] == 0.0
-            and ss[j, _s.S_INIT] != 0.0
-            and tn < ss[j, _s.S_T_NEXT] - 1e-9 * period
-        ):
-            continue  # held sample, no lag to advance: the input card keeps its last value
-        if src == SRC_ACTUATOR:
-            v = js[k, S_X]
-        elif src == SRC_JOINT:
-            if not have_q:
-                s = np.empty(n_boom)
-                for a in range(n_boom):
-                    s[a] = s0[a] + ratio[a] * js[a, S_X]
-                q = actuators_to_joints_nb(s, cyl, q_guess)
-                for a in range(n_boom):
-                    q_guess[a] = q[a]
-                have_q = True
-            v = q[k]
-        elif src == SRC_PA:
-            v = js[k, S_PA]
-        elif src == SRC_PB:
-            v = js[k, S_PB]
-        elif src == SRC_SUPPLY:
-            v = ps[PS_P]
-        else:
-            v = env[E_T_OIL]
-        ai[sen_ch[j]] = _signal(_s.sensor_measure(v, tn, ss[j], sp[j]), sp[j])
-    ai[io_fixed[4]] = env[E_LEVEL]
-    ai[io_fixed[5]] = ps[PS_F]
-    di[io_fixed[6]] = 1.0 if ps[PS_F] > 0.5 else 0.0
-    di[io_fixed[7]] = env[E_PUMP_FAULT]
-
-
-#: Compiled form of `plant_cycle_multirate_ref` (same source).
-plant_cycle_multirate = njit(cache=True, error_model="numpy")(plant_cycle_multirate_ref)
 
 
 @njit(cache=True, error_model="numpy")

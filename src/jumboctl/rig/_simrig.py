@@ -64,6 +64,7 @@ from jumboctl.hydraulics import (
     S_PLOSS,
     S_QS,
     S_X,
+    S_XV,
     JointParams,
     initial_state,
     joint_step,
@@ -128,11 +129,11 @@ def _signal(reading: float, p: NDArray[np.float64]) -> float:
     return p[_s.P_SIG_LO] + (reading - p[_s.P_RANGE_MIN]) * p[_s.P_K_SIG]
 
 
-@njit(cache=True, error_model="numpy")
-def plant_cycle(
+def plant_cycle_multirate_ref(
     t: float,
     dt: float,
     n_sub: int,
+    n_sub_idle: int,
     ao: NDArray[np.float64],
     do: NDArray[np.float64],
     ai: NDArray[np.float64],
@@ -159,6 +160,11 @@ def plant_cycle(
 ) -> None:
     """Advance the plant from t to t + dt (module docstring, steps 1-5); writes ai and di.
 
+    An IDLE actuator (valve command 0 V or the valves disabled, its spool centred: |x_v| <
+    1e-3, inside the overlap, no metering edge open; a joint parked at hold while drilling)
+    takes ``n_sub_idle`` substeps, the others ``n_sub``; `plant_cycle` is this with both equal.
+    The readable reference; `plant_cycle_multirate` is the same source compiled.
+
     io_fixed: positions of [ao pump.frequency_set, do valve_enable, do pump.run, do pump.unload,
     ai pump.oil_level, ai pump.frequency, di pump.running, di pump.fault]. jpe: jp at the oil
     temperature env[E_T_VISC] (`effective_params`), made again here when that is not the
@@ -180,7 +186,8 @@ def plant_cycle(
     loss = 0.0
     for i in range(n):
         u = ao[valve_ch[i]] if enable else 0.0
-        _joint_step_inl(js[i], u, f_ext[i], m_eff[i], jpe[i], dt, n_sub, p_block, 0.0)
+        k_sub = n_sub_idle if (u == 0.0 and abs(js[i, S_XV]) < 1e-3) else n_sub
+        _joint_step_inl(js[i], u, f_ext[i], m_eff[i], jpe[i], dt, k_sub, p_block, 0.0)
         q_sum += js[i, S_QS]
         g_sum += js[i, S_GS]
         loss += js[i, S_PLOSS]
@@ -235,6 +242,27 @@ def plant_cycle(
     ai[io_fixed[5]] = ps[PS_F]
     di[io_fixed[6]] = 1.0 if ps[PS_F] > 0.5 else 0.0
     di[io_fixed[7]] = env[E_PUMP_FAULT]
+
+#: Compiled form of `plant_cycle_multirate_ref` (same source).
+plant_cycle_multirate = njit(cache=True, error_model="numpy")(plant_cycle_multirate_ref)
+_plant_body = njit(inline="always", error_model="numpy")(plant_cycle_multirate_ref)
+
+
+@njit(cache=True, error_model="numpy")
+def plant_cycle(
+    t: float, dt: float, n_sub: int, ao: NDArray[np.float64], do: NDArray[np.float64],
+    ai: NDArray[np.float64], di: NDArray[np.float64], js: NDArray[np.float64],
+    jp: NDArray[np.float64], jpe: NDArray[np.float64], f_ext: NDArray[np.float64],
+    m_eff: NDArray[np.float64], ps: NDArray[np.float64], pq: NDArray[np.float64],
+    env: NDArray[np.float64], s0: NDArray[np.float64], ratio: NDArray[np.float64],
+    q_guess: NDArray[np.float64], cyl: NDArray[np.float64], n_boom: int,
+    sen_src: NDArray[np.int64], sen_ch: NDArray[np.int64], sp: NDArray[np.float64],
+    ss: NDArray[np.float64], valve_ch: NDArray[np.int64], io_fixed: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """Advance the plant from t to t + dt, every actuator at n_sub substeps
+    (`plant_cycle_multirate_ref` with n_sub_idle = n_sub, inlined)."""
+    _plant_body(t, dt, n_sub, n_sub, ao, do, ai, di, js, jp, jpe, f_ext, m_eff, ps, pq, env, s0,
+                ratio, q_guess, cyl, n_boom, sen_src, sen_ch, sp, ss, valve_ch, io_fixed)
 
 
 @njit(cache=True)
