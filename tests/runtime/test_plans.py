@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import os
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -91,8 +92,9 @@ def test_a_plan_is_uploaded_through_the_worker_and_installed(runtime: Factory) -
     assert prep["plan_id"] == "UPLOADED-1" and prep["holes"] == 12
     # the worker runs in the background: nice 10 and SCHED_BATCH below the runtime and the HMI
     own = os.getpriority(os.PRIO_PROCESS, 0)
-    assert c._pool().submit(os.getpriority, os.PRIO_PROCESS, 0).result() == min(own + 10, 19)
-    assert c._pool().submit(os.sched_getscheduler, 0).result() == os.SCHED_BATCH
+    w = c.plan_worker()
+    assert w.call(os.getpriority, os.PRIO_PROCESS, 0) == min(own + 10, 19)
+    assert w.call(os.sched_getscheduler, 0) == os.SCHED_BATCH
     with pytest.raises(CommandError) as ei:  # a viewer may not load a plan
         c.install_plan(prep, VIEWER)
     assert ei.value.status == 403
@@ -109,3 +111,23 @@ def test_a_broken_upload_is_refused_with_its_line(runtime: Factory) -> None:
         c.prepare_plan(b"hole_id,x\nA,1\n", "csv")
     with pytest.raises(PlanRefusedError, match=r"upload\.xml"):
         c.prepare_plan(b"<DRPPlan><Hole>", "xml")
+
+
+def test_the_plan_worker_answers_raises_and_is_ended_when_it_outlives_its_timeout() -> None:
+    from jumboctl.runtime._plans import PlanWorker
+
+    w = PlanWorker("default", None)
+    try:
+        assert w.call(divmod, 7, 2) == (3, 1)
+        with pytest.raises(ValueError, match="invalid literal"):  # its exception, re-raised
+            w.call(int, "x")
+        with pytest.raises(TimeoutError):
+            w.call(time.sleep, 60.0, timeout=0.5)
+        assert not w.alive()  # killed: its late answer cannot reach the next call
+        with pytest.raises(RuntimeError, match="ended"):
+            w.call(divmod, 7, 2)
+    finally:
+        w.close()
+    starting = PlanWorker("default", None)  # closed while it starts up: killed, not waited for
+    starting.close()
+    assert not starting.alive()

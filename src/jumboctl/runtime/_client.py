@@ -56,7 +56,7 @@ class RuntimeClient:
         self._snap_lock = threading.Lock()
         self._plan_view: tuple[int, dict[str, Any]] = (-1, {})
         self._plan_seq_seen = 0  # the newest plan_seq an install reply named
-        self._worker: concurrent.futures.ProcessPoolExecutor | None = None
+        self._worker: Any = None  # the plan worker (plan_worker)
         self._reader = threading.Thread(target=self._read_loop, name="jumboctl-rt-client",
                                         daemon=True)  # fmt: skip
         self._reader.start()
@@ -198,28 +198,29 @@ class RuntimeClient:
         q = self.snapshot_data.get("q_measured")
         if q is None:
             raise CommandError(503, "runtime: no measured joints yet")
-        fut = self._pool().submit(prepare_upload, data, fmt, cfg["rig"], cfg["controller"],
-                                  cfg["seed"], list(q), MAX_HOLES)  # fmt: skip
-        return fut.result(timeout)
+        out: dict[str, Any] = self.plan_worker().call(
+            prepare_upload, data, fmt, cfg["rig"], cfg["controller"], cfg["seed"], list(q),
+            MAX_HOLES, timeout=timeout,
+        )  # fmt: skip
+        return out
 
-    def _pool(self) -> concurrent.futures.ProcessPoolExecutor:
-        if self._worker is None:
-            import multiprocessing as mp
+    def plan_worker(self) -> Any:
+        """The plan worker (jumboctl.runtime._plans.PlanWorker), started if there is none or
+        the last one ended."""
+        from jumboctl.runtime._plans import PlanWorker
 
-            from jumboctl.runtime._plans import background
-
-            self._worker = concurrent.futures.ProcessPoolExecutor(
-                1, mp_context=mp.get_context("spawn"), initializer=background
-            )
+        if self._worker is None or not self._worker.alive():
+            if self._worker is not None:
+                self._worker.close()
+            cfg = self._info["config"]
+            self._worker = PlanWorker(cfg["rig"], cfg["controller"])
         return self._worker
 
-    def warm_worker(self) -> concurrent.futures.Future[None]:
-        """Start the plan worker and load what it needs (the rig data set, the plan readers,
-        IK and LKH), without waiting: the first upload then costs only its own work."""
-        from jumboctl.runtime._plans import warm
-
-        cfg = self._info["config"]
-        return self._pool().submit(warm, cfg["rig"], cfg["controller"])
+    def warm_worker(self) -> None:
+        """Start the plan worker, which loads what it needs (the rig data set, the plan
+        readers, IK and LKH) by itself, without waiting: the first upload then costs only its
+        own work."""
+        self.plan_worker()
 
     def install_plan(self, prepared: dict[str, Any], who: dict[str, Any],
                      timeout: float = 10.0) -> dict[str, Any]:  # fmt: skip
@@ -347,14 +348,8 @@ class RuntimeClient:
             self.sock.shutdown(socket.SHUT_RDWR)
         self.sock.close()
         self._reader.join(2.0)
-        if self._worker is not None:  # a worker busy with a plan is not waited for: ended
-            procs = list(getattr(self._worker, "_processes", {}).values())
-            for p in procs:
-                p.kill()
-            for p in procs:
-                p.join(5.0)
-            # the pool sees its worker gone and its manager thread ends: nothing left to join
-            self._worker.shutdown(wait=True, cancel_futures=True)
+        if self._worker is not None:  # a worker busy with a plan is not waited for: killed
+            self._worker.close()
             self._worker = None
         with contextlib.suppress(Exception):
             self.board.close()

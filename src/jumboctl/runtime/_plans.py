@@ -1,14 +1,16 @@
 """The plan worker: drill plans parsed, positioned, solved (IK) and sequenced (LKH-3) in a
 process of their own; only the prepared plan crosses over to the runtime.
 
-`prepare_upload` runs in the worker (a `concurrent.futures.ProcessPoolExecutor` of one spawned
-process at nice 10 and SCHED_BATCH, owned by a client): it parses the bytes as a file named
-upload.<fmt> (safe XML, no entities, no network; errors name the line), prepares the round
-exactly as `RoundRunner.prepare` does (`jumboctl.plan.prepare_round`, from the rig's measured
-joints that the client read off the status board), and returns JSON-able data: the plan (its
-JSON form), the `PreparedRound`, the plan view and the validation findings. The runtime re-reads
-the plan from that JSON and checks the prepared data against it, so a worker's output is input
-like any other.
+`prepare_upload` runs in the worker (`PlanWorker`: one spawned process at nice 10 and
+SCHED_BATCH, owned by a client): it parses the bytes as a file named upload.<fmt> (safe XML, no
+entities, no network; errors name the line), prepares the round exactly as `RoundRunner.prepare`
+does (`jumboctl.plan.prepare_round`, from the rig's measured joints that the client read off the
+status board), and returns JSON-able data: the plan (its JSON form), the `PreparedRound`, the
+plan view and the validation findings. The runtime re-reads the plan from that JSON and checks
+the prepared data against it, so a worker's output is input like any other. The worker is a
+plain `multiprocessing` process on a pipe, not a ProcessPoolExecutor: a request that outlives
+its timeout, and the client's close, kill it, and every wait is bounded (an executor's shutdown
+joins threads that can hang when its worker is killed during start-up).
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ import json
 import math
 import os
 import tempfile
+import threading
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +59,88 @@ def warm(rig: str, controller: str | None) -> None:
     import jumboctl.plan  # noqa: F401
 
     _program(rig, controller)
+
+
+class PlanWorker:
+    """The plan worker process (module docstring): spawned at once, it lowers its priority,
+    warms up (`warm`) and then runs one call at a time from its pipe. `call` is bounded by its
+    timeout (TimeoutError: the worker is killed and the next call starts a new one); `close`
+    kills it."""
+
+    def __init__(self, rig: str, controller: str | None) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_serve, args=(child, rig, controller), daemon=True,
+                                 name="jumboctl-plan-worker")  # fmt: skip
+        self._proc.start()
+        child.close()
+        self._lock = threading.Lock()
+
+    @property
+    def pid(self) -> int | None:
+        return self._proc.pid
+
+    def alive(self) -> bool:
+        return self._proc.is_alive()
+
+    def call(self, fn: Callable[..., Any], *args: Any, timeout: float = 120.0) -> Any:
+        """fn(*args) in the worker (fn and args picklable); its result or its exception."""
+        t_end = time.monotonic() + timeout
+        if not self._lock.acquire(timeout=timeout):
+            raise TimeoutError(f"plan worker busy for {timeout:g} s")
+        late = False
+        try:
+            if not self._proc.is_alive():
+                raise RuntimeError("plan worker ended")
+            self._conn.send((fn, args))
+            while not self._conn.poll(min(0.5, max(0.0, t_end - time.monotonic()))):
+                if time.monotonic() >= t_end:
+                    late = True
+                    break
+                if not self._proc.is_alive():
+                    raise RuntimeError("plan worker ended")
+            if not late:
+                ok, value = self._conn.recv()
+        except (EOFError, ConnectionError):
+            raise RuntimeError("plan worker ended") from None
+        finally:
+            self._lock.release()
+        if late:
+            self.close()  # its answer would come to the next call: end it
+            raise TimeoutError(f"plan worker: no answer in {timeout:g} s")
+        if ok:
+            return value
+        raise value
+
+    def close(self) -> None:
+        """Kill the worker (whatever it is doing) and wait for it, at most 5 s."""
+        with contextlib.suppress(Exception):
+            self._proc.kill()
+            self._proc.join(5.0)
+        with contextlib.suppress(Exception):
+            self._conn.close()
+
+
+def _serve(conn: Any, rig: str, controller: str | None) -> None:
+    """The worker process's main: priority, warm-up, then calls until the pipe closes."""
+    background()
+    with contextlib.suppress(Exception):  # a failed warm-up fails the first call instead
+        warm(rig, controller)
+    while True:
+        try:
+            fn, args = conn.recv()
+        except (EOFError, OSError):
+            return
+        try:
+            out: tuple[bool, Any] = (True, fn(*args))
+        except Exception as exc:  # the caller re-raises it
+            out = (False, exc)
+        try:
+            conn.send(out)
+        except Exception as exc:  # an unpicklable result: say so
+            conn.send((False, RuntimeError(f"plan worker: {type(exc).__name__}: {exc}")))
 
 
 def prepare_upload(
