@@ -73,6 +73,18 @@ def _until(pred, timeout: float = 2.0) -> bool:
     return bool(pred())
 
 
+def _emcy_after(v, n0: int, code: int, timeout: float = 2.0):
+    """The first EMCY of ``code`` that node ``v`` sent after its log held n0 entries, or None
+    (polled: canopen's EmcyConsumer.wait sees only an EMCY that comes after it is called)."""
+    found: list = []
+
+    def seen() -> bool:
+        found[:] = [e for e in v.emcy.log[n0:] if e.code == code]
+        return bool(found)
+
+    return found[0] if _until(seen, timeout) else None
+
+
 def test_sdo_identity_and_abort_codes(rig) -> None:
     _nodes, _net, r = rig
     v = r["valve.tilt"]
@@ -212,15 +224,17 @@ def test_emcy_sets_the_error_register_and_history(rig) -> None:
     v = r["valve.tilt"]
     v.nmt.state = "OPERATIONAL"
     assert _until(lambda: nodes.node("valve.tilt").state == 5)
+    n0 = len(v.emcy.log)
     nodes.inject_overcurrent("valve.tilt")
     net.send_message(0x080, b"")
-    err = v.emcy.wait(EMCY_OVERCURRENT, timeout=2.0)
+    err = _emcy_after(v, n0, EMCY_OVERCURRENT)
     assert err is not None and err.register == 0x03
     assert v.sdo[0x1001].raw == 0x03
     assert v.sdo[0x1003][0].raw == 1 and v.sdo[0x1003][1].raw == EMCY_OVERCURRENT
+    n0 = len(v.emcy.log)
     nodes.inject_overcurrent("valve.tilt", False)
     net.send_message(0x080, b"")
-    assert v.emcy.wait(0x0000, timeout=2.0) is not None
+    assert _emcy_after(v, n0, 0x0000) is not None
     assert v.sdo[0x1001].raw == 0 and v.sdo[0x1003][0].raw == 1  # the history stays
     v.sdo[0x1003][0].raw = 0
     assert v.sdo[0x1003][0].raw == 0
@@ -243,10 +257,11 @@ def test_master_heartbeat_loss_drops_the_outputs(rig) -> None:
     k = nodes.sim.iomap.index("ao", "valve.tilt")
     assert _until(lambda: nodes.outputs.ao[k] == pytest.approx(4.0, abs=1e-3))
     consumer = (v.sdo[0x1016][1].raw & 0xFFFF) / 1000
+    n0 = len(v.emcy.log)
     _advance(nodes, consumer * 0.9)
     assert n.state == 5  # not yet
     _advance(nodes, consumer * 0.2)
     assert n.state == 127
-    assert v.emcy.wait(EMCY_HEARTBEAT, timeout=2.0) is not None
+    assert _emcy_after(v, n0, EMCY_HEARTBEAT) is not None
     net.send_message(0x080, b"")
     assert _until(lambda: nodes.outputs.ao[k] == 0.0)
