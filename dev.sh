@@ -52,6 +52,9 @@ case "$cmd" in
         browser
         "$VENV/bin/ruff" check src tests benchmarks scripts
         export MPLBACKEND=Agg
+        # numba's cache of the main kernels, compiled once in two processes (on a fresh clone
+        # the suite's many runtime, CLI and HMI processes would each compile them again)
+        "$VENV/bin/python" scripts/warm_numba.py || true
         set +e
         "$VENV/bin/python" -m pytest -q -n 2 "$@"
         rc=$?

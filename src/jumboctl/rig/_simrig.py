@@ -243,6 +243,7 @@ def plant_cycle_multirate_ref(
     di[io_fixed[6]] = 1.0 if ps[PS_F] > 0.5 else 0.0
     di[io_fixed[7]] = env[E_PUMP_FAULT]
 
+
 #: Compiled form of `plant_cycle_multirate_ref` (same source).
 plant_cycle_multirate = njit(cache=True, error_model="numpy")(plant_cycle_multirate_ref)
 _plant_body = njit(inline="always", error_model="numpy")(plant_cycle_multirate_ref)

@@ -184,6 +184,10 @@ class RuntimeHost:
         for _ in range(5):
             self.runtime.tick()
         self.runtime.warm_drilling()  # and the drilling path's (the round drills on the rig)
+        # and the MWD writer's imports (pandas inside pyarrow, ~0.4-1 s of held GIL): else a
+        # runtime started without a plan took them on its plan-intake thread at the first
+        # upload, beside the loop (a watchdog trip)
+        _warm_mwd()
         self.plan: Any = None
         self.runner: Any = None
         self.plan_seq = 0

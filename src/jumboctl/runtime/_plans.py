@@ -46,7 +46,7 @@ def _program(rig: str, controller: str | None) -> Any:
 
 
 def background() -> None:
-    """The worker's scheduling (its initializer): nice 10 and, on Linux, SCHED_BATCH, so that
+    """The worker's scheduling (its first step): nice 10 and, on Linux, SCHED_BATCH, so that
     preparing a plan yields the CPU to the runtime, the HMI and the bus (sched(7))."""
     with contextlib.suppress(OSError, AttributeError):
         os.nice(10)
