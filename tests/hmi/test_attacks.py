@@ -101,12 +101,14 @@ class _Errors(logging.Handler):
 @pytest.fixture
 def hmi(live_server: Callable[..., Server]) -> Iterator[Callable[..., Server]]:
     """A live HMI with tokens; the server's log (uvicorn, asyncio) must stay free of errors
-    and tracebacks whatever the attack (a disconnect is no error)."""
+    and tracebacks whatever the attack (a disconnect is no error). The rig at speed 1: its
+    watchdog deadline is the rig's own, 60 ms (at speed 5 it is 12 ms, which on CI's two shared
+    cores tests the machine, not the process structure)."""
     errors = _Errors()
     loggers = [logging.getLogger(n) for n in ("uvicorn.error", "asyncio")]
 
     def make(**kw: Any) -> Server:
-        kw.setdefault("speed", 5.0)
+        kw.setdefault("speed", 1.0)  # the rig's own 60 ms deadline (3 supervision periods)
         s = live_server(plan=None, tokens=TOKENS, **kw)
         for lg in loggers:  # after uvicorn has configured its logging
             lg.addHandler(errors)
@@ -306,14 +308,13 @@ def test_the_estop_port_serves_the_estop_through_a_flood(hmi: Callable[..., Serv
 
 def test_a_500_hole_plan_upload_does_not_stall_the_rig(hmi: Callable[..., Server]) -> None:
     """The plan is parsed, solved and sequenced in the worker process (in the background): during
-    the upload the runtime keeps its ticks and an e-stop is served. At speed 1, the rig's own
-    deadline (60 ms): the worker keeps a core busy for seconds, and on CI's 2 cores beside
-    another test a 12 ms deadline (speed 5) tests the machine, not the process structure."""
+    the upload the runtime keeps its ticks and an e-stop is served (the runtime starts without
+    a plan, so its first round is built here: nothing it imports may hold the GIL for long)."""
     import threading
 
     from jumboctl.hmi._load import big_plan_json
 
-    s = hmi(speed=1.0)
+    s = hmi()
     _armed(s)
     data = big_plan_json(500)
     box: dict[str, Any] = {}
