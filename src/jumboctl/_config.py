@@ -143,3 +143,15 @@ def load_model(model: type[M], path: str | Path, table: str | None = None) -> M:
             raise ConfigFormatError(path, None, f"missing table [{table}]")
         data = data[table]
     return validate(model, data, source=path)
+
+
+def data_set_path(name_or_path: str | Path, folder: Path, key: str) -> Path:
+    """A bundled data set by name (``folder``/NAME.toml) or a path; ParameterError naming
+    ``key`` and the bundled names when a bare name is not one of them."""
+    p = Path(name_or_path)
+    if not p.suffix and not p.exists():
+        p = folder / f"{name_or_path}.toml"
+        if not p.exists():
+            avail = ", ".join(sorted(x.stem for x in folder.glob("*.toml")))
+            raise ParameterError(key, str(name_or_path), f"a TOML path or one of: {avail}")
+    return p

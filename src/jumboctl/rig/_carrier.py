@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from pydantic import ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
-from jumboctl._config import StrictModel, load_toml, validate
+from jumboctl._config import StrictModel, data_set_path, load_toml, validate
 from jumboctl.boom import Boom, BoomMount, load_boom
 from jumboctl.boom._placement import homogeneous, rotation_hpr
 from jumboctl.errors import ConfigFormatError, ParameterError
@@ -279,12 +279,7 @@ class CarrierConfig(StrictModel):
 def load_carrier(name_or_path: str | Path = "two_boom") -> tuple[CarrierConfig, Path]:
     """Load a carrier data set by bundled name (one_boom, two_boom, three_boom, ...) or path;
     returns (config, path). Every boom's rig data set is loaded and checked too."""
-    p = Path(name_or_path)
-    if not p.suffix and not p.exists():
-        p = CARRIER_DIR / f"{name_or_path}.toml"
-        if not p.exists():
-            avail = ", ".join(sorted(x.stem for x in CARRIER_DIR.glob("*.toml")))
-            raise ParameterError("carrier", str(name_or_path), f"a TOML path or one of: {avail}")
+    p = data_set_path(name_or_path, CARRIER_DIR, "carrier")
     data = load_toml(p)
     if not isinstance(data, dict) or "booms" not in data:
         raise ConfigFormatError(p, None, "missing the [[booms]] tables")

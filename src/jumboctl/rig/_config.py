@@ -29,7 +29,7 @@ from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from jumboctl._config import StrictModel, load_toml, validate
+from jumboctl._config import StrictModel, data_set_path, load_toml, validate
 from jumboctl.boom import ACTUATOR_NAMES
 from jumboctl.errors import ConfigFormatError, ParameterError
 
@@ -241,12 +241,7 @@ def with_controller(cfg: RigConfig, controller: str) -> RigConfig:
 
 def load_rig(name_or_path: str | Path = "default") -> tuple[RigConfig, Path]:
     """Load a rig data set by bundled name or path; returns (config, path)."""
-    p = Path(name_or_path)
-    if not p.suffix and not p.exists():
-        p = RIG_DIR / f"{name_or_path}.toml"
-        if not p.exists():
-            avail = ", ".join(sorted(x.stem for x in RIG_DIR.glob("*.toml")))
-            raise ParameterError("rig", str(name_or_path), f"a TOML path or one of: {avail}")
+    p = data_set_path(name_or_path, RIG_DIR, "rig")
     data = load_toml(p)
     if not isinstance(data, dict) or "actuators" not in data:
         raise ConfigFormatError(p, None, "missing the [[actuators]] tables")
