@@ -125,3 +125,13 @@ def test_strict_model_direct_construction_raises_parameter_error() -> None:
     with pytest.raises(ParameterError) as info:
         validate(_Outer, {"inner": {"gain": 0.5, "gian": 1.0}}, "o.toml")
     assert info.value.key == "inner.gian" and info.value.source == "o.toml"
+
+
+def test_an_unknown_data_set_name_lists_the_bundled_ones() -> None:
+    from jumboctl.errors import ParameterError
+    from jumboctl.rig import load_carrier, load_rig
+
+    for load, key, bundled in ((load_rig, "rig", "default"), (load_carrier, "carrier", "two_boom")):
+        with pytest.raises(ParameterError) as ei:
+            load("no_such_set")
+        assert ei.value.key == key and bundled in str(ei.value)
