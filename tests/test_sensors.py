@@ -12,6 +12,12 @@ from hypothesis import strategies as st
 
 from jumboctl.errors import ParameterError
 from jumboctl.sensors import (
+    ZIG_F,
+    ZIG_N,
+    ZIG_R,
+    ZIG_V,
+    ZIG_X,
+    CompiledStream,
     DrawWireSensor,
     FaultSpec,
     PressureTransducer,
@@ -23,6 +29,7 @@ from jumboctl.sensors import (
     kelvin_to_celsius,
     load_sensor,
     measure_ref,
+    normal_nb,
     reading_status,
     seed_sensors,
     sensor_measure,
@@ -124,6 +131,50 @@ def test_noise_statistics(path: str) -> None:
     y = _run_ref(sensor, x, t, seed=3) if path == "ref" else _fast(sensor, x, t, seed=3)
     assert abs(y.mean() - x0) < 5.0 * sigma / math.sqrt(n)
     assert y.std() == pytest.approx(sigma, rel=0.05)
+
+
+def test_ziggurat_layers_have_equal_area_and_close_at_the_mode() -> None:
+    """Marsaglia & Tsang's construction: every layer (the base: box + tail) has the area V, and
+    the top layer ends at the mode (f = 1)."""
+    from scipy.stats import norm
+
+    areas = ZIG_X[1:ZIG_N] * (ZIG_F[2:] - ZIG_F[1:ZIG_N])
+    np.testing.assert_allclose(areas, ZIG_V, rtol=1e-8)  # the last one: x[N] = 0 exactly
+    tail = math.sqrt(2.0 * math.pi) * norm.sf(ZIG_R)
+    assert ZIG_X[0] * ZIG_F[1] == pytest.approx(ZIG_R * ZIG_F[1] + tail, rel=1e-9)
+    assert ZIG_F[ZIG_N - 1] + ZIG_V / ZIG_X[ZIG_N - 1] == pytest.approx(1.0, abs=1e-9)
+
+
+@numba.njit(cache=True)
+def _normals(n: int, seed: int) -> np.ndarray:
+    np.random.seed(seed)  # noqa: NPY002
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = normal_nb()
+    return out
+
+
+def test_compiled_normal_draws_are_standard_normal() -> None:
+    """The sensors' N(0, 1) draws (ziggurat) against scipy's normal distribution: the
+    Kolmogorov-Smirnov and a 100-bin chi-square test, the moments, and the tail beyond the
+    base layer's edge R, which the tail sampler alone produces."""
+    from scipy import stats
+
+    n = 1_000_000
+    d = _normals(n, 11)
+    assert stats.kstest(d, "norm").pvalue > 1e-3
+    counts, _ = np.histogram(stats.norm.cdf(d), bins=100, range=(0.0, 1.0))
+    assert stats.chisquare(counts).pvalue > 1e-3
+    assert abs(d.mean()) < 5.0 / math.sqrt(n)
+    assert d.var() == pytest.approx(1.0, abs=5.0 * math.sqrt(2.0 / n))
+    assert stats.kurtosis(d, fisher=False) == pytest.approx(3.0, abs=0.03)
+    p_tail = 2.0 * stats.norm.sf(ZIG_R)  # 2.6e-4: 258 expected
+    k = int((np.abs(d) > ZIG_R).sum())
+    assert abs(k - n * p_tail) < 5.0 * math.sqrt(n * p_tail)
+    assert (d > 0).sum() == pytest.approx(n / 2, abs=5.0 * math.sqrt(n) / 2)
+    # the reference path's stream draws the same numbers as the compiled path
+    s = CompiledStream(11)
+    np.testing.assert_array_equal([s.standard_normal() for _ in range(50)], d[:50])
 
 
 def test_compiled_noise_is_reproducible_by_seed() -> None:

@@ -520,9 +520,59 @@ def seed_sensors(seed: int) -> None:
     np.random.seed(seed)  # noqa: NPY002 (numba supports the legacy API only)
 
 
+# Standard normal draws by the ziggurat method (G. Marsaglia and W. W. Tsang, "The Ziggurat
+# Method for Generating Random Variables", J. Stat. Softw. 5(8), 2000), 256 layers of equal
+# area V under f(x) = exp(-x^2/2), the tail beyond R by Marsaglia's exponential method
+# (ibid., section 3). Layer i >= 1 is the box of width ZIG_X[i] between the heights f(ZIG_X[i])
+# and f(ZIG_X[i+1]); layer 0 is the box of width V/f(R) below f(R) (which holds the tail's
+# area). One 53-bit uniform of numba's stream gives the layer (8 bits), the sign (1 bit) and
+# the position in the layer (44 bits); numba's own np.random.standard_normal (polar method)
+# costs 3x as much, and the sensors draw 25 numbers per 1 ms cycle of the rig.
+ZIG_N = 256
+ZIG_R = 3.6541528853610088  # x of the base layer's right edge (Marsaglia & Tsang, N = 256)
+ZIG_V = 4.92867323399e-3  # area of each layer (ibid.)
+
+
+def _zig_tables() -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Layer edges x[0..N] (x[0] = V/f(R), x[1] = R, x[N] = 0), f(x) and x[i+1]/x[i]."""
+    x = np.empty(ZIG_N + 1)
+    x[0] = ZIG_V / math.exp(-0.5 * ZIG_R * ZIG_R)
+    x[1] = ZIG_R
+    for i in range(1, ZIG_N - 1):
+        x[i + 1] = math.sqrt(-2.0 * math.log(math.exp(-0.5 * x[i] * x[i]) + ZIG_V / x[i]))
+    x[ZIG_N] = 0.0
+    return x, np.exp(-0.5 * x * x), x[1:] / x[:-1]
+
+
+ZIG_X, ZIG_F, ZIG_K = _zig_tables()
+
+
+@numba.njit(cache=True)
+def normal_nb() -> float:
+    """One N(0, 1) draw from numba's np.random stream (ziggurat method, see above)."""
+    while True:
+        j = np.int64(np.random.random() * 9007199254740992.0)  # noqa: NPY002  k in [0, 2^53)
+        i = j & 255
+        u = (j >> 9) * 5.684341886080802e-14  # 44 bits, [0, 1)
+        z = u * ZIG_X[i]
+        if u >= ZIG_K[i]:  # outside the box's inner part: the tail or the wedge
+            if i == 0:
+                while True:  # the tail x > R
+                    a = -math.log(1.0 - np.random.random()) / ZIG_R  # noqa: NPY002
+                    b = -math.log(1.0 - np.random.random())  # noqa: NPY002
+                    if b + b > a * a:
+                        z = ZIG_R + a
+                        break
+            elif ZIG_F[i] + np.random.random() * (ZIG_F[i + 1] - ZIG_F[i]) >= math.exp(  # noqa: NPY002
+                -0.5 * z * z
+            ):
+                continue
+        return -z if (j >> 8) & 1 else z
+
+
 @numba.njit(cache=True)
 def _stream_normal() -> float:
-    return np.random.standard_normal()  # noqa: NPY002
+    return normal_nb()
 
 
 @numba.njit(cache=True)
@@ -610,7 +660,7 @@ def sensor_measure(
     if active and kind == FAULT_DRIFT:
         v += p[P_DRIFT_RATE] * (t - p[P_T_FAULT])
     if p[P_NOISE_STD] > 0.0:
-        v += p[P_NOISE_STD] * np.random.standard_normal()  # noqa: NPY002
+        v += p[P_NOISE_STD] * normal_nb()
     if active and kind == FAULT_SPIKES and np.random.random() < p[P_SPIKE_PROB]:  # noqa: NPY002
         if np.random.random() < 0.5:  # noqa: NPY002
             v += p[P_SPIKE_AMP]

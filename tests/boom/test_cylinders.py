@@ -14,6 +14,8 @@ from jumboctl.boom._cylinders import (
     actuator_jacobian,
     actuator_ranges,
     actuators_to_joints,
+    actuators_to_joints_into,
+    actuators_to_joints_nb,
     cosine_angle,
     cosine_arm,
     cosine_length,
@@ -52,6 +54,19 @@ def test_domain_illustrative_lift_geometry() -> None:
     a, b, phi0 = 0.85, 1.9, math.radians(60)
     assert cosine_length(math.radians(-20), a, b, phi0) == pytest.approx(1.36, abs=0.01)
     assert cosine_length(math.radians(55), a, b, phi0) == pytest.approx(2.39, abs=0.01)
+
+
+@settings(max_examples=50, deadline=None)
+@given(q_in_range())
+def test_the_allocation_free_inverse_is_the_array_one(q: np.ndarray) -> None:
+    """actuators_to_joints_into (the plant's, writing into its seed) gives the same bits as
+    actuators_to_joints_nb."""
+    s = joints_to_actuators(BOOM, q)
+    guess = np.array([0.05, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0])
+    want = actuators_to_joints_nb(s, CYL, guess)
+    got = guess.copy()
+    actuators_to_joints_into(s[0], s[1], s[2], s[3], s[4], s[5], s[6], CYL, got)
+    np.testing.assert_array_equal(got, want)
 
 
 @settings(max_examples=100, deadline=None)

@@ -38,7 +38,8 @@ Drawings (module jumboctl.boom.draw; imports matplotlib)
     draw_boom, draw_side, draw_top, draw_3d, draw_coverage -> Figure
 Compiled kernels (plain arrays in/out; callable from other @njit code)
     frames_nb, fk_nb, jacobian_nb, ik_nb, dls_nb, analytic_seed_nb, parallel_wrist_nb,
-    joints_to_actuators_nb, actuators_to_joints_nb, actuator_jacobian_nb, actuator_forces_nb,
+    joints_to_actuators_nb, actuators_to_joints_nb, actuators_to_joints_into,
+    actuator_jacobian_nb, actuator_forces_nb,
     rear_lengths, rear_angles, gravity_torque_nb, actuator_loads_nb, coverage_nb;
     cylinder_params(boom) -> the actuator-geometry array they take
 """
@@ -52,6 +53,7 @@ from jumboctl.boom._cylinders import (
     actuator_jacobian_nb,
     actuator_ranges,
     actuators_to_joints,
+    actuators_to_joints_into,
     actuators_to_joints_nb,
     cosine_angle,
     cosine_arm,
@@ -123,6 +125,7 @@ __all__ = [
     "actuator_loads_nb",
     "actuator_ranges",
     "actuators_to_joints",
+    "actuators_to_joints_into",
     "actuators_to_joints_nb",
     "analytic_seed",
     "analytic_seed_nb",

@@ -94,36 +94,54 @@ def cosine_arm(theta: float, a: float, b: float, phi0: float) -> float:
 # ---------------------------------------------------------------- rear arm (two cylinders)
 
 
-@njit(cache=True)
-def rear_lengths(q1: float, q2: float, cyl: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """Rear-arm cylinder lengths (L_left, L_right) m and their Jacobian ∂L/∂(q1, q2) (2, 2)."""
+@njit(cache=True, inline="always")
+def _rear_side(
+    c1: float, s1: float, tx: float, tz: float, sg: float, cyl: np.ndarray
+) -> tuple[float, float, float]:
+    """One rear cylinder (sg = +1 left, −1 right): its length and ∂L/∂q1, ∂L/∂q2."""
+    by = sg * cyl[_BY]
+    px = c1 * tx - s1 * by
+    py = s1 * tx + c1 * by
+    pz = tz
+    dx = px - cyl[_AX]
+    dy = py - sg * cyl[_AY]
+    dz = pz - cyl[_AZ]
+    L = math.sqrt(dx * dx + dy * dy + dz * dz)
+    # joint 1 axis z: z × p = (−py, px, 0)
+    j1 = (-py * dx + px * dy) / L
+    # joint 2 axis w = −y of frame 1 = (s1, −c1, 0): w × p = (−c1·pz, −s1·pz, s1·py + c1·px)
+    j2 = (-c1 * pz * dx - s1 * pz * dy + (s1 * py + c1 * px) * dz) / L
+    return L, j1, j2
+
+
+@njit(cache=True, inline="always")
+def rear_lengths_s(q1: float, q2: float, cyl: np.ndarray) -> tuple[float, ...]:
+    """`rear_lengths` as scalars, no array: (L_left, L_right, J00, J01, J10, J11) with
+    J = ∂L/∂(q1, q2) row by row (compiled)."""
     c1 = math.cos(q1)
     s1 = math.sin(q1)
     c2 = math.cos(q2)
     s2 = math.sin(q2)
-    out = np.empty(2)
+    bx = cyl[_BX]
+    bz = cyl[_BZ]
+    # R = Rz(q1)·Ry(−q2); Ry(−q2)·B = (c2·bx − s2·bz, by, s2·bx + c2·bz); B_r = B_l mirrored in y
+    tx = c2 * bx - s2 * bz
+    tz = s2 * bx + c2 * bz
+    ll, j00, j01 = _rear_side(c1, s1, tx, tz, 1.0, cyl)
+    lr, j10, j11 = _rear_side(c1, s1, tx, tz, -1.0, cyl)
+    return ll, lr, j00, j01, j10, j11
+
+
+@njit(cache=True)
+def rear_lengths(q1: float, q2: float, cyl: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """Rear-arm cylinder lengths (L_left, L_right) m and their Jacobian ∂L/∂(q1, q2) (2, 2)."""
+    ll, lr, j00, j01, j10, j11 = rear_lengths_s(q1, q2, cyl)
     jac = np.empty((2, 2))
-    for k in range(2):
-        sg = 1.0 if k == 0 else -1.0
-        bx = cyl[_BX]
-        by = sg * cyl[_BY]
-        bz = cyl[_BZ]
-        # R = Rz(q1)·Ry(−q2); Ry(−q2)·B = (c2·bx − s2·bz, by, s2·bx + c2·bz)
-        tx = c2 * bx - s2 * bz
-        tz = s2 * bx + c2 * bz
-        px = c1 * tx - s1 * by
-        py = s1 * tx + c1 * by
-        pz = tz
-        dx = px - cyl[_AX]
-        dy = py - sg * cyl[_AY]
-        dz = pz - cyl[_AZ]
-        L = math.sqrt(dx * dx + dy * dy + dz * dz)
-        out[k] = L
-        # joint 1 axis z: z × p = (−py, px, 0)
-        jac[k, 0] = (-py * dx + px * dy) / L
-        # joint 2 axis w = −y of frame 1 = (s1, −c1, 0): w × p = (−c1·pz, −s1·pz, s1·py + c1·px)
-        jac[k, 1] = (-c1 * pz * dx - s1 * pz * dy + (s1 * py + c1 * px) * dz) / L
-    return out[0], out[1], jac
+    jac[0, 0] = j00
+    jac[0, 1] = j01
+    jac[1, 0] = j10
+    jac[1, 1] = j11
+    return ll, lr, jac
 
 
 @njit(cache=True)
@@ -135,15 +153,15 @@ def rear_angles(
     q2 = q2_guess
     res = 1e300
     for _ in range(60):
-        Ll, Lr, jac = rear_lengths(q1, q2, cyl)
+        Ll, Lr, j00, j01, j10, j11 = rear_lengths_s(q1, q2, cyl)
         fl = Ll - length_left
         fr = Lr - length_right
         res = max(abs(fl), abs(fr))
         if res < 1e-13:
             break
-        det = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
-        d1 = (jac[1, 1] * fl - jac[0, 1] * fr) / det
-        d2 = (-jac[1, 0] * fl + jac[0, 0] * fr) / det
+        det = j00 * j11 - j01 * j10
+        d1 = (j11 * fl - j01 * fr) / det
+        d2 = (-j10 * fl + j00 * fr) / det
         # limit the step to keep Newton inside the basin
         m = max(abs(d1), abs(d2))
         if m > 0.3:
@@ -172,18 +190,30 @@ def joints_to_actuators_nb(q: np.ndarray, cyl: np.ndarray) -> np.ndarray:
     return s
 
 
+@njit(cache=True, inline="always")
+def actuators_to_joints_into(
+    s0: float, s1: float, s2: float, s3: float, s4: float, s5: float, s6: float,
+    cyl: np.ndarray, q: np.ndarray,
+) -> None:  # fmt: skip
+    """Joints into q (7,) from the actuator coordinates s0..s6; q[0], q[1] on entry seed the
+    rear-arm Newton. No allocation (the plant calls it every fast cycle)."""
+    q1, q2, _ = rear_angles(s0, s1, cyl, q[0], q[1])
+    q[0] = q1
+    q[1] = q2
+    q[2] = s2 - cyl[_L3]
+    q[3] = s3 / cyl[_GEAR]
+    q[4] = cosine_angle(s4, cyl[_A5], cyl[_B5], cyl[_P5])
+    q[5] = cosine_angle(s5, cyl[_A6], cyl[_B6], cyl[_P6])
+    q[6] = s6 - cyl[_L7]
+
+
 @njit(cache=True)
 def actuators_to_joints_nb(s: np.ndarray, cyl: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
     """Joints q (7,) from actuator coordinates s (7,); q_guess seeds the rear-arm Newton."""
     q = np.empty(7)
-    q1, q2, _ = rear_angles(s[0], s[1], cyl, q_guess[0], q_guess[1])
-    q[0] = q1
-    q[1] = q2
-    q[2] = s[2] - cyl[_L3]
-    q[3] = s[3] / cyl[_GEAR]
-    q[4] = cosine_angle(s[4], cyl[_A5], cyl[_B5], cyl[_P5])
-    q[5] = cosine_angle(s[5], cyl[_A6], cyl[_B6], cyl[_P6])
-    q[6] = s[6] - cyl[_L7]
+    q[0] = q_guess[0]
+    q[1] = q_guess[1]
+    actuators_to_joints_into(s[0], s[1], s[2], s[3], s[4], s[5], s[6], cyl, q)
     return q
 
 

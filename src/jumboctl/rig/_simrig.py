@@ -49,6 +49,7 @@ from jumboctl.boom import (
     JOINT_NAMES,
     Boom,
     actuator_loads_nb,
+    actuators_to_joints_into,
     actuators_to_joints_nb,
     fk_nb,
 )
@@ -74,7 +75,19 @@ from jumboctl.hydraulics import (
     pump_step,
     thermal_step,
 )
-from jumboctl.hydraulics._params import P_CEA, P_CEB, P_CI, P_K_AT, P_K_BT, P_K_PA, P_K_PB, P_PT
+from jumboctl.hydraulics._params import (
+    P_CEA,
+    P_CEB,
+    P_CI,
+    P_K_AT,
+    P_K_BT,
+    P_K_PA,
+    P_K_PB,
+    P_NU_REF,
+    P_PT,
+    P_WAL_A,
+    P_WAL_B,
+)
 from jumboctl.hydraulics._pump import Q_PFULL, Q_PSET
 from jumboctl.hydraulics._reference import viscosity_ratio_ref
 from jumboctl.rig._config import DRILL_TRAVEL, RigConfig
@@ -94,14 +107,24 @@ def effective_params(jp: NDArray[np.float64], t_oil: float, jpe: NDArray[np.floa
     C_i, C_eA, C_eB times nu_ref/nu(T) (jumboctl.hydraulics viscosity_ratio_ref, Walther). The
     joint kernel given jpe and t_oil = 0 (ratio 1) computes exactly what it computes from jp
     and t_oil, without the two powers and the logarithm per actuator and cycle; the oil
-    temperature changes once per supervision period (`SimulatedRig.advance_slow`)."""
+    temperature changes once per supervision period (`SimulatedRig.advance_slow`). The ratio
+    is evaluated once per distinct oil (a, b, nu_ref), not once per actuator: one oil circuit
+    has one oil."""
+    visc = 1.0
     for i in range(jp.shape[0]):
-        visc = _visc_ratio(t_oil, jp[i])
+        if (
+            i == 0
+            or jp[i, P_WAL_A] != jp[i - 1, P_WAL_A]
+            or jp[i, P_WAL_B] != jp[i - 1, P_WAL_B]
+            or jp[i, P_NU_REF] != jp[i - 1, P_NU_REF]
+        ):
+            visc = _visc_ratio(t_oil, jp[i])
         for k in range(jp.shape[1]):
             jpe[i, k] = jp[i, k]
         jpe[i, P_CI] = visc * jp[i, P_CI]
         jpe[i, P_CEA] = visc * jp[i, P_CEA]
         jpe[i, P_CEB] = visc * jp[i, P_CEB]
+
 
 # sensor sources
 SRC_ACTUATOR, SRC_JOINT, SRC_PA, SRC_PB, SRC_SUPPLY, SRC_OIL = range(6)
@@ -204,7 +227,6 @@ def plant_cycle_multirate_ref(
         env[E_LOSS] = loss
     # ---- sensors ----
     tn = t + dt
-    q = q_guess
     have_q = False
     for j in range(sen_src.shape[0]):
         src = sen_src[j, 0]
@@ -220,15 +242,15 @@ def plant_cycle_multirate_ref(
         if src == SRC_ACTUATOR:
             v = js[k, S_X]
         elif src == SRC_JOINT:
-            if not have_q:
-                s = np.empty(n_boom)
-                for a in range(n_boom):
-                    s[a] = s0[a] + ratio[a] * js[a, S_X]
-                q = actuators_to_joints_nb(s, cyl, q_guess)
-                for a in range(n_boom):
-                    q_guess[a] = q[a]
+            if not have_q:  # the 7 boom joints from s = s0 + ratio·x, into q_guess
+                actuators_to_joints_into(
+                    s0[0] + ratio[0] * js[0, S_X], s0[1] + ratio[1] * js[1, S_X],
+                    s0[2] + ratio[2] * js[2, S_X], s0[3] + ratio[3] * js[3, S_X],
+                    s0[4] + ratio[4] * js[4, S_X], s0[5] + ratio[5] * js[5, S_X],
+                    s0[6] + ratio[6] * js[6, S_X], cyl, q_guess,
+                )  # fmt: skip
                 have_q = True
-            v = q[k]
+            v = q_guess[k]
         elif src == SRC_PA:
             v = js[k, S_PA]
         elif src == SRC_PB:
@@ -262,8 +284,10 @@ def plant_cycle(
 ) -> None:  # fmt: skip
     """Advance the plant from t to t + dt, every actuator at n_sub substeps
     (`plant_cycle_multirate_ref` with n_sub_idle = n_sub, inlined)."""
-    _plant_body(t, dt, n_sub, n_sub, ao, do, ai, di, js, jp, jpe, f_ext, m_eff, ps, pq, env, s0,
-                ratio, q_guess, cyl, n_boom, sen_src, sen_ch, sp, ss, valve_ch, io_fixed)
+    _plant_body(
+        t, dt, n_sub, n_sub, ao, do, ai, di, js, jp, jpe, f_ext, m_eff, ps, pq, env, s0, ratio,
+        q_guess, cyl, n_boom, sen_src, sen_ch, sp, ss, valve_ch, io_fixed,
+    )  # fmt: skip
 
 
 @njit(cache=True)
