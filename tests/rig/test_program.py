@@ -536,6 +536,7 @@ def test_compiled_supervision_scan_equals_the_reference(make_rig, q_short) -> No
     sim.inject_fault("rear_left", "drift", rig.rt.t + 0.3, drift_rate=0.2)
     sim.inject_fault("tilt", "open_wire", rig.rt.t + 0.8)
     seen = {"disagree": False, "fault": False, "estop": False, "q_ok": False}
+    seen |= {"work": False, "no work": False}
     for k in range(150):
         if k == 120:
             sim.set_panel(estop_ok=False)
@@ -551,9 +552,15 @@ def test_compiled_supervision_scan_equals_the_reference(make_rig, q_short) -> No
         out = a[-1]
         assert out[prog.SC_DEMAND] == pg.pump.demand(pg.cs[:, mo.CS_U])
         ja, jb = np.zeros((pg.layout.n, 6)), np.zeros((pg.layout.n, 6))
-        prog.joint_status(pg.cs, ja)
-        prog.joint_status_ref(pg.cs, jb)
+        last, prev = pg._jcond.copy(), pg._modes_prev.copy()
+        wa = prog.joint_status(pg.cs, ja, last, prev)
+        assert wa == prog.joint_status_ref(pg.cs, jb, last, prev)
         assert np.array_equal(ja, jb)
+        # work: exactly when a condition is set or changed, or a mode changed, since the last tick
+        code, mode = ja[:, 2], ja[:, 0]
+        assert wa == bool(np.any(code != 0) or np.any(code != last) or np.any(mode != prev))
+        seen["work"] |= wa
+        seen["no work"] |= not wa
         seen["disagree"] |= bool(out[prog.SC_ENC + 1])
         seen["fault"] |= bool(np.any(ja[:, 2].astype(int) & prog.JC_SENSOR))
         seen["estop"] |= bool(out[prog.SC_ESTOP])

@@ -300,6 +300,7 @@ class RigProgram:
         self._scan = np.zeros(SC_ENC + 2 * len(self.encoders))
         self._scan_tab: ArgTable | None = None
         self._jstat = np.zeros((n, 6))
+        self._jstat_tab: ArgTable | None = None
         # ---- supervisor state ----
         self.t = 0.0
         self.state: RigState = "safe_stop"
@@ -312,8 +313,8 @@ class RigProgram:
         self.q_meas = self._q_guess.copy()
         self.travel_meas = 0.0
         self.readings = PumpReadings(0.0, 0.0, 0.0, 0.0, False, False, True, True)
-        self._modes_prev = [-1] * n
-        self._jcond = [0] * n  # joint alarm conditions of the last tick (joint_status codes)
+        self._modes_prev = np.full(n, -1.0)  # joint modes of the last tick (-1: none yet)
+        self._jcond = np.zeros(n)  # joint alarm conditions of the last tick (joint_status codes)
         self._have_all = False
         self._estop_in = True  # the e-stop as last read; pressed until the first input image
         self._t_snap = -math.inf
@@ -410,7 +411,7 @@ class RigProgram:
                     name = self.names[i]
                     self.alarms.update(self.t, "SENSOR_FAULT", name, False)
                     self.alarms.update(self.t, "FOLLOWING_ERROR", name, False)
-                    self._jcond[i] &= ~(JC_SENSOR | JC_FOLLOWING)
+                    self._jcond[i] = float(int(self._jcond[i]) & ~(JC_SENSOR | JC_FOLLOWING))
                 else:
                     still.append(self.names[i])
         for _j, _sc, _ch, guards, e in self.encoders:
@@ -900,11 +901,15 @@ class RigProgram:
             self._safe_stop("watchdog: supervision task missed its deadline")
         # ---- joint faults and flags -> alarms; a fault aborts the move ----
         js = self._jstat
-        joint_status(self.cs, js)
-        upd = self.alarms.update
         last = self._jcond
         prev = self._modes_prev
-        for i, (mode_f, fault_f, code_f, err, u, y) in enumerate(js.tolist()):
+        arrays = (self.cs, js, last, prev)
+        tab = self._jstat_tab
+        if tab is None or not tab.matches(arrays):
+            tab = self._jstat_tab = ArgTable(arrays, _JSTAT_SPEC)
+        work = joint_status_tab(tab.address, tab.size)
+        upd = self.alarms.update
+        for i, (mode_f, fault_f, code_f, err, u, y) in enumerate(js.tolist() if work else ()):
             code = int(code_f)
             # a condition that is clear and was clear needs no call (nothing is pending)
             if code or code != last[i]:
@@ -1213,10 +1218,16 @@ def supervision_scan_ref(
     return have_all
 
 
-def joint_status_ref(cs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+def joint_status_ref(
+    cs: NDArray[np.float64], out: NDArray[np.float64], last: NDArray[np.float64],
+    prev: NDArray[np.float64],
+) -> bool:  # fmt: skip
     """Per joint i, out[i] = (mode, fault (0 unless in FAULT), condition bits JC_*, following
     error, valve command, position) from the controller states (readable reference;
-    `joint_status` is the same source compiled)."""
+    `joint_status` is the same source compiled). True if the supervision has work with a
+    joint: a condition bit set or changed from ``last`` (the codes of the last tick), or a mode
+    changed from ``prev``."""
+    work = False
     for i in range(cs.shape[0]):
         mode = int(cs[i, mo.CS_MODE])
         fault = int(cs[i, mo.CS_FAULT]) if mode == mo.MODE_FAULT else 0
@@ -1241,6 +1252,9 @@ def joint_status_ref(cs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
         out[i, 3] = cs[i, mo.CS_E]
         out[i, 4] = cs[i, mo.CS_U]
         out[i, 5] = cs[i, mo.CS_Y]
+        if code != 0 or float(code) != last[i] or float(mode) != prev[i]:
+            work = True
+    return work
 
 
 class _Scaling:
@@ -1279,6 +1293,21 @@ supervision_scan = njit(cache=True, error_model="numpy")(supervision_scan_ref)
 joint_status = njit(cache=True, error_model="numpy")(joint_status_ref)
 
 _F8, _I8 = np.float64, np.int64
+#: ArgTable layout of `joint_status_tab`: cs, out, last, prev
+_JSTAT_SPEC = ((_F8, 2), (_F8, 2), (_F8, 1), (_F8, 1))
+
+
+@njit(cache=True, error_model="numpy")
+def joint_status_tab(tab_addr: int, n_tab: int) -> bool:
+    """`joint_status` on the arrays of an ArgTable (layout _JSTAT_SPEC)."""
+    tab = view(tab_addr, (n_tab,), _I8)
+    cs, k = take2(tab, 0, _F8)
+    out, k = take2(tab, k, _F8)
+    last, k = take1(tab, k, _F8)
+    prev, k = take1(tab, k, _F8)
+    return joint_status(cs, out, last, prev)
+
+
 #: ArgTable layout of `supervision_scan_tab` (dtype, ndim): ai, di, cs, s0, ratio, cyl,
 #: q_guess, enc_i, enc_f, disagree_t, sig_i, sig_f, q_nom, u_full, out
 _SCAN_SPEC = (

@@ -68,13 +68,13 @@ from jumboctl.hydraulics import (
     S_XV,
     JointParams,
     initial_state,
-    joint_step,
     load_pump,
     load_thermal,
     pump_initial_state,
     pump_step,
     thermal_step,
 )
+from jumboctl.hydraulics._kernel import joint_begin, joint_end, joint_substep
 from jumboctl.hydraulics._params import (
     P_CEA,
     P_CEB,
@@ -93,10 +93,8 @@ from jumboctl.hydraulics._reference import viscosity_ratio_ref
 from jumboctl.rig._config import DRILL_TRAVEL, RigConfig
 from jumboctl.rig._image import IOMap, build_iomap
 from jumboctl.rig._layout import rig_layout
-from jumboctl.sim._loop import _sensor_measure_inl  # likewise, with its output stage
+from jumboctl.sim._loop import _sensor_measure_inl  # inlined, with its output stage
 
-# the joint kernel inlined into the plant cycle (same source; saves a call per actuator)
-_joint_step_inl = njit(inline="always", error_model="numpy")(joint_step.py_func)
 _visc_ratio = njit(inline="always", error_model="numpy")(viscosity_ratio_ref)
 _pump_step_inl = njit(inline="always", error_model="numpy")(pump_step.py_func)
 
@@ -207,10 +205,22 @@ def plant_cycle_multirate_ref(
     q_sum = 0.0
     g_sum = 0.0
     loss = 0.0
+    # every actuator's joint_step (jumboctl.hydraulics), its substeps interleaved with the
+    # others' (substep-major: independent chains for the CPU; the same result bit for bit)
+    idle = 0  # bit i: actuator i idle
     for i in range(n):
         u = ao[valve_ch[i]] if enable else 0.0
-        k_sub = n_sub_idle if (u == 0.0 and abs(js[i, S_XV]) < 1e-3) else n_sub
-        _joint_step_inl(js[i], u, f_ext[i], m_eff[i], jpe[i], dt, k_sub, p_block, 0.0)
+        if n_sub_idle != n_sub and u == 0.0 and abs(js[i, S_XV]) < 1e-3:
+            idle |= 1 << i
+        joint_begin(js[i], u, jpe[i])
+    for k in range(max(n_sub, n_sub_idle)):
+        for i in range(n):
+            k_sub = n_sub_idle if (idle >> i) & 1 else n_sub
+            if k < k_sub:
+                u = ao[valve_ch[i]] if enable else 0.0
+                joint_substep(js[i], u, f_ext[i], m_eff[i], jpe[i], dt, k_sub, p_block, 1.0)
+    for i in range(n):
+        joint_end(js[i], jpe[i], dt)
         q_sum += js[i, S_QS]
         g_sum += js[i, S_GS]
         loss += js[i, S_PLOSS]
