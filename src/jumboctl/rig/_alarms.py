@@ -343,6 +343,12 @@ class AlarmManager:
         inst = self._inst.get((code, source))
         if inst is None:
             inst = self.instance(code, source)
+        self.update_limit_instance(inst, t, value, limit, above)
+
+    def update_limit_instance(
+        self, inst: AlarmHandle, t: float, value: float, limit: float, above: bool = True
+    ) -> None:
+        """`update_limit` for an instance held from `instance` (skips the key lookup)."""
         db = inst.d.deadband
         if value != value:  # NaN (no valid reading): hold the condition; SENSOR_FAULT says why
             active = inst.raw

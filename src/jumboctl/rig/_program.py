@@ -339,6 +339,13 @@ class RigProgram:
         self._h_rig = [al.instance(c, "rig") for c in ("ESTOP", "WATCHDOG")]
         self._h_pump = [al.instance(c, "pump") for c in ("PUMP_START_FAILED", "PUMP_PRESSURE_LOW",
                                                           "OIL_LEVEL_LOW", "INVERTER_FAULT")]
+        self._h_limits = [al.instance(c, "pump") for c in ("PUMP_PRESSURE_HIGH", "OIL_TEMP_HIGH",
+                                                            "OIL_TEMP_TRIP")]  # fmt: skip
+        # output positions and the watchdog span as plain numbers (the config is frozen)
+        self._do_run, self._do_unload, self._do_horn, self._do_lamp = (
+            self._do[k] for k in ("pump.run", "pump.unload", "alarm.horn", "alarm.lamp")
+        )
+        self._wd_span = cfg.timing.watchdog_factor * self.ts
         self._log("event", "program", "program started", {"rig": cfg.name, "actuators": n})
 
     # ---- the fast task's arguments ---------------------------------------------------------
@@ -399,7 +406,7 @@ class RigProgram:
         self.gs[mo.GS_ESTOP] = 0.0
         self.gs[mo.GS_WATCHDOG] = 0.0
         self.gs[mo.GS_LATE] = 0.0
-        self.gs[mo.GS_DEADLINE] = self.t + self.cfg.timing.watchdog_factor * self.ts
+        self.gs[mo.GS_DEADLINE] = self.t + self._wd_span
         self.gs[mo.GS_DUE] = self.t + self.ts
         still: list[str] = []
         for i in range(self.layout.n):
@@ -937,10 +944,10 @@ class RigProgram:
         t_oil = v[SC_T]
         p_ok = v[SC_P_OK] != 0.0
         t_ok = v[SC_T_OK] != 0.0
+        # p_supply, t_oil, oil_level, frequency, running, inverter_fault, pressure_ok, t_ok
         rd = PumpReadings(
-            p_supply=p_sup, t_oil=t_oil, oil_level=v[SC_LEVEL], frequency=v[SC_FREQ],
-            running=v[SC_RUNNING] != 0.0, inverter_fault=v[SC_INV] != 0.0, pressure_ok=p_ok,
-            temperature_ok=t_ok,
+            p_sup, t_oil, v[SC_LEVEL], v[SC_FREQ], v[SC_RUNNING] != 0.0, v[SC_INV] != 0.0, p_ok,
+            t_ok,
         )  # fmt: skip
         self.readings = rd
         ctl = self.cfg.pump.control
@@ -958,12 +965,14 @@ class RigProgram:
             upd_h(h_start, t, a)
         running = self.pump.state == "running"
         self.gs[mo.GS_SUPPLY_OK] = 1.0 if (p_ok and p_sup >= ctl.p_low) else 0.0
-        self.alarms.update_limit(t, "PUMP_PRESSURE_HIGH", "pump", p_sup, ctl.p_high)
+        h_high, h_warm, h_hot = self._h_limits
+        upd_lim = self.alarms.update_limit_instance
+        upd_lim(h_high, t, p_sup, ctl.p_high)
         a = running and p_sup < ctl.p_low
         if a is not h_low.raw or h_low.pending:
             upd_h(h_low, t, a, p_sup)
-        self.alarms.update_limit(t, "OIL_TEMP_HIGH", "pump", t_oil, ctl.t_oil_warn)
-        self.alarms.update_limit(t, "OIL_TEMP_TRIP", "pump", t_oil, ctl.t_oil_trip)
+        upd_lim(h_warm, t, t_oil, ctl.t_oil_warn)
+        upd_lim(h_hot, t, t_oil, ctl.t_oil_trip)
         a = rd.oil_level < ctl.oil_level_min
         if a is not h_level.raw or h_level.pending:
             upd_h(h_level, t, a, rd.oil_level)
@@ -973,8 +982,9 @@ class RigProgram:
         if self.state == "safe_stop" and self.pump.state in ("checks", "starting", "running"):
             self.pump.trip(t, self.state_reason)
         outputs.ao[self._ao_freq] = self.pump.f_cmd
-        outputs.do[self._do["pump.run"]] = 1.0 if self.pump.run else 0.0
-        outputs.do[self._do["pump.unload"]] = 1.0 if self.pump.unload else 0.0
+        do = outputs.do
+        do[self._do_run] = 1.0 if self.pump.run else 0.0
+        do[self._do_unload] = 1.0 if self.pump.unload else 0.0
         # ---- supervisor state machine ----
         if self.state == "ready" and running and enable:
             self._set_state("active", "pump running, enabled")
@@ -994,15 +1004,15 @@ class RigProgram:
                 self.drill.stop(f"rig {self.state}")
             self.drill.supervise(t)
         # ---- alarm device outputs, memory ----
-        outputs.do[self._do["alarm.horn"]] = 1.0 if self.alarms.horn else 0.0
-        outputs.do[self._do["alarm.lamp"]] = 1.0 if self.alarms.lamp else 0.0
+        do[self._do_horn] = 1.0 if self.alarms.horn else 0.0
+        do[self._do_lamp] = 1.0 if self.alarms.lamp else 0.0
         if self.memory is not None:
             self.memory.alarms(self.alarms.drain())
             self.memory.snapshot(t, self._snapshot) if self._snapshot_due(t) else None
             self.memory.maybe_commit(t)
         else:
             self.alarms.drain()
-        self.gs[mo.GS_DEADLINE] = t + self.cfg.timing.watchdog_factor * self.ts
+        self.gs[mo.GS_DEADLINE] = t + self._wd_span
         self.gs[mo.GS_DUE] = t + self.ts
 
     def _snapshot_due(self, t: float) -> bool:

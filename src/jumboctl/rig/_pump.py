@@ -57,7 +57,7 @@ PUMP_STATES = ("off", "checks", "starting", "running", "stopping", "fault")
 _T_UNLOAD = 0.5  # s, start unloaded [E]
 
 
-@dataclass
+@dataclass(slots=True)
 class PumpReadings:
     """Engineering values the pump controller works on (SI)."""
 
