@@ -10,7 +10,7 @@ compiles or loads every numba kernel):
    fused with the plant, the supervision task at its data-set period, the alarm device and
    the operating-status memory ON, a Recorder of every tick) while the boom runs a cycle of
    coordinated moves between two poses; reported as simulated s per wall s (median of
-   repeats) and per CPU s; target >= 100x real time;
+   repeats) and per CPU s; target >= 200x real time (issue 19);
 2. the same without the Recorder (the per-tick signal log the CLI plots from; the program, its
    alarms and its status memory unchanged), and with a 10 ms supervision period (the data set
    uses 20 ms);

@@ -257,6 +257,19 @@ def _substep(
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _store(
+    state: np.ndarray, xv: float, vv: float, x: float, v: float, ma: float, mb: float
+) -> None:
+    """The spool, piston and chamber-mass states into the state vector."""
+    state[S_XV] = xv
+    state[S_VV] = vv
+    state[S_X] = x
+    state[S_V] = v
+    state[S_MA] = ma
+    state[S_MB] = mb
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _spool_den(p: np.ndarray, h: float) -> float:
     """The spool's implicit-Euler denominator 1 + 2 zeta w h + (w h)^2 for substep h."""
     wv, zv = p[P_WV], p[P_ZV]
@@ -284,12 +297,7 @@ def joint_substep(
         state[S_MB], p_s if p_s > 0.0 else p[P_PS], p[P_MASS] + m_load, p[P_FSTAT] + f_ext,
         visc, h, _spool_den(p, h),
     )  # fmt: skip
-    state[S_XV] = xv
-    state[S_VV] = vv
-    state[S_X] = x
-    state[S_V] = v
-    state[S_MA] = ma
-    state[S_MB] = mb
+    _store(state, xv, vv, x, v, ma, mb)
     state[S_QS] += dq
     state[S_GS] += dg
     state[S_PLOSS] += dl
@@ -350,12 +358,7 @@ def joint_step(
         q_s_sum += dq
         g_s_sum += dg
         loss_sum += dl
-    state[S_XV] = xv
-    state[S_VV] = vv
-    state[S_X] = x
-    state[S_V] = v
-    state[S_MA] = ma
-    state[S_MB] = mb
+    _store(state, xv, vv, x, v, ma, mb)
     state[S_QS] = q_s_sum
     state[S_GS] = g_s_sum
     state[S_PLOSS] = loss_sum
