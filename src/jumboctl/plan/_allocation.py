@@ -68,8 +68,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from jumboctl.boom import BoomMount, RigPose
+from jumboctl.boom._cylinders import actuators_to_joints_nb, joints_to_actuators_nb
+from jumboctl.boom.geometry import BODY_PARTS, path_min_distance_nb, segment_segment_nb
 from jumboctl.errors import ParameterError
 from jumboctl.plan._drilling import DrillParams, penetration_rate
 from jumboctl.plan._model import TYPE_RANK, DrillPlan, Hole
@@ -86,6 +89,7 @@ from jumboctl.plan._sequence import (
 ALLOCATION_METHODS = ("ortools", "split")
 DEFAULT_SEPARATION = 1.2  # m, when the carrier data give no feed radius / slow-down distance
 CLEARANCE_MARGIN = 0.1  # m beyond the carrier's stop distance: the static pose conflicts
+SKIP_PENALTY = 1.0e4  # s added to a schedule's makespan per hole it has to skip (a deadlock)
 
 
 def drill_estimate(hole: Hole, p: DrillParams | None = None) -> float:
@@ -155,6 +159,8 @@ class Allocation:
     reach: dict[str, list[int]] = field(default_factory=dict)
     problem: Any = None  # the AllocationProblem (for the run-time rule; not in to_dict)
     improved: bool = True  # 'ortools': its routes beat its start in the schedule (else the start)
+    order: dict[str, dict[int, int]] = field(default_factory=dict)  # `plan_order`
+    skipped_in_schedule: int = 0  # holes the schedule could not place (deadlocks), put last
 
     def busy_s(self) -> list[float]:
         """Per boom: moving + drilling time (s) of the schedule."""
@@ -174,6 +180,7 @@ class Allocation:
             "separation_m": self.separation_m,
             "wall_s": round(self.wall_s, 3),
             "improved": self.improved,
+            "skipped_in_schedule": self.skipped_in_schedule,
             "unreachable": dict(self.unreachable),
             "booms": [
                 {
@@ -206,15 +213,20 @@ class AllocationProblem:
     pad: np.ndarray  # (len(holes),) s: the shortest move into each hole
     unreachable: dict[str, str]
     pose_conflict: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+    paths: PathModel | None = None
 
     def clash(self, k: int, b: int, h: int, ob: int) -> bool:
         """May boom b not occupy hole k while boom ob occupies hole h?"""
         if self.conflict[k, h]:
             return True
+        return self.pose_clash(b, k + 1, ob, h + 1)
+
+    def pose_clash(self, b: int, pk: int, ob: int, ph: int) -> bool:
+        """Do boom b at pose pk and boom ob at pose ph clash (positions + 1, 0 the start)?"""
         if b == ob or not self.pose_conflict:
             return False
-        return bool(self.pose_conflict[(b, ob)][k, h] if b < ob
-                    else self.pose_conflict[(ob, b)][h, k])  # fmt: skip
+        return bool(self.pose_conflict[(b, ob)][pk, ph] if b < ob
+                    else self.pose_conflict[(ob, b)][ph, pk])  # fmt: skip
 
     def any_clash(self) -> np.ndarray:
         """(m, m) bool: holes that clash for some pair of different booms allowed there."""
@@ -222,7 +234,7 @@ class AllocationProblem:
         for (a, b), C in self.pose_conflict.items():
             ok_a = np.array([a in al for al in self.allowed])
             ok_b = np.array([b in al for al in self.allowed])
-            M = C & ok_a[:, None] & ok_b[None, :]
+            M = C[1:, 1:] & ok_a[:, None] & ok_b[None, :]
             out |= M | M.T
         np.fill_diagonal(out, False)
         return out
@@ -269,6 +281,7 @@ def allocation_problem(
     lane_band: float = 1.0,
     carrier: Any = None,
     clearance: float | None = None,
+    paths: bool = True,
 ) -> AllocationProblem:
     """Reach, service and travel times and the keep-apart conflicts (module docstring)."""
     if not (math.isfinite(separation) and 0.0 <= separation <= 10.0):
@@ -296,52 +309,147 @@ def allocation_problem(
     ranks = np.array([TYPE_RANK[plan.holes[i].hole_type] for i in holes], dtype=np.int64)
     yz = np.array([plan.holes[i].collar[1:] for i in holes]).reshape(m, 2)
     d = np.hypot(yz[:, None, 0] - yz[None, :, 0], yz[:, None, 1] - yz[None, :, 1])
-    conflict = d < separation
+    conflict = d < separation  # 0: no rule on the face distance (the poses' rule alone)
     np.fill_diagonal(conflict, False)
     pad = np.array([min(_min_in(T, k) for T in travel) for k in range(m)])
     allowed = _lanes(plan, sites, holes, reach, lane_band)
     pc = {} if carrier is None else pose_conflicts(carrier, sites, holes, clearance)
+    pm = None if carrier is None or len(sites) < 2 or not paths else PathModel(
+        carrier, sites, holes)  # fmt: skip
     return AllocationProblem(plan, sites, holes, service, travel, allowed, ranks, conflict,
-                             float(separation), pad, unreachable, pc)  # fmt: skip
+                             float(separation), pad, unreachable, pc, pm)  # fmt: skip
 
 
 def pose_conflicts(
     carrier: Any, sites: list[BoomSite], holes: list[int], clearance: float | None = None
 ) -> dict[tuple[int, int], np.ndarray]:
-    """Per pair of booms (a < b): C[k, h] = boom a at its IK pose of hole k and boom b at its
-    pose of hole h come closer than ``clearance`` (default the carrier's stop distance + 0.1 m,
-    where the carrier rig would refuse a move or stop a boom):
-    the capsules of jumboctl.boom.geometry, drill travel 0."""
-    from jumboctl.boom.geometry import CarrierGeometry, segment_segment_nb
-
+    """Per pair of booms (a < b): C[k, h] (positions + 1; row/column 0 the boom's start pose)
+    = boom a at its IK pose of hole k and boom b at its pose of hole h come closer than
+    ``clearance`` (default the carrier's stop distance + 0.1 m, where the carrier rig would
+    refuse a move or stop a boom): the capsules of jumboctl.boom.geometry with each rock drill
+    swept over its whole travel (0 .. travel_max: the drill anywhere on its feed while it
+    drills), so the rule holds while both booms drill. A hole a boom does not reach: False."""
     n, m = len(sites), len(holes)
     if n < 2:
         return {}
-    geo = CarrierGeometry(carrier, None)
-    prox = carrier.proximity
-    clr = float(prox.stop_distance_m + CLEARANCE_MARGIN if clearance is None else clearance)
-    caps: list[list[Any]] = []
-    for b, s in enumerate(sites):
-        r = s.reach
-        caps.append([geo.capsules(b, r[i]) if i in r else None for i in holes])
+    segs = [_pose_segments(carrier, b, s, holes) for b, s in enumerate(sites)]
+    env = carrier.envelope
+    radii = np.array([env.boom_radius_m, env.cradle_radius_m, env.feed_radius_m,
+                      env.drill_radius_m])  # fmt: skip
+    clr = float(carrier.proximity.stop_distance_m + CLEARANCE_MARGIN
+                if clearance is None else clearance)  # fmt: skip
     out = {}
     for a in range(n):
         for b in range(a + 1, n):
-            C = np.zeros((m, m), dtype=bool)
-            for k in range(m):
-                ca = caps[a][k]
-                if ca is None:
-                    continue
-                for h in range(m):
-                    cb = caps[b][h]
-                    if cb is None:
-                        continue
-                    C[k, h] = any(
-                        segment_segment_nb(x.a, x.b, y.a, y.b) - x.radius - y.radius < clr
-                        for x in ca for y in cb
-                    )  # fmt: skip
-            out[(a, b)] = C
+            D = np.empty((m + 1, m + 1))
+            _pair_distances_nb(segs[a], segs[b], radii, D)
+            out[(a, b)] = clr > D
     return out
+
+
+def _pose_segments(carrier: Any, b: int, site: BoomSite, holes: list[int]) -> np.ndarray:
+    """(m + 1, 4, 2, 3) capsule segments (rig frame) of boom b at its start pose and at its IK
+    pose of every hole (NaN where it does not reach), the drill swept over its travel."""
+    from jumboctl.boom.geometry import CarrierGeometry
+
+    geo = CarrierGeometry(carrier, None)
+    boom = geo.booms[b]
+    t_max = float(boom.spec.drill.travel_max_m)
+    r = site.reach
+    qs = [site.q_start] + [r.get(i) for i in holes]
+    out = np.full((len(qs), 4, 2, 3), np.nan)
+    for k, q in enumerate(qs):
+        if q is None:
+            continue
+        c0 = geo.capsules(b, q, 0.0)
+        c1 = geo.capsules(b, q, t_max)
+        for p in range(3):
+            out[k, p, 0], out[k, p, 1] = c0[p].a, c0[p].b
+        out[k, 3, 0], out[k, 3, 1] = c0[3].a, c1[3].b  # the drill from rear to front
+    return out
+
+
+@njit(cache=True)
+def _pair_distances_nb(
+    sa: np.ndarray, sb: np.ndarray, radii: np.ndarray, out: np.ndarray
+) -> None:  # fmt: skip
+    """out[k, h] = the capsule distance (m) of pose k of sa with pose h of sb (inf: NaN)."""
+    for k in range(sa.shape[0]):
+        for h in range(sb.shape[0]):
+            if math.isnan(sa[k, 0, 0, 0]) or math.isnan(sb[h, 0, 0, 0]):
+                out[k, h] = math.inf
+                continue
+            best = math.inf
+            for p in range(4):
+                for q in range(4):
+                    d = segment_segment_nb(sa[k, p, 0], sa[k, p, 1], sb[h, q, 0],
+                                           sb[h, q, 1]) - radii[p] - radii[q]  # fmt: skip
+                    if d < best:
+                        best = d
+            out[k, h] = best
+
+
+class PathModel:
+    """Would the carrier rig refuse boom b's move from pose j to pose k (positions + 1, 0 the
+    start pose) while boom ob stands at pose h? The move's path as the rig program runs a
+    'sync' move (straight in actuator space, `samples` points) against ob's capsules (drill
+    retracted) and the carrier body, blocked when closer than the stop distance + ``margin``
+    (the rig checks the same path with the stop distance, jumboctl.rig.CarrierRig.path_clear).
+    Results are cached."""
+
+    def __init__(self, carrier: Any, sites: list[BoomSite], holes: list[int], *,
+                 samples: int = 16, margin: float = 0.05) -> None:  # fmt: skip
+        from jumboctl.boom._cylinders import cylinder_params
+        from jumboctl.boom.geometry import CarrierGeometry
+
+        self.geo = CarrierGeometry(carrier, None)
+        self.stop = float(carrier.proximity.stop_distance_m + margin)
+        self.n = len(sites)
+        self.q: list[list[np.ndarray | None]] = []
+        for s in sites:
+            r = s.reach
+            self.q.append([np.asarray(s.q_start, float)] + [r.get(i) for i in holes])
+        self.cyl = [cylinder_params(b) for b in self.geo.booms]
+        self.lam = np.linspace(0.0, 1.0, samples + 1)[1:]
+        self._paths: dict[tuple[int, int, int], np.ndarray] = {}
+        self._hit: dict[tuple[int, int, int, int, int], bool] = {}
+        self._out = np.empty((samples, 2))
+        self._edges = np.zeros((0, 3))
+
+    def path(self, b: int, j: int, k: int) -> np.ndarray:
+        """Boom b's joint path (samples, 7) from pose j to pose k (the start excluded)."""
+        key = (b, j, k)
+        p = self._paths.get(key)
+        if p is None:
+            qa, qb = self.q[b][j], self.q[b][k]
+            assert qa is not None and qb is not None
+            sa = joints_to_actuators_nb(qa, self.cyl[b])
+            sb = joints_to_actuators_nb(qb, self.cyl[b])
+            p = np.array([actuators_to_joints_nb(sa + x * (sb - sa), self.cyl[b], qa)
+                          for x in self.lam])  # fmt: skip
+            self._paths[key] = p
+        return p
+
+    def blocked(self, b: int, j: int, k: int, ob: int, h: int) -> bool:
+        """Is boom b's path j -> k closer than the stop distance + margin to boom ob at h?"""
+        key = (b, j, k, ob, h)
+        r = self._hit.get(key)
+        if r is None:
+            qh = self.q[ob][h]
+            if qh is None or j == k:
+                r = False
+            else:
+                g = self.geo
+                idx = np.array([b, ob])
+                qs = np.stack([self.q[b][k], qh])  # row 0 replaced along the path
+                path_min_distance_nb(
+                    0, self.path(b, j, k), 0.0, qs, np.zeros(2), g.geos[idx], g.Ts[idx],
+                    g.shapes[idx], g.radii, g.body_lo, g.body_hi, BODY_PARTS, g.T_NR,
+                    self._edges, 0.0, self._out,
+                )  # fmt: skip
+                r = bool(self._out[:, 0].min() < self.stop)
+            self._hit[key] = r
+        return r
 
 
 def _lanes(
@@ -385,52 +493,160 @@ def _strip_bounds(ys: np.ndarray, n: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- the common schedule
+@dataclass
+class _Sim:
+    """The state of one boom in `simulate`."""
+
+    pos: int = 0  # pose: 0 the start pose, k + 1 hole k
+    prev: int = 0  # the pose it moves from (while moving)
+    t_move: float = -math.inf
+    t_drill: float = -math.inf
+    t_free: float = 0.0  # when it may start its next move (its last retract ended)
+    t_try: float = 0.0  # its next attempt
+    nxt: int = 0
+
+
+def simulate(
+    prob: AllocationProblem, routes: list[list[int]]
+) -> tuple[list[list[Scheduled]], float, list[tuple[int, int]]]:
+    """The run-time rule applied to routes (per boom, positions into ``prob.holes``), as a
+    discrete-event simulation of the carrier round: a boom tries to start its next move when
+    its last hole is retracted; it waits while another boom's pose clashes with its target
+    (`pose_clash`: the swept capsules; also the face-distance rule if a separation is set) or
+    blocks its path there (`PathModel`), that other boom taken where it stands: at the hole
+    it drills, at the hole it has drilled and not yet left (a boom waiting for its next move,
+    or done: it stays at its last hole), or, while it moves, both where it comes from and
+    where it goes. A waiting boom tries again at the next event (a move starting or ending).
+    If every boom that is not done waits and nothing is under way (a deadlock, as the rig
+    would meet it) the hole of the first of them is skipped, as the round skips a hole it
+    cannot reach. Returns per boom its `Scheduled` holes, the makespan (s) and the skipped
+    (boom, position) pairs."""
+    n = prob.n
+    st = [_Sim() for _ in range(n)]
+    out: list[list[Scheduled]] = [[] for _ in range(n)]
+    skipped: list[tuple[int, int]] = []
+    pm = prob.paths
+    face = bool(prob.conflict.any())
+
+    def clear(b: int, pj: int, pk: int, t: float) -> bool:
+        for ob in range(n):
+            if ob == b:
+                continue
+            o = st[ob]
+            here = (o.prev, o.pos) if o.t_move <= t < o.t_drill else (o.pos,)
+            for ph in here:
+                if prob.pose_clash(b, pk, ob, ph):
+                    return False
+                if face and ph > 0 and prob.conflict[pk - 1, ph - 1]:
+                    return False
+                if pm is not None and pm.blocked(b, pj, pk, ob, ph):
+                    return False
+        return True
+
+    while True:
+        cand = [b for b in range(n) if st[b].nxt < len(routes[b])]
+        if not cand:
+            break
+        b = min(cand, key=lambda v: (st[v].t_try, v))
+        s = st[b]
+        t = s.t_try
+        k = routes[b][s.nxt]
+        if clear(b, s.pos, k + 1, t):
+            tr = float(prob.travel[b][s.pos, k + 1])
+            t_dr = t + tr
+            t_end = t_dr + float(prob.service[k])
+            out[b].append(Scheduled(prob.plan.holes[prob.holes[k]].hole_id, t, t_dr, t_end,
+                                    t - s.t_free, tr))  # fmt: skip
+            s.prev, s.pos = s.pos, k + 1
+            s.t_move, s.t_drill, s.t_free, s.t_try = t, t_dr, t_end, t_end
+            s.nxt += 1
+            for o in st:  # a move starts: the booms that wait for one try again
+                if o.t_try == math.inf:
+                    o.t_try = t
+            continue
+        # wait for the next event of another boom: an arrival or a retract
+        ev = [x for ob in range(n) if ob != b for x in (st[ob].t_drill, st[ob].t_free)
+              if x > t + 1e-9]  # fmt: skip
+        if ev:
+            s.t_try = min(ev)
+            continue
+        s.t_try = math.inf  # until another boom starts a move
+        if all(st[v].t_try == math.inf for v in cand):
+            v = min(cand)  # a deadlock: nothing under way, every boom waits
+            skipped.append((v, st[v].nxt))
+            st[v].nxt += 1
+            for v in cand:
+                st[v].t_try = t
+    return out, max((x[-1].t_end for x in out if x), default=0.0), skipped
+
+
 def schedule(
     prob: AllocationProblem, routes: list[list[int]]
 ) -> tuple[list[list[Scheduled]], float]:
-    """The run-time rule applied to routes (per boom, positions into ``prob.holes``): booms in
-    time order, a move waits while another boom occupies a conflicting hole (module
-    docstring). Returns per boom its `Scheduled` holes and the makespan (s)."""
+    """`simulate`'s schedule and makespan (s); a skipped hole costs SKIP_PENALTY s."""
+    sch, mk, skipped = simulate(prob, routes)
+    return sch, mk + SKIP_PENALTY * len(skipped)
+
+
+def plan_order(prob: AllocationProblem, sch: list[list[Scheduled]]) -> dict[str, dict[int, int]]:
+    """The schedule's order of the booms that interact, for the round to keep (a boom that
+    drills faster or slower than planned would otherwise meet the others in another order,
+    and could wait where the plan did not, or deadlock). For boom b's move to a hole (from the
+    pose it stands at, j, to k): for every other boom ob, of the poses ob had left in the
+    schedule before that move started (its start pose and its holes before the one it was at
+    or moving to), the last one that interacts with the move (`pose_clash` of k, or the path
+    j -> k blocked, `PathModel`): ob must have started the move after it. Returns hole id ->
+    {ob: the number of moves ob must have started} (only the booms with a need)."""
     n = prob.n
-    t_free = [0.0] * n
-    at = [0] * n  # position in the travel matrix: 0 the park pose, k+1 hole k
-    nxt = [0] * n
-    out: list[list[Scheduled]] = [[] for _ in range(n)]
-    busy: list[tuple[int, float, float, int]] = []  # (hole, start, end, boom)
-    while True:
-        cand = [b for b in range(n) if nxt[b] < len(routes[b])]
-        if not cand:
-            break
-        b = min(cand, key=lambda v: (t_free[v], v))
-        k = routes[b][nxt[b]]
-        t = t_free[b]
-        while True:  # wait for every conflicting occupation by another boom to end
-            block = [e for (h, s0, e, ob) in busy
-                     if ob != b and e > t + 1e-9 and prob.clash(k, b, h, ob)]  # fmt: skip
-            if not block:
-                break
-            t = max(block)
-        tr = float(prob.travel[b][at[b], k + 1])
-        t_dr = t + tr
-        t_end = t_dr + float(prob.service[k])
-        out[b].append(Scheduled(prob.plan.holes[prob.holes[k]].hole_id, t, t_dr, t_end,
-                                t - t_free[b], tr))  # fmt: skip
-        busy.append((k, t, t_end, b))
-        t_free[b] = t_end
-        at[b] = k + 1
-        nxt[b] += 1
-    return out, max((s[-1].t_end for s in out if s), default=0.0)
+    pos = {prob.plan.holes[i].hole_id: k + 1 for k, i in enumerate(prob.holes)}
+    seq = sorted(((x.t_move, b, p) for b in range(n) for p, x in enumerate(sch[b])))
+    rank = {(b, p): r for r, (_, b, p) in enumerate(seq)}
+    pm = prob.paths
+    face = bool(prob.conflict.any())
+    out: dict[str, dict[int, int]] = {}
+    for b in range(n):
+        for p, x in enumerate(sch[b]):
+            j = 0 if p == 0 else pos[sch[b][p - 1].hole_id]
+            k = pos[x.hole_id]
+            need: dict[int, int] = {}
+            for ob in range(n):
+                if ob == b:
+                    continue
+                # ob's moves started before this one: 0 .. R; the poses it had left: start, 0..R-1
+                R = max((q for q in range(len(sch[ob])) if rank[(ob, q)] < rank[(b, p)]),
+                        default=-1)  # fmt: skip
+                poses = [0] + [pos[sch[ob][q].hole_id] for q in range(R)]
+                for q in range(len(poses) - 1, -1, -1):  # poses[q] left by ob's move q
+                    ph = poses[q]
+                    hit = prob.pose_clash(b, k, ob, ph) or (
+                        face and ph > 0 and bool(prob.conflict[k - 1, ph - 1])) or (
+                        pm is not None and pm.blocked(b, j, k, ob, ph))  # fmt: skip
+                    if hit:
+                        need[ob] = q + 1
+                        break
+            if need:
+                out[x.hole_id] = need
+    return out
 
 
 def _result(
     prob: AllocationProblem, routes: list[list[int]], method: str, objective: float | None,
     wall: float,
 ) -> Allocation:  # fmt: skip
-    sch, mk = schedule(prob, routes)
+    sch, mk, skipped = simulate(prob, routes)
+    # a hole the schedule had to skip (a deadlock) goes to the end of its boom's route
+    for b, p in sorted(skipped, reverse=True):
+        routes = [list(r) for r in routes]
+        routes[b].append(routes[b].pop(p))
+    if skipped:
+        sch, mk, _ = simulate(prob, routes)
     ids = [[prob.plan.holes[prob.holes[k]].hole_id for k in r] for r in routes]
     reach = {prob.plan.holes[i].hole_id: prob.allowed[k] for k, i in enumerate(prob.holes)}
-    return Allocation(method, [s.name for s in prob.sites], ids, dict(prob.unreachable), mk, sch,
-                      prob.separation, objective, wall, reach, prob)  # fmt: skip
+    out = Allocation(method, [s.name for s in prob.sites], ids, dict(prob.unreachable), mk, sch,
+                     prob.separation, objective, wall, reach, prob)  # fmt: skip
+    out.skipped_in_schedule = len(skipped)
+    out.order = plan_order(prob, sch) if prob.n > 1 else {}
+    return out
 
 
 # ---------------------------------------------------------------- the simple split
@@ -501,6 +717,76 @@ def cut_first_routes(prob: AllocationProblem, runs: int = 4) -> list[list[int]]:
     return [_lkh_route(prob, b, assign[b], runs) for b in range(n)]
 
 
+# ---------------------------------------------------------------- local search
+def improve_routes(
+    prob: AllocationProblem, routes: list[list[int]], *, evaluations: int = 4000,
+    time_limit: float = 10.0, seed: int = 0, threshold: float = 60.0,
+) -> tuple[list[list[int]], int]:  # fmt: skip
+    """Local search on the routes judged by `schedule` itself (the simulated round, so the
+    pose and path rules, the waits and the booms standing at their holes count): random
+    moves of one hole to another boom or another place in its route, or swaps of two holes
+    of two booms, each kept only if the ranks stay non-decreasing along every route and the
+    hole's new boom is allowed; a move is accepted if the makespan grows by less than a
+    threshold that falls linearly from ``threshold`` s to 0 over the evaluations (threshold
+    accepting, Dueck & Scheuer, J. Comput. Phys. 90, 1990), the best routes seen are kept.
+    Bounded by ``evaluations`` schedules and ``time_limit`` s. Returns the best routes and the
+    number of schedules evaluated. (Relocate/exchange neighbourhoods of vehicle routing:
+    Savelsbergh, ORSA J. Computing 4, 1992.)"""
+    rng = np.random.default_rng(seed)
+    n = prob.n
+    cur = [list(r) for r in routes]
+    best_c = cur_c = schedule(prob, cur)[1]
+    best = [list(r) for r in cur]
+    w0 = time.perf_counter()
+    done = 0
+    m = len(prob.holes)
+    if m == 0 or n < 2:
+        return cur, 0
+    where = {k: b for b, r in enumerate(cur) for k in r}
+
+    def spots(r: list[int], k: int) -> list[int]:
+        rk = prob.ranks[k]
+        return [i for i in range(len(r) + 1)
+                if (i == 0 or prob.ranks[r[i - 1]] <= rk)
+                and (i == len(r) or rk <= prob.ranks[r[i]])]  # fmt: skip
+
+    while done < evaluations and time.perf_counter() - w0 < time_limit:
+        cand = [list(r) for r in cur]
+        k = int(rng.integers(m))
+        if k not in where:
+            continue
+        b = where[k]
+        if rng.random() < 0.7:  # relocate k
+            nb = int(rng.choice(prob.allowed[k]))
+            cand[b].remove(k)
+            sp = spots(cand[nb], k)
+            if not sp:
+                continue
+            cand[nb].insert(int(rng.choice(sp)), k)
+            moved = {k: nb}
+        else:  # swap k with a hole of another boom, each in the other's place
+            others = [h for h in range(m) if h in where and where[h] != b
+                      and b in prob.allowed[h] and where[h] in prob.allowed[k]]  # fmt: skip
+            if not others:
+                continue
+            h = int(rng.choice(others))
+            ob = where[h]
+            i, j = cand[b].index(k), cand[ob].index(h)
+            cand[b][i], cand[ob][j] = h, k
+            if any(list(prob.ranks[r]) != sorted(prob.ranks[r]) for r in (cand[b], cand[ob])):
+                continue
+            moved = {k: ob, h: b}
+        c = schedule(prob, cand)[1]
+        done += 1
+        if c <= cur_c + threshold * max(0.0, 1.0 - done / (0.8 * evaluations)) + 1e-9:
+            cur_c = c
+            cur = cand
+            where.update(moved)
+            if c < best_c - 1e-9:
+                best_c, best = c, [list(r) for r in cand]
+    return best, done
+
+
 # ---------------------------------------------------------------- OR-Tools
 _MS = 1000.0  # integer time unit of the routing model: ms
 
@@ -513,7 +799,7 @@ def _ortools_routes(
     n, m = prob.n, len(prob.holes)
     sch0, _ = schedule(prob, initial)
     t0 = {s.hole_id: s.t_move for b in sch0 for s in b}
-    key = [(t0[prob.plan.holes[i].hole_id], k) for k, i in enumerate(prob.holes)]
+    key = [(t0.get(prob.plan.holes[i].hole_id, math.inf), k) for k, i in enumerate(prob.holes)]
     starts = list(range(n))
     ends = list(range(n, 2 * n))
     nodes = 2 * n + m
@@ -611,9 +897,12 @@ def allocate_holes(
     time_limit: float = 5.0,
     solution_limit: int = 400,
     sites: list[BoomSite] | None = None,
-    lane_band: float = 1.0,
+    lane_band: float = math.inf,
     poses: bool = True,
     clearance: float | None = None,
+    paths: bool = True,
+    polish: int = 20000,
+    seed: int = 0,
 ) -> Allocation:
     """Allocate the plan's holes to the carrier's booms (module docstring).
 
@@ -634,11 +923,12 @@ def allocate_holes(
     pose = rig_pose or RigPose(x=-7.5)
     if sites is None:
         sites = boom_sites(plan, carrier, pose, q_start)
-    sep = carrier_separation(carrier) if separation is None else float(separation)
+    sep = 0.0 if separation is None else float(separation)
     if not (math.isfinite(lane_band) or lane_band == math.inf) or lane_band < 0:
         raise ParameterError("lane_band", lane_band, ">= 0 m (inf: no lanes)")
     prob = allocation_problem(plan, sites, separation=sep, drill=drill, lane_band=lane_band,
-                              carrier=carrier if poses else None, clearance=clearance)  # fmt: skip
+                              carrier=carrier if poses else None, clearance=clearance,
+                              paths=paths)  # fmt: skip
     if not prob.holes:
         return _result(prob, [[] for _ in sites], method, None, time.perf_counter() - w0)
     split = split_routes(prob)
@@ -649,12 +939,15 @@ def allocate_holes(
     cut = cut_first_routes(prob)
     initial = split if schedule(prob, split)[1] <= schedule(prob, cut)[1] else cut
     routes, obj = _ortools_routes(prob, initial, time_limit, solution_limit)
-    if not routes or schedule(prob, routes)[1] > schedule(prob, initial)[1]:
-        # the search's own makespan is not the schedule's: keep the start when it is better
-        out = _result(prob, initial, "ortools", obj, time.perf_counter() - w0)
-        out.improved = False
-        return out
-    return _result(prob, routes, "ortools", obj, time.perf_counter() - w0)
+    improved = bool(routes) and schedule(prob, routes)[1] <= schedule(prob, initial)[1]
+    if not improved:  # the search's own makespan is not the schedule's: keep the better start
+        routes = initial
+    if polish > 0:
+        routes, _ = improve_routes(prob, routes, evaluations=polish, time_limit=4.0 * time_limit,
+                                   seed=seed)  # fmt: skip
+    out = _result(prob, routes, "ortools", obj, time.perf_counter() - w0)
+    out.improved = improved
+    return out
 
 
 def split_holes(plan: DrillPlan, carrier: Any, rig_pose: RigPose | None = None,

@@ -84,6 +84,9 @@ class BoomStats:
     waiting_s: float = 0.0
     end_s: float = 0.0
     order: list[str] = field(default_factory=list)
+    waits: dict[str, float] = field(default_factory=dict)  # s waited per reason
+    replanned_moves: int = 0
+    refused_moves: int = 0
 
     def to_dict(self, round_time: float) -> dict[str, Any]:
         """JSON-able, with idle time and utilisation against the round time."""
@@ -95,6 +98,8 @@ class BoomStats:
             "waiting_s": round(self.waiting_s, 3), "idle_s": round(max(round_time - busy, 0.0), 3),
             "end_s": round(self.end_s, 3),
             "utilisation": round(busy / round_time, 4) if round_time > 0 else 0.0,
+            "waits_s": {k: round(v, 3) for k, v in sorted(self.waits.items())},
+            "replanned_moves": self.replanned_moves, "refused_moves": self.refused_moves,
             "order": list(self.order),
         }  # fmt: skip
 
@@ -117,6 +122,9 @@ class _Boom:
         self.t_occ = math.nan
         self.pending: tuple[Any, ...] | None = None
         self.deferred: set[str] = set()
+        self.progress = 0  # holes it has started a move to (or skipped): the plan order
+        self.why = ""  # the reason of the wait in progress, since t_why
+        self.t_why = math.nan
 
 
 class CarrierRoundRunner:
@@ -349,13 +357,22 @@ class CarrierRoundRunner:
             assert bm.hole is not None and bm.log is not None
             if t < bm.t_retry - 1e-9:
                 return False
+            need = self.allocation.order.get(bm.hole, {}) if self.allocation else {}
+            if any(self.booms[ob].progress < v for ob, v in need.items()):
+                return self._wait_more(bm, t, "plan order")
             if self._clashes(bm):
                 return self._wait_more(bm, t, "keep-apart")
             ack = rig.move_joints(bm.i, self.q[bm.i][bm.hole], mode="sync")
             if not ack.accepted:
-                return self._wait_more(bm, t, ack.reason)
+                bm.stats.refused_moves += 1
+                return self._wait_more(bm, t, "path blocked" if "blocked" in ack.reason
+                                       or "not clear" in ack.reason else ack.reason)
+            if ack.reason.startswith("replanned"):
+                bm.stats.replanned_moves += 1
+            self._note_wait(bm, t)
             bm.stats.waiting_s += t - bm.t_wait0
             if bm.tries == 0:
+                bm.progress += bm.hole not in bm.deferred  # a deferred hole counted already
                 bm.t_occ = t
             bm.tries += 1
             bm.log.attempts += 1
@@ -389,13 +406,22 @@ class CarrierRoundRunner:
             return self._drill_end(bm)
         return False
 
+    def _note_wait(self, bm: _Boom, t: float, why: str = "") -> None:
+        """Book the wait since the last retry to its reason; ``why`` the reason from now."""
+        if bm.why and math.isfinite(bm.t_why):
+            bm.stats.waits[bm.why] = bm.stats.waits.get(bm.why, 0.0) + t - bm.t_why
+        bm.why, bm.t_why = why, t
+
     def _wait_more(self, bm: _Boom, t: float, why: str) -> bool:
+        self._note_wait(bm, t, why)
         if t - bm.t_wait0 > self.max_wait_s:
+            self._note_wait(bm, t)
             assert bm.log is not None and bm.hole is not None
             if bm.hole not in bm.deferred and bm.queue:  # try it again after the others
                 bm.deferred.add(bm.hole)
                 bm.stats.waiting_s += t - bm.t_wait0
                 bm.queue.append(bm.hole)
+                bm.progress += 1
                 bm.hole, bm.log = None, None
                 bm.state = "next"
                 return True
@@ -457,6 +483,8 @@ class CarrierRoundRunner:
                               data={**g.to_dict(), "boom": bm.stats.name})  # fmt: skip
             self.memory.commit()
         bm.t_end = self.clock()
+        if not math.isfinite(bm.t_occ) and bm.hole not in bm.deferred:
+            bm.progress += 1  # skipped without a move: the others need not wait for it
         if math.isfinite(bm.t_occ):
             self.occupations.append((bm.i, g.hole_id, bm.t_occ - self.t0, bm.t_end - self.t0))
         bm.t_occ = math.nan
