@@ -8,7 +8,15 @@ import pytest
 from jumboctl.boom import RigPose
 from jumboctl.errors import ParameterError
 from jumboctl.plan import DrillPlan, Hole, allocate_holes, drill_estimate, example_plan
-from jumboctl.plan._allocation import allocation_problem, boom_sites, schedule
+from jumboctl.boom.geometry import CarrierGeometry
+from jumboctl.plan._allocation import (
+    allocation_problem,
+    boom_sites,
+    plan_order,
+    pose_conflicts,
+    schedule,
+    simulate,
+)
 from jumboctl.plan._drilling import DrillParams, drill_hole
 from jumboctl.plan._model import TYPE_RANK
 from jumboctl.plan._sequence import sequence
@@ -26,7 +34,7 @@ def plan() -> DrillPlan:
 def two(plan: DrillPlan) -> dict:
     carrier = load_carrier("two_boom")[0]
     sites = boom_sites(plan, carrier, POSE)
-    kw = {"sites": sites, "time_limit": 1.0, "solution_limit": 60}
+    kw = {"sites": sites, "time_limit": 1.0, "solution_limit": 60, "polish": 1500}
     return {
         "carrier": carrier, "sites": sites,
         "ortools": allocate_holes(plan, carrier, POSE, **kw),
@@ -78,26 +86,74 @@ def _beats_split(two: dict) -> None:
 
 
 def _keep_apart(a: object, plan: DrillPlan) -> None:
-    sep = a.separation_m  # type: ignore[attr-defined]
-    assert sep == pytest.approx(2 * 0.12 + 1.0)  # 2 feed radii + the slow-down distance
-    c = {h.hole_id: h.collar[1:] for h in plan.holes}
-    occ = [(s.hole_id, s.t_move, s.t_end, b)
-           for b, sch in enumerate(a.schedule) for s in sch]  # type: ignore[attr-defined]
-    for h1, s1, e1, b1 in occ:
-        for h2, s2, e2, b2 in occ:
-            if b1 < b2 and np.linalg.norm(c[h1] - c[h2]) < sep:
-                assert e1 <= s2 + 1e-6 or e2 <= s1 + 1e-6, (h1, h2)
+    """No two booms stand at clashing poses at once: a boom holds its hole from the start of
+    its move there until it starts its next move (it stays at its last hole)."""
+    prob = a.problem  # type: ignore[attr-defined]
+    assert a.separation_m == 0.0  # type: ignore[attr-defined]  # the poses' rule alone
+    pos = {plan.holes[i].hole_id: k for k, i in enumerate(prob.holes)}
+    occ = []
+    for b, sch in enumerate(a.schedule):  # type: ignore[attr-defined]
+        for p, s in enumerate(sch):
+            leave = sch[p + 1].t_move if p + 1 < len(sch) else np.inf
+            occ.append((pos[s.hole_id], s.t_move, leave, b))
+    n_clash = 0
+    for k1, s1, e1, b1 in occ:
+        for k2, s2, e2, b2 in occ:
+            if b1 < b2 and prob.clash(k1, b1, k2, b2):
+                n_clash += 1
+                assert e1 <= s2 + 1e-6 or e2 <= s1 + 1e-6, (k1, k2)
+    assert n_clash > 20  # the rule had work to do
 
 
 def _schedule_waits(two: dict, plan: DrillPlan) -> None:
-    prob = allocation_problem(plan, two["sites"], separation=1.24)
+    car = two["carrier"]
+    prob = allocation_problem(plan, two["sites"], carrier=car, separation=0.0)
     k1 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT01"))
     k2 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CUT02"))
-    sch, _mk = schedule(prob, [[k1], [k2]])
-    assert sch[1][0].t_move == pytest.approx(sch[0][0].t_end)  # 0.38 m apart: waits
-    assert sch[1][0].wait > 100.0
-    far = schedule(allocation_problem(plan, two["sites"], separation=0.2), [[k1], [k2]])[0]
-    assert far[1][0].wait == 0.0
+    k3 = prob.holes.index(next(i for i, h in enumerate(plan.holes) if h.hole_id == "CON10"))
+    assert prob.clash(k1, 0, k2, 1)  # 0.38 m apart: the drills' capsules overlap
+    # boom 0 drills CUT01 and goes on to CON10; boom 1 waits until boom 0 has LEFT CUT01
+    sch, _mk, skipped = simulate(prob, [[k1, k3], [k2]])
+    assert not skipped and sch[1][0].wait > 100.0
+    assert sch[1][0].t_move >= sch[0][1].t_drill - 1e-9  # and has arrived at CON10
+    order = plan_order(prob, sch)
+    assert order["CUT02"] == {0: 2}  # on the rig: after boom 0 has arrived at its 2nd hole
+    # boom 0 ends at CUT01 and stays there: boom 1 can never go to CUT02 (a deadlock)
+    sch, _mk, skipped = simulate(prob, [[k1], [k2]])
+    assert skipped == [(1, 0)] and not sch[1]
+    assert schedule(prob, [[k1], [k2]])[1] >= 1.0e4  # a skip is penalised
+    far = schedule(allocation_problem(plan, two["sites"], separation=0.0), [[k1], [k2]])[0]
+    assert far[1][0].wait == 0.0  # without the carrier: no poses, no rule
+
+
+def test_swept_pose_rule_holds_at_every_drill_travel(plan: DrillPlan) -> None:
+    """The pose rule takes each drill anywhere on its feed: every pair of poses the compiled
+    distance query (the supervision's) finds closer than the clearance, with the drills at
+    0, half or full travel, is a clash."""
+    car = load_carrier("three_boom")[0]
+    sites = boom_sites(plan, car, POSE)
+    holes = list(range(0, plan.n_holes, 3))
+    pc = pose_conflicts(car, sites, holes)
+    geo = CarrierGeometry(car, None)
+    clr = car.proximity.stop_distance_m + 0.1
+    t_max = geo.booms[0].spec.drill.travel_max_m
+    rng = np.random.default_rng(4)
+    checked = hits = 0
+    for _ in range(150):
+        k, h = (int(x) for x in rng.integers(len(holes), size=2))
+        ta, tb = (float(x) for x in rng.choice([0.0, 0.5 * t_max, t_max], size=2))
+        qa, qb = sites[0].reach.get(holes[k]), sites[2].reach.get(holes[h])
+        if qa is None or qb is None:
+            continue
+        qc = sites[1].q_start
+        d = geo.distances([qa, qc, qb], [ta, 0.0, tb])
+        d02 = geo._bb[0, 2]
+        checked += 1
+        if d02 < clr:
+            hits += 1
+            assert pc[(0, 2)][k + 1, h + 1], (holes[k], holes[h], ta, tb, d02)
+        del d
+    assert checked > 100 and hits > 5
 
 
 def test_one_boom_allocation_is_the_single_boom_order(plan: DrillPlan) -> None:

@@ -592,15 +592,14 @@ def plan_order(prob: AllocationProblem, sch: list[list[Scheduled]]) -> dict[str,
     """The schedule's order of the booms that interact, for the round to keep (a boom that
     drills faster or slower than planned would otherwise meet the others in another order,
     and could wait where the plan did not, or deadlock). For boom b's move to a hole (from the
-    pose it stands at, j, to k): for every other boom ob, of the poses ob had left in the
-    schedule before that move started (its start pose and its holes before the one it was at
-    or moving to), the last one that interacts with the move (`pose_clash` of k, or the path
-    j -> k blocked, `PathModel`): ob must have started the move after it. Returns hole id ->
-    {ob: the number of moves ob must have started} (only the booms with a need)."""
+    pose it stands at, j, to k): for every other boom ob, of the poses ob had left for good
+    in the schedule before that move started (it had arrived at the next hole: its start pose
+    and its holes before the one it was at or moving from), the last one that interacts with
+    the move (`pose_clash` of k, or the path j -> k blocked, `PathModel`): ob must have
+    arrived at its next hole. Returns hole id -> {ob: the number of moves ob must have
+    completed} (only the booms with a need)."""
     n = prob.n
     pos = {prob.plan.holes[i].hole_id: k + 1 for k, i in enumerate(prob.holes)}
-    seq = sorted(((x.t_move, b, p) for b in range(n) for p, x in enumerate(sch[b])))
-    rank = {(b, p): r for r, (_, b, p) in enumerate(seq)}
     pm = prob.paths
     face = bool(prob.conflict.any())
     out: dict[str, dict[int, int]] = {}
@@ -612,11 +611,10 @@ def plan_order(prob: AllocationProblem, sch: list[list[Scheduled]]) -> dict[str,
             for ob in range(n):
                 if ob == b:
                     continue
-                # ob's moves started before this one: 0 .. R; the poses it had left: start, 0..R-1
-                R = max((q for q in range(len(sch[ob])) if rank[(ob, q)] < rank[(b, p)]),
-                        default=-1)  # fmt: skip
-                poses = [0] + [pos[sch[ob][q].hole_id] for q in range(R)]
-                for q in range(len(poses) - 1, -1, -1):  # poses[q] left by ob's move q
+                # ob's moves that had arrived by then: 0 .. A-1; the poses left for good
+                A = sum(1 for y in sch[ob] if y.t_drill <= x.t_move + 1e-9)
+                poses = [0] + [pos[sch[ob][q].hole_id] for q in range(A - 1)]
+                for q in range(len(poses) - 1, -1, -1):  # poses[q]: left by ob's move q
                     ph = poses[q]
                     hit = prob.pose_clash(b, k, ob, ph) or (
                         face and ph > 0 and bool(prob.conflict[k - 1, ph - 1])) or (
@@ -948,6 +946,24 @@ def allocate_holes(
     out = _result(prob, routes, "ortools", obj, time.perf_counter() - w0)
     out.improved = improved
     return out
+
+
+def given_allocation(
+    plan: DrillPlan, carrier: Any, per_boom: list[list[str]], rig_pose: RigPose | None = None,
+    **kw: Any,
+) -> Allocation:  # fmt: skip
+    """An allocation of the given order per boom (hole ids), judged by the same `schedule`
+    and with its `plan_order` (method 'given'; ``kw`` as `allocation_problem`'s)."""
+    w0 = time.perf_counter()
+    pose = rig_pose or RigPose(x=-7.5)
+    sites = kw.pop("sites", None) or boom_sites(plan, carrier, pose)
+    prob = allocation_problem(plan, sites, carrier=carrier, separation=kw.pop("separation", 0.0),
+                              **kw)  # fmt: skip
+    pos = {plan.holes[i].hole_id: k for k, i in enumerate(prob.holes)}
+    if len(per_boom) != prob.n or any(h not in pos for r in per_boom for h in r):
+        raise ParameterError("per_boom", per_boom, f"{prob.n} lists of reachable hole ids")
+    routes = [[pos[h] for h in r] for r in per_boom]
+    return _result(prob, routes, "given", None, time.perf_counter() - w0)
 
 
 def split_holes(plan: DrillPlan, carrier: Any, rig_pose: RigPose | None = None,

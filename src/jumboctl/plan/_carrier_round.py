@@ -122,7 +122,7 @@ class _Boom:
         self.t_occ = math.nan
         self.pending: tuple[Any, ...] | None = None
         self.deferred: set[str] = set()
-        self.progress = 0  # holes it has started a move to (or skipped): the plan order
+        self.progress = 0  # holes it has arrived at (or skipped, deferred): the plan order
         self.why = ""  # the reason of the wait in progress, since t_why
         self.t_why = math.nan
 
@@ -372,7 +372,6 @@ class CarrierRoundRunner:
             self._note_wait(bm, t)
             bm.stats.waiting_s += t - bm.t_wait0
             if bm.tries == 0:
-                bm.progress += bm.hole not in bm.deferred  # a deferred hole counted already
                 bm.t_occ = t
             bm.tries += 1
             bm.log.attempts += 1
@@ -390,6 +389,7 @@ class CarrierRoundRunner:
             plan = rig.plans[bm.i]
             ok = last is not None and last.state == "done" and (plan is None or not plan.failed)
             if ok:
+                bm.progress += bm.hole not in bm.deferred  # arrived (a deferred one: counted)
                 return self._drill_start(bm)
             why = (plan.failed if plan is not None and plan.failed else
                    (last.reason or last.state) if last is not None else "no move")  # fmt: skip
@@ -483,8 +483,8 @@ class CarrierRoundRunner:
                               data={**g.to_dict(), "boom": bm.stats.name})  # fmt: skip
             self.memory.commit()
         bm.t_end = self.clock()
-        if not math.isfinite(bm.t_occ) and bm.hole not in bm.deferred:
-            bm.progress += 1  # skipped without a move: the others need not wait for it
+        if g.status != "drilled" and bm.hole not in bm.deferred:
+            bm.progress += 1  # skipped: the others need not wait for it
         if math.isfinite(bm.t_occ):
             self.occupations.append((bm.i, g.hole_id, bm.t_occ - self.t0, bm.t_end - self.t0))
         bm.t_occ = math.nan
