@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from jumboctl.boom import RigPose
+from jumboctl.boom.geometry import CarrierGeometry
 from jumboctl.errors import ParameterError
 from jumboctl.plan import DrillPlan, Hole, allocate_holes, drill_estimate, example_plan
-from jumboctl.boom.geometry import CarrierGeometry
 from jumboctl.plan._allocation import (
     allocation_problem,
     boom_sites,
