@@ -9,56 +9,58 @@
    fractured zone); the travel time between two holes is boom i's planned synchronised move
    (`travel_time_matrix`: the rig program's three-phase profile durations, flow-budget stretch
    and settle time) from the boom's park pose to the first hole and between holes.
-3. Keep-apart rule (the design, applied again at run time by the carrier round): two holes
-   whose collars lie closer than ``separation`` m on the face (the face plane y-z) are never
-   *occupied* at the same time by two booms. A boom occupies a hole from the moment it starts
-   its move there until it has retracted from it; the plan counts the occupation from
-   ``pad`` s before drilling starts (the shortest move into the hole, a lower bound of the
-   move). Default separation (`carrier_separation`): 2·feed_radius_m + slow_distance_m of the
-   carrier's data set (1.24 m for the packaged carriers: two feed beams side by side then stay
-   out of each other's slow-down zone). The cut's holes lie within that distance of each other,
-   so the cut is drilled by one boom at a time: a serial resource that bounds how much N booms
-   can gain. Lanes keep arms from crossing: booms sorted by mount y from left to right, a boom
-   takes a hole only if its face y lies between the midpoints of its mount y with its
-   neighbours' (the outer booms: no outer bound), widened by ``lane_band`` m (default 1 m, so
-   the cut in the middle is open to the two central booms); a hole no lane admits goes to any
-   boom that reaches it. Inside the band two booms can still cross; the carrier rig checks
-   every move against the other booms and the round waits until the path is clear. Besides,
-   two booms never occupy holes at once where their static poses at the two holes (the
-   capsules of jumboctl.boom.geometry at the IK solutions) come closer than the carrier's
-   stop distance + 0.1 m (`pose_conflicts`; closer, the rig would refuse the move): the same
-   rule, per pair of booms.
+3. Keep-apart rule (the design, applied again at run time by the carrier round), from the
+   geometric model rather than a fixed distance on the face: two booms never stand at once
+   at poses whose capsules (jumboctl.boom.geometry: boom, cradle, feed beam, rock drill, at
+   the IK solutions) come closer than the carrier's stop distance + 0.1 m, each rock drill
+   taken anywhere on its feed (swept over its whole travel, as it moves while it drills)
+   (`pose_conflicts`; closer, the rig would refuse the move or stop a boom). Two feeds side
+   by side 0.38 m apart (CUT01/CUT02 of the example plan) clash; CUT09 and the relief holes,
+   1.2 m apart, do not: the cut is no longer one serial resource. The former rule, collars
+   closer than ``separation`` m on the face (`carrier_separation`: 2·feed radius + slow-down
+   distance, 1.24 m, which put every cut and relief hole within reach of each other), is
+   still there if a separation is given (default 0: off). Besides, a move's *path* is
+   checked as the carrier rig checks it (`PathModel`: the straight path in actuator space of
+   a 'sync' move against the other boom's capsules, stop distance + 5 cm). A boom stands at
+   a hole from the start of its move there until it has arrived at its next hole (it waits
+   there, and a boom that is done stays at its last hole), and while it moves it is taken
+   both where it comes from and where it goes. Lanes (optional, ``lane_band`` m, default
+   inf: a boom may take every hole it reaches, since the pose and path rules see crossing
+   arms): booms sorted by mount y from left to right, a boom takes a hole only if its face y
+   lies between the midpoints of its mount y with its neighbours', widened by the band.
 4. Precedence per boom: cut (and relief) holes first, stoping and lifters next, contour last
    (`TYPE_RANK`, the single-boom sequencer's ranks).
 5. Solver ('ortools'): OR-Tools routing, vehicles = booms (start at the park pose, free end),
    one transit matrix per vehicle (service of the hole left + travel), a time dimension with
-   waiting slack, the makespan as the global span cost (plus the total time, 1/100 as much, to
-   break ties), the ranks as a second dimension whose cumul is fixed to the hole's rank with
-   non-negative slack (so ranks never decrease along a route), the allowed vehicles from
-   reach and lanes, and the keep-apart rule as precedences on the time cumuls: of two conflicting
-   holes, the one whose move starts first in the initial solution's `schedule` is left before
-   the other's occupation begins, c_j − pad_j ≥ c_i + d_i (a disjunction (either order) on
-   every pair made the search stall in the cumul assignment; fixed orders keep it a simple
-   temporal network). The initial solution is the better (by `schedule`) of the simple split
-   and `cut_first_routes` (the cut on one boom, the rest in strips of face y filled to equal
-   loads); guided local search then runs for ``time_limit`` s or ``solution_limit`` solutions.
-   The search's makespan (its cumuls with the fixed precedences) is not the schedule's; if its
-   routes do worse in `schedule` than the start, the start is returned (``improved`` False).
+   waiting slack, the makespan as the global span cost, the ranks as a second dimension whose
+   cumul is fixed to the hole's rank with non-negative slack (so ranks never decrease along a
+   route), the allowed vehicles from reach (and lanes), and the static pose clashes as
+   precedences on the time cumuls in the order of the start solution (c_j − pad_j ≥ c_i +
+   d_i; fixed orders keep it a simple temporal network). The start is the better (by
+   `schedule`) of the simple split and `cut_first_routes`; guided local search runs for
+   ``time_limit`` s or ``solution_limit`` solutions; its routes are kept if `schedule` finds
+   them no worse than the start (``improved``). OR-Tools does not see the booms standing at
+   their holes nor the paths, so the routes are then polished by `improve_routes`: a local
+   search judged by `schedule` itself (``polish`` evaluations, at most 4·time_limit s).
    One boom: the single-boom LKH-3 order itself (`sequence`), so a 1-boom allocation is
    exactly the single-boom round's order.
 6. Comparison ('split'): the simple split, N vertical strips of equal hole counts by face y
    (left strip to the leftmost boom; a hole its strip's boom may not take goes to the nearest
    boom in y that may), each ordered by the single-boom LKH-3 sequencer.
 
-Both are judged by the same `schedule` (the run-time rule, so the comparison is fair): booms
-are advanced in time order; a boom that wants to start its move to a hole waits while another
-boom occupies a hole closer than the separation (first come, first served), then moves and
-drills. ``makespan_s`` is that schedule's end; per boom its busy (moving + drilling) and idle
-time. References: the vehicle-routing formulation with a makespan objective is OR-Tools'
-"global span" (Google OR-Tools routing documentation, "Vehicle routing with time windows");
-the keep-apart disjunction is the standard disjunctive (no-overlap) scheduling constraint
-(Baker, Introduction to Sequencing and Scheduling, 1974, ch. 7).
-"""
+Both are judged by the same `schedule` (`simulate`: a discrete-event simulation of the round
+with the rules of step 3, so the comparison is fair): a boom starts its move to its next hole
+when it has retracted from the last one and no other boom clashes with the target or blocks
+the path; otherwise it waits for the next event (another boom arriving or retracting); a
+deadlock (every boom waiting, none moving) skips a hole, at a penalty of SKIP_PENALTY s.
+``makespan_s`` is that schedule's end; per boom its busy (moving + drilling) and idle time.
+The round keeps the schedule's order of the booms that interact (`plan_order`). References:
+the vehicle-routing formulation with a makespan objective is OR-Tools' "global span" (Google
+OR-Tools routing documentation, "Vehicle routing with time windows"); the keep-apart rule is
+the standard disjunctive (no-overlap) scheduling constraint (Baker, Introduction to
+Sequencing and Scheduling, 1974, ch. 7); executing a multi-robot schedule by keeping its
+order of dependent actions rather than its times is the action-dependency-graph execution of
+Hönig et al. (IEEE RA-L 4(2), 2019)."""
 
 from __future__ import annotations
 
@@ -905,10 +907,12 @@ def allocate_holes(
     """Allocate the plan's holes to the carrier's booms (module docstring).
 
     carrier: a jumboctl.rig CarrierConfig; rig_pose: the carrier's pose in the tunnel frame
-    (default 7.5 m behind the face on the axis); method: 'ortools' | 'split'; separation: the
-    keep-apart distance (m; default from the carrier's data); lane_band: the lanes' widening
-    (m; inf: no lanes); poses: the static pose conflicts (`pose_conflicts`, closer than
-    ``clearance`` m) in the rule;
+    (default 7.5 m behind the face on the axis); method: 'ortools' | 'split'; separation: a
+    keep-apart distance on the face (m; default 0: the poses' rule alone; `carrier_separation`
+    gives the former 1.24 m); lane_band: the lanes' widening (m; default inf: no lanes);
+    poses: the swept pose conflicts (`pose_conflicts`, closer than ``clearance`` m) in the
+    rule; paths: the path rule (`PathModel`); polish: `improve_routes` evaluations ('ortools';
+    0: none), seed its random moves;
     q_start: per boom the pose before the first move (default its park pose); time_limit (s)
     and solution_limit bound the OR-Tools search; sites: `boom_sites` computed already."""
     if method not in ALLOCATION_METHODS:

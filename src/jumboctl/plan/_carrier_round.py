@@ -7,10 +7,13 @@
    order, from IK inside each boom's software limits; 'ortools' or the simple 'split'.
 3. Per boom, a small state machine advanced after every carrier tick (`on_tick`):
    next -> (keep-apart wait) -> moving -> drilling -> next ... -> done.
-   - keep-apart (the allocation's run-time rule): a boom starts its move to a hole only when
-     no other boom occupies (is moving to or drilling) a hole whose collar lies closer than the
-     separation on the face, or where the two booms' poses clash (`pose_conflicts`);
-     otherwise it waits (first come, first served);
+   - the plan order (`Allocation.order`, jumboctl.plan._allocation.plan_order): a boom starts
+     its move to a hole only when every boom that the schedule had moved away first (from a
+     pose that clashes with this move's target or path) has arrived at its next hole, so
+     the booms meet in the schedule's order whatever the drilling times (no deadlock the
+     schedule did not have); then keep-apart (the allocation's run-time rule): no other boom
+     occupies (is moving to or drilling) a hole whose pose clashes with its target (the
+     swept capsules, `pose_conflicts`), first come, first served;
    - the move is `CarrierRig.move_joints` ('sync', to the IK target with the feed extension
      inside the software limits): checked against the other booms and replanned around them
      by the carrier rig; a refused move (no clear path now) waits `retry_s` and tries again,
@@ -43,9 +46,10 @@ their holding is left out; as soon as any boom has a move to make, every boom is
 full fidelity again. ``fast_holds=False`` ticks through the holds too.
 
 The round time is the carrier's: from the start until the last boom has retracted from its
-last hole. Per boom: holes drilled, positioning, drilling, waiting (keep-apart and refused
-moves) and idle time (waiting + done early), utilisation = (positioning + drilling) / round
-time. Not here (single-boom round only): the simulated operator's fault recovery, e-stop and
+last hole. Per boom: holes drilled, positioning, drilling, waiting (per reason: plan order,
+keep-apart, path blocked, i.e. a move the carrier rig refused) and idle time (waiting + done
+early), utilisation = (positioning + drilling) / round time, the moves the rig replanned and
+refused. Not here (single-boom round only): the simulated operator's fault recovery, e-stop and
 fault injection, resume, the CANopen bus.
 """
 
@@ -133,8 +137,8 @@ class CarrierRoundRunner:
 
     plan, settings: as `RoundRunner` (seed, standoff, pose noise, round id); rig: the
     CarrierRig (built on the TRUE pose: ``true_pose`` gives it); memory: the status memory or
-    None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: the
-    keep-apart distance (m, default the carrier's); drill_time_scale: 0..1 (module docstring);
+    None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: a
+    keep-apart distance on the face (m, default 0: the poses' rule alone); drill_time_scale: 0..1 (module docstring);
     time_limit: the OR-Tools search (s); sample_every: the true distances every that many
     ticks; fast_holds: `skip_holds` (module docstring)."""
 

@@ -493,17 +493,22 @@ def carrier_markdown(cres: Any) -> list[str]:
         f"- allocation **{al['method']}** (estimate {al['makespan_s']:.0f} s"
         + (f"; the simple split's {s['split_estimate_s']:.0f} s"
            if s.get("split_estimate_s") is not None else "")
-        + f"), keep-apart distance {al['separation_m']:.2f} m on the face",
+        + "), keep-apart: the booms' swept capsules at their holes"
+        + (f" and {al['separation_m']:.2f} m on the face" if al["separation_m"] > 0 else ""),
         "",
-        "| boom | holes drilled | skipped | positioning (s) | drilling (s) | waiting (s) | "
-        "idle (s) | utilisation |",
-        "|---|---|---|---|---|---|---|---|",
+        "| boom | holes drilled | skipped | positioning (s) | drilling (s) | waiting (s): "
+        "plan order / keep-apart / path blocked | replanned / refused moves | idle (s) | "
+        "utilisation |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]  # fmt: skip
     for b in s["per_boom"]:
+        w = b.get("waits_s", {})
         lines.append(
             f"| {md_text(b['name'])} | {b['holes_drilled']} | {b['holes_skipped']} | "
-            f"{b['positioning_s']:.0f} | {b['drilling_s']:.0f} | {b['waiting_s']:.0f} | "
-            f"{b['idle_s']:.0f} | {b['utilisation'] * 100:.1f} % |"
+            f"{b['positioning_s']:.0f} | {b['drilling_s']:.0f} | {b['waiting_s']:.0f}: "
+            f"{w.get('plan order', 0.0):.0f} / {w.get('keep-apart', 0.0):.0f} / "
+            f"{w.get('path blocked', 0.0):.0f} | {b.get('replanned_moves', 0)} / "
+            f"{b.get('refused_moves', 0)} | {b['idle_s']:.0f} | {b['utilisation'] * 100:.1f} % |"
         )
     t, mm = s["min_distance_true_m"], s["min_distance_measured_m"]
 
