@@ -18,7 +18,7 @@ Sequencing
 Several booms (jumboctl.plan._allocation; OR-Tools routing)
     allocate_holes(plan, carrier, rig_pose) -> Allocation   who drills which hole, in order
     split_holes(plan, carrier, rig_pose)     the simple split (left/right strips) for comparison
-    drill_estimate(hole), carrier_separation(carrier)       service time, a face keep-apart (optional)
+    drill_estimate(hole), carrier_separation(carrier)       service time, face keep-apart (opt.)
 Laser positioning
     LaserSetup, LaserReading, laser_measure(pose, point, direction, setup, rng),
     estimate_pose(reading, point, direction) -> RigPose   rig pose from the reference line
