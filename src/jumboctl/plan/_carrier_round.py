@@ -139,8 +139,8 @@ class CarrierRoundRunner:
     CarrierRig (built on the TRUE pose: ``true_pose`` gives it); memory: the status memory or
     None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: a
     keep-apart distance on the face (m, default 0: the poses' rule alone); drill_time_scale:
-    0..1 (module docstring); time_limit: the OR-Tools search (s); sample_every: the true distances every that many
-    ticks; fast_holds: `skip_holds` (module docstring)."""
+    0..1 (module docstring); time_limit: the OR-Tools search (s); sample_every: the true
+    distances every that many ticks; fast_holds: `skip_holds` (module docstring)."""
 
     def __init__(
         self,
