@@ -4,10 +4,11 @@ Usage: .venv/bin/python benchmarks/bench_allocation.py [--json] [--rounds CONFIG
 
 Allocation (always): the built-in example plan (47 holes) on the packaged carriers one_boom,
 two_boom and three_boom, the carrier 7.5 m behind the face on the tunnel axis. For each, the
-makespan estimate (s) of `allocate_holes` ('ortools', 5 s search) and of the simple split
-(left/right strips by face y, each ordered by the single-boom LKH-3 sequencer), both judged by
-the same run-time schedule (the keep-apart rule: 1.24 m between the collars of holes two booms
-occupy at once), and the wall time of the allocation (time.perf_counter, one run).
+makespan estimate (s) of `allocate_holes` ('ortools': 5 s search, then the local search on the
+simulated schedule, at most 20 000 schedules or 20 s) and of the simple split (left/right
+strips by face y, each ordered by the single-boom LKH-3 sequencer), both judged by the same
+simulated round (`simulate`: the swept-capsule pose rule, the path rule, booms standing at
+their holes), and the wall time of the allocation (time.perf_counter, one run).
 
 --rounds N:METHOD[,N:METHOD...] (e.g. 1:lkh,2:ortools,2:split,3:ortools,3:split): whole rounds
 of the example plan through `run_carrier_round` on a CarrierRig of N booms: every boom's
@@ -15,7 +16,8 @@ RigProgram at full fidelity (1 ms motion task, 20 ms supervision, the carrier's 
 every tick, moves checked and replanned around the other booms), drilling held in rig time for
 the drilling model's duration (times --scale, default 1: the real durations). Reported: the
 round time (s of rig time, start to the last retract), the speed-up against the 1-boom round
-of the same run, per-boom holes, utilisation and idle time, the minimum true boom-boom /
+of the same run, per-boom holes, utilisation, idle time, waits per reason (plan order,
+keep-apart, path blocked) and the moves the rig replanned or refused, the minimum true boom-boom /
 boom-body / boom-tunnel distances (sampled every 0.1 s) and the wall time. One round per
 configuration; run them in separate processes to use both cores (--out FILE appends a JSON
 line per round). Targets (issue 23): 2 booms >= 1.8x and 3 booms >= 2.5x faster than 1 boom.
@@ -52,7 +54,7 @@ def allocation_table(time_limit: float = 5.0) -> dict[str, object]:
                 "makespan_s": d["makespan_s"], "wall_s": round(time.perf_counter() - t0, 2),
                 "holes": [b["holes"] for b in d["booms"]],
                 "wait_s": [b["wait_s"] for b in d["booms"]],
-                "method": a.method,
+                "method": a.method, "skipped_in_schedule": d["skipped_in_schedule"],
             }  # fmt: skip
         out[name] = row
     base = out["one_boom"]["ortools"]["makespan_s"]  # type: ignore[index]
@@ -79,8 +81,10 @@ def one_round(n: int, method: str, scale: float) -> dict[str, object]:
         "booms": n, "method": method, "scale": scale, "state": s["state"],
         "holes_drilled": s["holes_drilled"], "holes_skipped": s["holes_skipped"],
         "round_time_s": c["round_time_s"], "allocation_estimate_s": c["allocation"]["makespan_s"],
+        "split_estimate_s": c["split_estimate_s"],
         "per_boom": [{k: b[k] for k in ("name", "holes_drilled", "utilisation", "idle_s",
-                                        "waiting_s", "positioning_s", "drilling_s")}
+                                        "waiting_s", "waits_s", "replanned_moves",
+                                        "refused_moves", "positioning_s", "drilling_s")}
                      for b in c["per_boom"]],
         "min_distance_true_m": c["min_distance_true_m"],
         "min_distance_measured_m": c["min_distance_measured_m"],
@@ -119,7 +123,8 @@ def main() -> None:
     for name, row in out.get("allocation", {}).items():  # type: ignore[union-attr]
         for m, r in row.items():
             print(f"{name:10s} {m:8s} makespan {r['makespan_s']:8.1f} s  x{r['speedup']:.2f}  "
-                  f"holes {r['holes']}  wait {r['wait_s']}  ({r['wall_s']} s)")  # fmt: skip
+                  f"holes {r['holes']}  wait {r['wait_s']}  skipped {r['skipped_in_schedule']}  "
+                  f"({r['wall_s']} s)")  # fmt: skip
     for r in rounds:
         print(json.dumps(r))
 

@@ -162,7 +162,7 @@ class Allocation:
     problem: Any = None  # the AllocationProblem (for the run-time rule; not in to_dict)
     improved: bool = True  # 'ortools': its routes beat its start in the schedule (else the start)
     order: dict[str, dict[int, int]] = field(default_factory=dict)  # `plan_order`
-    skipped_in_schedule: int = 0  # holes the schedule could not place (deadlocks), put last
+    skipped_in_schedule: int = 0  # holes the schedule cannot place even last (deadlocks)
 
     def busy_s(self) -> list[float]:
         """Per boom: moving + drilling time (s) of the schedule."""
@@ -639,7 +639,7 @@ def _result(
         routes = [list(r) for r in routes]
         routes[b].append(routes[b].pop(p))
     if skipped:
-        sch, mk, _ = simulate(prob, routes)
+        sch, mk, skipped = simulate(prob, routes)  # those it still cannot place: counted
     ids = [[prob.plan.holes[prob.holes[k]].hole_id for k in r] for r in routes]
     reach = {prob.plan.holes[i].hole_id: prob.allowed[k] for k, i in enumerate(prob.holes)}
     out = Allocation(method, [s.name for s in prob.sites], ids, dict(prob.unreachable), mk, sch,
