@@ -12,10 +12,12 @@ from jumboctl.plan import DrillPlan, Hole, allocate_holes, drill_estimate, examp
 from jumboctl.plan._allocation import (
     allocation_problem,
     boom_sites,
+    improve_routes,
     plan_order,
     pose_conflicts,
     schedule,
     simulate,
+    split_routes,
 )
 from jumboctl.plan._drilling import DrillParams, drill_hole
 from jumboctl.plan._model import TYPE_RANK
@@ -55,6 +57,7 @@ def test_two_boom_allocation(two: dict, plan: DrillPlan) -> None:
         _keep_apart(two[method], plan)
     _beats_split(two)
     _schedule_waits(two, plan)
+    _polish_keeps_the_rules(two)
 
 
 def _covers_reachable_once(two: dict, plan: DrillPlan, method: str) -> None:
@@ -103,6 +106,20 @@ def _keep_apart(a: object, plan: DrillPlan) -> None:
                 n_clash += 1
                 assert e1 <= s2 + 1e-6 or e2 <= s1 + 1e-6, (k1, k2)
     assert n_clash > 20  # the rule had work to do
+
+
+def _polish_keeps_the_rules(two: dict) -> None:
+    """The local search on the simulated round: never worse than its start, every hole once,
+    ranks non-decreasing, each hole on a boom allowed to take it."""
+    prob = two["split"].problem
+    start = split_routes(prob)
+    routes, n_eval = improve_routes(prob, start, evaluations=300, seed=3)
+    assert n_eval == 300
+    assert schedule(prob, routes)[1] < schedule(prob, start)[1]  # the split's waits are cut
+    assert sorted(k for r in routes for k in r) == list(range(len(prob.holes)))
+    for b, r in enumerate(routes):
+        assert list(prob.ranks[r]) == sorted(prob.ranks[r])
+        assert all(b in prob.allowed[k] for k in r)
 
 
 def _schedule_waits(two: dict, plan: DrillPlan) -> None:
