@@ -71,7 +71,7 @@ def round_cmd(
     ] = 1.0,
     time_limit: Annotated[
         float, typer.Option("--time-limit", help="With --booms/--carrier: the allocation's "
-                            "OR-Tools search (s).")
+                            "OR-Tools search (s); its local search takes at most 4x as long.")
     ] = 5.0,
     mwd: Annotated[
         Path | None,

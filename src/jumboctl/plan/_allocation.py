@@ -518,7 +518,8 @@ def simulate(
     blocks its path there (`PathModel`), that other boom taken where it stands: at the hole
     it drills, at the hole it has drilled and not yet left (a boom waiting for its next move,
     or done: it stays at its last hole), or, while it moves, both where it comes from and
-    where it goes. A waiting boom tries again at the next event (a move starting or ending).
+    where it goes. A waiting boom tries again at the next event (another boom arriving at a
+    hole, retracting from one or starting a move).
     If every boom that is not done waits and nothing is under way (a deadlock, as the rig
     would meet it) the hole of the first of them is skipped, as the round skips a hole it
     cannot reach. Returns per boom its `Scheduled` holes, the makespan (s) and the skipped
