@@ -7,10 +7,13 @@
    order, from IK inside each boom's software limits; 'ortools' or the simple 'split'.
 3. Per boom, a small state machine advanced after every carrier tick (`on_tick`):
    next -> (keep-apart wait) -> moving -> drilling -> next ... -> done.
-   - keep-apart (the allocation's run-time rule): a boom starts its move to a hole only when
-     no other boom occupies (is moving to or drilling) a hole whose collar lies closer than the
-     separation on the face, or where the two booms' poses clash (`pose_conflicts`);
-     otherwise it waits (first come, first served);
+   - the plan order (`Allocation.order`, jumboctl.plan._allocation.plan_order): a boom starts
+     its move to a hole only when every boom that the schedule had moved away first (from a
+     pose that clashes with this move's target or path) has arrived at its next hole, so
+     the booms meet in the schedule's order whatever the drilling times (no deadlock the
+     schedule did not have); then keep-apart (the allocation's run-time rule): no other boom
+     occupies (is moving to or drilling) a hole whose pose clashes with its target (the
+     swept capsules, `pose_conflicts`), first come, first served;
    - the move is `CarrierRig.move_joints` ('sync', to the IK target with the feed extension
      inside the software limits): checked against the other booms and replanned around them
      by the carrier rig; a refused move (no clear path now) waits `retry_s` and tries again,
@@ -43,9 +46,10 @@ their holding is left out; as soon as any boom has a move to make, every boom is
 full fidelity again. ``fast_holds=False`` ticks through the holds too.
 
 The round time is the carrier's: from the start until the last boom has retracted from its
-last hole. Per boom: holes drilled, positioning, drilling, waiting (keep-apart and refused
-moves) and idle time (waiting + done early), utilisation = (positioning + drilling) / round
-time. Not here (single-boom round only): the simulated operator's fault recovery, e-stop and
+last hole. Per boom: holes drilled, positioning, drilling, waiting (per reason: plan order,
+keep-apart, path blocked, i.e. a move the carrier rig refused) and idle time (waiting + done
+early), utilisation = (positioning + drilling) / round time, the moves the rig replanned and
+refused. Not here (single-boom round only): the simulated operator's fault recovery, e-stop and
 fault injection, resume, the CANopen bus.
 """
 
@@ -84,6 +88,9 @@ class BoomStats:
     waiting_s: float = 0.0
     end_s: float = 0.0
     order: list[str] = field(default_factory=list)
+    waits: dict[str, float] = field(default_factory=dict)  # s waited per reason
+    replanned_moves: int = 0
+    refused_moves: int = 0
 
     def to_dict(self, round_time: float) -> dict[str, Any]:
         """JSON-able, with idle time and utilisation against the round time."""
@@ -95,6 +102,8 @@ class BoomStats:
             "waiting_s": round(self.waiting_s, 3), "idle_s": round(max(round_time - busy, 0.0), 3),
             "end_s": round(self.end_s, 3),
             "utilisation": round(busy / round_time, 4) if round_time > 0 else 0.0,
+            "waits_s": {k: round(v, 3) for k, v in sorted(self.waits.items())},
+            "replanned_moves": self.replanned_moves, "refused_moves": self.refused_moves,
             "order": list(self.order),
         }  # fmt: skip
 
@@ -117,6 +126,9 @@ class _Boom:
         self.t_occ = math.nan
         self.pending: tuple[Any, ...] | None = None
         self.deferred: set[str] = set()
+        self.progress = 0  # holes it has arrived at (or skipped, deferred): the plan order
+        self.why = ""  # the reason of the wait in progress, since t_why
+        self.t_why = math.nan
 
 
 class CarrierRoundRunner:
@@ -125,10 +137,10 @@ class CarrierRoundRunner:
 
     plan, settings: as `RoundRunner` (seed, standoff, pose noise, round id); rig: the
     CarrierRig (built on the TRUE pose: ``true_pose`` gives it); memory: the status memory or
-    None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: the
-    keep-apart distance (m, default the carrier's); drill_time_scale: 0..1 (module docstring);
-    time_limit: the OR-Tools search (s); sample_every: the true distances every that many
-    ticks; fast_holds: `skip_holds` (module docstring)."""
+    None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: a
+    keep-apart distance on the face (m, default 0: the poses' rule alone); drill_time_scale:
+    0..1 (module docstring); time_limit: the OR-Tools search (s); sample_every: the true
+    distances every that many ticks; fast_holds: `skip_holds` (module docstring)."""
 
     def __init__(
         self,
@@ -349,11 +361,19 @@ class CarrierRoundRunner:
             assert bm.hole is not None and bm.log is not None
             if t < bm.t_retry - 1e-9:
                 return False
+            need = self.allocation.order.get(bm.hole, {}) if self.allocation else {}
+            if any(self.booms[ob].progress < v for ob, v in need.items()):
+                return self._wait_more(bm, t, "plan order")
             if self._clashes(bm):
                 return self._wait_more(bm, t, "keep-apart")
             ack = rig.move_joints(bm.i, self.q[bm.i][bm.hole], mode="sync")
             if not ack.accepted:
-                return self._wait_more(bm, t, ack.reason)
+                bm.stats.refused_moves += 1
+                return self._wait_more(bm, t, "path blocked" if "blocked" in ack.reason
+                                       or "not clear" in ack.reason else ack.reason)
+            if ack.reason.startswith("replanned"):
+                bm.stats.replanned_moves += 1
+            self._note_wait(bm, t)
             bm.stats.waiting_s += t - bm.t_wait0
             if bm.tries == 0:
                 bm.t_occ = t
@@ -373,6 +393,7 @@ class CarrierRoundRunner:
             plan = rig.plans[bm.i]
             ok = last is not None and last.state == "done" and (plan is None or not plan.failed)
             if ok:
+                bm.progress += bm.hole not in bm.deferred  # arrived (a deferred one: counted)
                 return self._drill_start(bm)
             why = (plan.failed if plan is not None and plan.failed else
                    (last.reason or last.state) if last is not None else "no move")  # fmt: skip
@@ -389,13 +410,22 @@ class CarrierRoundRunner:
             return self._drill_end(bm)
         return False
 
+    def _note_wait(self, bm: _Boom, t: float, why: str = "") -> None:
+        """Book the wait since the last retry to its reason; ``why`` the reason from now."""
+        if bm.why and math.isfinite(bm.t_why):
+            bm.stats.waits[bm.why] = bm.stats.waits.get(bm.why, 0.0) + t - bm.t_why
+        bm.why, bm.t_why = why, t
+
     def _wait_more(self, bm: _Boom, t: float, why: str) -> bool:
+        self._note_wait(bm, t, why)
         if t - bm.t_wait0 > self.max_wait_s:
+            self._note_wait(bm, t)
             assert bm.log is not None and bm.hole is not None
             if bm.hole not in bm.deferred and bm.queue:  # try it again after the others
                 bm.deferred.add(bm.hole)
                 bm.stats.waiting_s += t - bm.t_wait0
                 bm.queue.append(bm.hole)
+                bm.progress += 1
                 bm.hole, bm.log = None, None
                 bm.state = "next"
                 return True
@@ -457,6 +487,8 @@ class CarrierRoundRunner:
                               data={**g.to_dict(), "boom": bm.stats.name})  # fmt: skip
             self.memory.commit()
         bm.t_end = self.clock()
+        if g.status != "drilled" and bm.hole not in bm.deferred:
+            bm.progress += 1  # skipped: the others need not wait for it
         if math.isfinite(bm.t_occ):
             self.occupations.append((bm.i, g.hole_id, bm.t_occ - self.t0, bm.t_end - self.t0))
         bm.t_occ = math.nan
