@@ -282,11 +282,15 @@ def band_distances(sc: Any, metrics: dict[str, dict[str, float]]) -> list[float]
 
 
 def robust_margin_objective(
-    problem: Problem, values: dict[str, float], weight: float, step: float = 0.05
+    problem: Problem,
+    values: dict[str, float],
+    weight: float,
+    step: float = 0.05,
+    edge: float = MARGIN_EDGE,
 ) -> float:
     """evaluate() at values + weight x the sum over the single +-step changes of every fitted
-    value of 10 max(0, d - MARGIN_EDGE)^2 per check (band_distances): aims at the count of
-    changes that keep every band, each neighbour pulled inside 85 % of each band."""
+    value of 10 max(0, d - edge)^2 per check (band_distances): aims at the count of changes
+    that keep every band, each neighbour pulled inside the fraction edge of each band."""
     base = problem.evaluate(values)[0]
     extra = 0.0
     for p in problem.params:
@@ -298,7 +302,7 @@ def robust_margin_objective(
             except Exception:
                 extra += 100.0
                 continue
-            extra += sum(10.0 * max(0.0, d - MARGIN_EDGE) ** 2 for d in band_distances(sc, metrics))
+            extra += sum(10.0 * max(0.0, d - edge) ** 2 for d in band_distances(sc, metrics))
     return base + weight * extra
 
 
@@ -854,6 +858,13 @@ def main(argv: list[str] | None = None) -> None:
         help="robust polish objective: robust_objective (mean) or robust_margin_objective",
     )
     ap.add_argument(
+        "--robust-edge",
+        type=float,
+        default=MARGIN_EDGE,
+        help="margin mode: the fraction of each band beyond which a +-5 %% neighbour is "
+        "penalised (default %(default)s)",
+    )
+    ap.add_argument(
         "--robust-step",
         type=float,
         default=0.0,
@@ -905,6 +916,8 @@ def main(argv: list[str] | None = None) -> None:
     if not 0.0 <= args.inner <= 1.0:
         ap.error(f"--inner {args.inner}: must be in [0, 1]")
     problem.inner = args.inner
+    if not 0.0 < args.robust_edge <= 1.0:
+        ap.error(f"--robust-edge {args.robust_edge}: must be in (0, 1]")
     for spec in args.bound:
         name, _, rng = spec.partition("=")
         lo_s, _, hi_s = rng.partition(":")
@@ -1006,7 +1019,12 @@ def main(argv: list[str] | None = None) -> None:
         lo = np.array([b[0] for b in bounds(params)])
         hi = np.array([b[1] for b in bounds(params)])
         z0 = encode(params, values)
-        robust_fn = robust_margin_objective if args.robust_mode == "margin" else robust_objective
+
+        def robust_fn(prob: Problem, vals: dict[str, float], weight: float) -> float:
+            if args.robust_mode == "margin":
+                return robust_margin_objective(prob, vals, weight, edge=args.robust_edge)
+            return robust_objective(prob, vals, weight)
+
         simplex: dict[str, Any] = {}
         if args.robust_step > 0.0:
             simplex["initial_simplex"] = np.vstack([z0, z0 + args.robust_step * np.eye(len(z0))])
@@ -1029,8 +1047,8 @@ def main(argv: list[str] | None = None) -> None:
             + (f", first simplex step {args.robust_step:g} in log10" if args.robust_step else "")
             + (
                 f") on robust_margin_objective (weight {args.robust_weight:g}, the sum over the "
-                f"2 x {len(params)} single +-5 % changes of 10 max(0, d - {MARGIN_EDGE:g})^2 per "
-                "check), "
+                f"2 x {len(params)} single +-5 % changes of 10 max(0, d - "
+                f"{args.robust_edge:g})^2 per check), "
                 if args.robust_mode == "margin"
                 else f") on robust_objective (weight {args.robust_weight:g}, the "
                 f"mean objective over the 2 x {len(params)} single +-5 % changes), "
