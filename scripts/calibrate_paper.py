@@ -39,23 +39,35 @@ w (ripple / RIPPLE_MAX - 1)^2 (w = --ripple-weight, default 1: a preference, not
 
 Usage (re-runnable; seeded; one process; keep each run under ~15 min). The current
 `paper_linear` values come from this one command (deterministic: Nelder-Mead from a fixed
-start, exact inference, one process; about 700 objective evaluations of 21 runs each for the
-robust polish):
+start, exact inference, one process; 400 evaluations of the robust margin objective, 21 runs
+each):
     nice -n 19 .venv/bin/python scripts/calibrate_paper.py --scenario paper_linear --no-de \
-        --inference exact --start-json scripts/calibration/paper_linear_b5482c4.json \
+        --inference exact --start-json scripts/calibration/paper_linear_c8ba0b0.json \
+        --ring-weight 10 --slope-weight 20 --slope-min 0.015 --inner 0.3 --polish 0 \
+        --robust-polish 400 --robust-mode margin --robust-edge 0.75 --robust-step 0.02 \
+        --robust-weight 10 --robustness --checkpoint scripts/calibration/paper_linear_issue25.json
+The start file holds the previous calibration (code c8ba0b0, 17 of 20 single +-5 % changes
+kept every band: both recoveries after the impact, 3.31 and 3.33 s, sat in the 0.22 s where
+the bands 3 +- 0.45 s and 3.8 +- 0.57 s overlap, and velocity gain, compliance and Ki0 move
+both together by +-0.12-0.14 s per 5 %). The margin polish (every +-5 % neighbour pulled
+inside 75 % of each band, weight 10) moves them apart (3.29 / 3.38 s) with a steeper-exit term
+(--slope-weight 20) that keeps both band exits >= 0.9 %/s. That start was itself one command
+from the calibration of code b5482c4 (leakage pole a = 0.193 1/s, Ki0/Kp0 = 0.200 1/s):
+    ... --start-json scripts/calibration/paper_linear_b5482c4.json \
         --start-scale plant.linear.leak_pole=3 --start-scale controller.pid.ki=3 \
         --start-scale plant.linear.compliance=3 --ring-weight 10 --slope-weight 5 \
         --slope-min 0.015 --inner 0.3 --polish 500 --robust-polish 150 --robust-mode margin \
         --robust-step 0.01 --robust-weight 1 --robustness
-The start file holds the previous calibration (code b5482c4: leakage pole a = 0.193 1/s,
-Ki0/Kp0 = 0.200 1/s). Why the start moves a, Ki0 and the compliance by 3: with the PI zero
-Ki0/Kp0 on the leakage pole a, the slow closed-loop mode of both loops decays at about a, so
-each recovery left its 2 % band at a x 2 % = 0.4 %/s and 0.1 % of the step in the tail moved
-it by 0.25 s; x 3 puts the mode at ~0.58 1/s (the fastest that still lets a 0.13 peak
-need ~3 s to recover) with the same PI-zero/pole pair and the same impact path.
+(the scenario's [calibration] history records it). Why that start moved a, Ki0 and the
+compliance by 3: with the PI zero Ki0/Kp0 on the leakage pole a, the slow closed-loop mode
+of both loops decays at about a, so each recovery left its 2 % band at a x 2 % = 0.4 %/s and
+0.1 % of the step in the tail moved it by 0.25 s; x 3 puts the mode at ~0.58 1/s (the
+fastest that still lets a 0.13 peak need ~3 s to recover) with the same PI-zero/pole pair and
+the same impact path.
 Options: --dry-run (fit and print, write nothing), --start-from-file (DE population includes
 the values now in the files), --write-from best.json (write a checkpoint), --checkpoint PATH,
---box B (search within the file values x/÷ B), --inner F (see Objective).
+--box B (search within the file values x/÷ B), --inner F (see Objective), --robust-edge F
+(margin polish: the fraction of each band a +-5 % neighbour may use before it is penalised).
 
 Issue 25 (the current `paper_linear`): the fuzzy PID's metrics are those of the paper's FIS
 evaluated EXACTLY (the recorded objective value is computed with exact inference; the search

@@ -26,7 +26,7 @@ from jumboctl.sim.reproduce import (
 # the paper scenarios whose [calibration] reached every band (see the report's summary table);
 # the others are reported band by band (test_partial_scenario_reports_which_bands_hold)
 CALIBRATED = ("paper_linear",)
-ROBUST_KEPT = 17  # single +-5 % changes that keep every band (issue 25 asks for 18; README)
+ROBUST_KEPT = 20  # single +-5 % changes that keep every band (issue 25 asks >= 18; README)
 PARTIAL = ("paper",)
 
 
@@ -107,8 +107,9 @@ def test_single_five_percent_changes_as_recorded(outcomes, name: str) -> None:
 def test_recoveries_leave_their_band_steeply(outcomes, name: str) -> None:
     # issue 25: the earlier fit's tails crossed the 2 % band at 0.4 %/s (the slow mode of the
     # leakage pole a = 0.19 1/s), so 0.1 % of the step in the tail moved a recovery by 0.25 s;
-    # the calibration now asks for >= 1.5 %/s (soft) and reaches 1.0 and 1.2 %/s; the report
-    # states the slope and the tail rate
+    # the calibration asks for >= 1.5 %/s (soft) and reaches 0.905 and 1.05 %/s (fuzzy PID, PID;
+    # the robust polish trades the fuzzy PID's slope for the gap between the two recoveries);
+    # the report states the slope and the tail rate
     o = outcomes[name]
     for c, m in o.metrics.items():
         assert m["disturbance_exit_slope"] >= 0.009, (c, m["disturbance_exit_slope"])
@@ -124,7 +125,11 @@ def test_recoveries_leave_their_band_steeply(outcomes, name: str) -> None:
             }
         )
     )
-    assert max(m["disturbance_exit_slope"] for m in slow.metrics.values()) < 0.006
+    # the PID's recovery is read off that slow tail (0.37 %/s); the fuzzy PID's slowed tail
+    # stays just inside the 2 % band, so its recovery is read off the fast part (1.55 s, steep)
+    pid = slow.metrics["pid"]
+    assert pid["disturbance_exit_slope"] < 0.006
+    assert pid["disturbance_settling_time"] > 2.5
 
 
 @pytest.mark.parametrize("name", CALIBRATED)
