@@ -39,23 +39,35 @@ w (ripple / RIPPLE_MAX - 1)^2 (w = --ripple-weight, default 1: a preference, not
 
 Usage (re-runnable; seeded; one process; keep each run under ~15 min). The current
 `paper_linear` values come from this one command (deterministic: Nelder-Mead from a fixed
-start, exact inference, one process; about 700 objective evaluations of 21 runs each for the
-robust polish):
+start, exact inference, one process; 400 evaluations of the robust margin objective, 21 runs
+each):
     nice -n 19 .venv/bin/python scripts/calibrate_paper.py --scenario paper_linear --no-de \
-        --inference exact --start-json scripts/calibration/paper_linear_b5482c4.json \
+        --inference exact --start-json scripts/calibration/paper_linear_c8ba0b0.json \
+        --ring-weight 10 --slope-weight 20 --slope-min 0.015 --inner 0.3 --polish 0 \
+        --robust-polish 400 --robust-mode margin --robust-edge 0.75 --robust-step 0.02 \
+        --robust-weight 10 --robustness --checkpoint scripts/calibration/paper_linear_issue25.json
+The start file holds the previous calibration (code c8ba0b0, 17 of 20 single +-5 % changes
+kept every band: both recoveries after the impact, 3.31 and 3.33 s, sat in the 0.22 s where
+the bands 3 +- 0.45 s and 3.8 +- 0.57 s overlap, and velocity gain, compliance and Ki0 move
+both together by +-0.12-0.14 s per 5 %). The margin polish (every +-5 % neighbour pulled
+inside 75 % of each band, weight 10) moves them apart (3.29 / 3.38 s) with a steeper-exit term
+(--slope-weight 20) that keeps both band exits >= 0.9 %/s. That start was itself one command
+from the calibration of code b5482c4 (leakage pole a = 0.193 1/s, Ki0/Kp0 = 0.200 1/s):
+    ... --start-json scripts/calibration/paper_linear_b5482c4.json \
         --start-scale plant.linear.leak_pole=3 --start-scale controller.pid.ki=3 \
         --start-scale plant.linear.compliance=3 --ring-weight 10 --slope-weight 5 \
         --slope-min 0.015 --inner 0.3 --polish 500 --robust-polish 150 --robust-mode margin \
         --robust-step 0.01 --robust-weight 1 --robustness
-The start file holds the previous calibration (code b5482c4: leakage pole a = 0.193 1/s,
-Ki0/Kp0 = 0.200 1/s). Why the start moves a, Ki0 and the compliance by 3: with the PI zero
-Ki0/Kp0 on the leakage pole a, the slow closed-loop mode of both loops decays at about a, so
-each recovery left its 2 % band at a x 2 % = 0.4 %/s and 0.1 % of the step in the tail moved
-it by 0.25 s; x 3 puts the mode at ~0.58 1/s (the fastest that still lets a 0.13 peak
-need ~3 s to recover) with the same PI-zero/pole pair and the same impact path.
+(the scenario's [calibration] history records it). Why that start moved a, Ki0 and the
+compliance by 3: with the PI zero Ki0/Kp0 on the leakage pole a, the slow closed-loop mode
+of both loops decays at about a, so each recovery left its 2 % band at a x 2 % = 0.4 %/s and
+0.1 % of the step in the tail moved it by 0.25 s; x 3 puts the mode at ~0.58 1/s (the
+fastest that still lets a 0.13 peak need ~3 s to recover) with the same PI-zero/pole pair and
+the same impact path.
 Options: --dry-run (fit and print, write nothing), --start-from-file (DE population includes
 the values now in the files), --write-from best.json (write a checkpoint), --checkpoint PATH,
---box B (search within the file values x/÷ B), --inner F (see Objective).
+--box B (search within the file values x/÷ B), --inner F (see Objective), --robust-edge F
+(margin polish: the fraction of each band a +-5 % neighbour may use before it is penalised).
 
 Issue 25 (the current `paper_linear`): the fuzzy PID's metrics are those of the paper's FIS
 evaluated EXACTLY (the recorded objective value is computed with exact inference; the search
@@ -282,11 +294,15 @@ def band_distances(sc: Any, metrics: dict[str, dict[str, float]]) -> list[float]
 
 
 def robust_margin_objective(
-    problem: Problem, values: dict[str, float], weight: float, step: float = 0.05
+    problem: Problem,
+    values: dict[str, float],
+    weight: float,
+    step: float = 0.05,
+    edge: float = MARGIN_EDGE,
 ) -> float:
     """evaluate() at values + weight x the sum over the single +-step changes of every fitted
-    value of 10 max(0, d - MARGIN_EDGE)^2 per check (band_distances): aims at the count of
-    changes that keep every band, each neighbour pulled inside 85 % of each band."""
+    value of 10 max(0, d - edge)^2 per check (band_distances): aims at the count of changes
+    that keep every band, each neighbour pulled inside the fraction edge of each band."""
     base = problem.evaluate(values)[0]
     extra = 0.0
     for p in problem.params:
@@ -298,7 +314,7 @@ def robust_margin_objective(
             except Exception:
                 extra += 100.0
                 continue
-            extra += sum(10.0 * max(0.0, d - MARGIN_EDGE) ** 2 for d in band_distances(sc, metrics))
+            extra += sum(10.0 * max(0.0, d - edge) ** 2 for d in band_distances(sc, metrics))
     return base + weight * extra
 
 
@@ -854,6 +870,13 @@ def main(argv: list[str] | None = None) -> None:
         help="robust polish objective: robust_objective (mean) or robust_margin_objective",
     )
     ap.add_argument(
+        "--robust-edge",
+        type=float,
+        default=MARGIN_EDGE,
+        help="margin mode: the fraction of each band beyond which a +-5 %% neighbour is "
+        "penalised (default %(default)s)",
+    )
+    ap.add_argument(
         "--robust-step",
         type=float,
         default=0.0,
@@ -905,6 +928,8 @@ def main(argv: list[str] | None = None) -> None:
     if not 0.0 <= args.inner <= 1.0:
         ap.error(f"--inner {args.inner}: must be in [0, 1]")
     problem.inner = args.inner
+    if not 0.0 < args.robust_edge <= 1.0:
+        ap.error(f"--robust-edge {args.robust_edge}: must be in (0, 1]")
     for spec in args.bound:
         name, _, rng = spec.partition("=")
         lo_s, _, hi_s = rng.partition(":")
@@ -1006,7 +1031,12 @@ def main(argv: list[str] | None = None) -> None:
         lo = np.array([b[0] for b in bounds(params)])
         hi = np.array([b[1] for b in bounds(params)])
         z0 = encode(params, values)
-        robust_fn = robust_margin_objective if args.robust_mode == "margin" else robust_objective
+
+        def robust_fn(prob: Problem, vals: dict[str, float], weight: float) -> float:
+            if args.robust_mode == "margin":
+                return robust_margin_objective(prob, vals, weight, edge=args.robust_edge)
+            return robust_objective(prob, vals, weight)
+
         simplex: dict[str, Any] = {}
         if args.robust_step > 0.0:
             simplex["initial_simplex"] = np.vstack([z0, z0 + args.robust_step * np.eye(len(z0))])
@@ -1029,8 +1059,8 @@ def main(argv: list[str] | None = None) -> None:
             + (f", first simplex step {args.robust_step:g} in log10" if args.robust_step else "")
             + (
                 f") on robust_margin_objective (weight {args.robust_weight:g}, the sum over the "
-                f"2 x {len(params)} single +-5 % changes of 10 max(0, d - {MARGIN_EDGE:g})^2 per "
-                "check), "
+                f"2 x {len(params)} single +-5 % changes of 10 max(0, d - "
+                f"{args.robust_edge:g})^2 per check), "
                 if args.robust_mode == "margin"
                 else f") on robust_objective (weight {args.robust_weight:g}, the "
                 f"mean objective over the 2 x {len(params)} single +-5 % changes), "
