@@ -525,9 +525,9 @@ def seed_sensors(seed: int) -> None:
 # area V under f(x) = exp(-x^2/2), the tail beyond R by Marsaglia's exponential method
 # (ibid., section 3). Layer i >= 1 is the box of width ZIG_X[i] between the heights f(ZIG_X[i])
 # and f(ZIG_X[i+1]); layer 0 is the box of width V/f(R) below f(R) (which holds the tail's
-# area). One 53-bit uniform of numba's stream gives the layer (8 bits), the sign (1 bit) and
-# the position in the layer (44 bits); numba's own np.random.standard_normal (polar method)
-# costs 3x as much, and the sensors draw 25 numbers per 1 ms cycle of the rig.
+# area). Two 32-bit draws of numba's stream (MT19937) give the layer (8 bits), the sign (1 bit)
+# and the position in the layer (53 bits); numba's own np.random.standard_normal (polar method)
+# costs 5x as much, and the sensors draw 25 numbers per 1 ms cycle of the rig.
 ZIG_N = 256
 ZIG_R = 3.6541528853610088  # x of the base layer's right edge (Marsaglia & Tsang, N = 256)
 ZIG_V = 4.92867323399e-3  # area of each layer (ibid.)
@@ -551,9 +551,10 @@ ZIG_X, ZIG_F, ZIG_K = _zig_tables()
 def normal_nb() -> float:
     """One N(0, 1) draw from numba's np.random stream (ziggurat method, see above)."""
     while True:
-        j = np.int64(np.random.random() * 9007199254740992.0)  # noqa: NPY002  k in [0, 2^53)
-        i = j & 255
-        u = (j >> 9) * 5.684341886080802e-14  # 44 bits, [0, 1)
+        hi = np.random.randint(0, 4294967296)  # noqa: NPY002
+        lo = np.random.randint(0, 4294967296)  # noqa: NPY002
+        i = lo & 255
+        u = (hi * 2097152 + (lo >> 11)) * 1.1102230246251565e-16  # 53 bits, [0, 1)
         z = u * ZIG_X[i]
         if u >= ZIG_K[i]:  # outside the box's inner part: the tail or the wedge
             if i == 0:
@@ -567,7 +568,7 @@ def normal_nb() -> float:
                 -0.5 * z * z
             ):
                 continue
-        return -z if (j >> 8) & 1 else z
+        return -z if (lo >> 8) & 1 else z
 
 
 @numba.njit(cache=True)
