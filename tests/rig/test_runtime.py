@@ -60,3 +60,45 @@ def test_a_scan_overrun_trips_the_watchdog(make_rig, clock: FakeClock, q_short) 
     assert wd.value == pytest.approx(0.5 - rig.pg.ts, abs=1e-9)
     assert "0.48 s late" in wd.text
     assert rig.pg.moves[-1].state == "aborted"
+
+
+_ALLOC_PROBE = """
+import numpy as np
+from numba.core.runtime import rtsys
+from jumboctl.rig import RigProgram, Runtime, SimulatedRig, load_rig
+from jumboctl.rig._runtime import fused_tick
+cfg, _ = load_rig()
+rt = Runtime(RigProgram(cfg), SimulatedRig(cfg))
+assert rt.start_up()
+pg, sim = rt.program, rt.provider
+assert pg.move_joints(np.array([0.1, 0.25, 1.0, 0.0, -0.25, -0.1, 0.8]), mode="sync").accepted
+rt.run(0.5)
+tab = rt._table
+out = []
+for loads in (False, True):
+    s0 = rtsys.get_allocation_stats()
+    fused_tick(tab.address, tab.size, 20, rt.t, pg.dt, sim.n_sub, sim.n_boom, rt.k_trace,
+               sim.i_travel, sim.travel, loads)
+    s1 = rtsys.get_allocation_stats()
+    out.append((s1.alloc - s0.alloc, s1.free - s0.free))
+print(out)
+"""
+
+
+def test_the_fast_cycles_allocate_nothing() -> None:
+    """numba's allocation counter (NUMBA_NRT_STATS) over one fused tick of a move in progress:
+    the 20 fast cycles (controllers, 8 actuators, pump, 29 sensors with noise) allocate nothing;
+    the pose loads once per tick allocate and free their small arrays (no leak)."""
+    import ast
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    r = subprocess.run(
+        [sys.executable, "-c", _ALLOC_PROBE], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    (a_fast, f_fast), (a_loads, f_loads) = ast.literal_eval(r.stdout.strip().splitlines()[-1])
+    assert (a_fast, f_fast) == (0, 0)
+    assert a_loads == f_loads > 0
