@@ -30,7 +30,10 @@ def test_no_input_makes_a_server_error(service: Callable[..., RigService]) -> No
               suppress_health_check=list(HealthCheck))  # fmt: skip
     @given(case=st.one_of([op.as_strategy() for op in ops]), token=tokens)
     def check(case: Any, token: str) -> None:
-        resp = case.call(headers={"Authorization": f"Bearer {token}"})
+        # what is checked is the status, not the latency: a plan is prepared in the worker at
+        # background priority (nice 10), which a loaded machine may hold for more than the
+        # client's default 10 s
+        resp = case.call(headers={"Authorization": f"Bearer {token}"}, timeout=60)
         seen.add((case.method, case.path))
         assert resp.status_code < 500, (case.method, case.path, case.body, resp.text)
         if resp.status_code >= 400:
