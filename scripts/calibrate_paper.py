@@ -138,7 +138,9 @@ NONLINEAR: list[Param] = [
         "",
         ("cylinder", "leakage_internal"),
     ),
-    Param("joint.friction.viscous", 1.0e2, 3.0e5, "", "", ("friction", "viscous")),
+    # to 1e6 N s/m (issue 15: 3e5): a 57 t boom joint whose damping is lumped as viscous
+    # friction needs ~3.5e5 for zeta_h ~ 0.25 without ringing (issue 25)
+    Param("joint.friction.viscous", 1.0e2, 1.0e6, "", "", ("friction", "viscous")),
     Param("joint.amplifier.gain", 1.0e-3, 0.1, "", "", ("amplifier", "gain")),
     Param("plant.load_stiffness", 1.0e3, 1.0e7, "plant", "load_stiffness"),
     Param("controller.pid.kp", 1.0, 100.0, "controller.pid", "kp"),
@@ -356,6 +358,9 @@ class Problem:
         self.base = with_inference(self.file_scenario, inference)
         self.controllers: tuple[str, ...] = tuple(self.base.controllers)
         self.skip: set[str] = set()  # metrics whose bands are left out (the staged search)
+        self.omega_h: tuple[float, float] | None = None  # paper: wanted omega_h range (rad/s)
+        self.zeta_h_min = 0.0  # paper: the least zeta_h wanted (--zeta-h-min)
+        self.rise_margin = 0.0  # rise band also at the crossings of 0.9 -+ this (--rise-margin)
 
     def run(self, values: dict[str, float]) -> tuple[Any, dict[str, Any], dict[str, Any]]:
         """(scenario, results, metrics) of the controllers for one parameter vector.
@@ -427,7 +432,40 @@ class Problem:
                     r = 10.0 * RING_LIMIT if not math.isfinite(r) else r
                     cost += self.ring_weight * max(0.0, r / (RING_SOFT * RING_LIMIT) - 1.0) ** 2
                     cost += FAIL_PENALTY if r >= RING_LIMIT else 0.0
-        return cost, metrics
+        if self.rise_margin > 0.0:
+            cost += self.rise_shoulder_cost(sc, results)
+        return cost + self.joint_penalty(values), metrics
+
+    def rise_shoulder_cost(self, sc: Any, results: dict[str, Any]) -> float:
+        """The rise bands' cost (as in evaluate) at the first crossings of 0.9 - m and 0.9 + m
+        (m = rise_margin): a 90 % crossing on a shoulder of the response, where a small change
+        moves the crossing to a later rise, costs like a band miss."""
+        cost = 0.0
+        for c in sc.checks:
+            if c.metric != "rise_time" or c.controller not in results:
+                continue
+            res = results[c.controller]
+            xn = res.normalised(sc.metrics.signal)
+            for level in (0.9 - self.rise_margin, 0.9 + self.rise_margin):
+                hit = np.nonzero(xn >= level)[0]
+                t = float(res.t[hit[0]]) - sc.setpoint.t0 if hit.size else 10.0
+                d = abs(t - c.target) / max(c.tol, 1e-12)
+                cost += 10.0 * max(0.0, d - self.inner) ** 2 + (FAIL_PENALTY if d > 1.0 else 0.0)
+        return cost
+
+    def joint_penalty(self, values: dict[str, float]) -> float:
+        """`paper` only: FAIL_PENALTY + 1000 d^2 when the joint's omega_h or zeta_h (oil springs,
+        jumboctl.hydraulics.derived at x0 with the spool at 1 %, i.e. near the hold) leaves
+        --omega-h LO:HI or falls below --zeta-h-min, d the distance in ln (0 = inside)."""
+        if self.name != "paper" or (self.omega_h is None and self.zeta_h_min <= 0.0):
+            return 0.0
+        wh, zh = joint_modes(self.base, values)
+        d = 0.0
+        if self.omega_h is not None:
+            d += max(0.0, math.log(self.omega_h[0] / wh), math.log(wh / self.omega_h[1]))
+        if self.zeta_h_min > 0.0:
+            d += max(0.0, math.log(self.zeta_h_min / zh))
+        return (FAIL_PENALTY if d > 0.0 else 0.0) + 1000.0 * d * d
 
     def objective(self, z: np.ndarray) -> float:
         """evaluate() on a log10 search vector; 1e4 for a rejected combination."""
@@ -446,6 +484,21 @@ class Problem:
 
         vals = fitted_values(self.base, [p.name for p in self.params])
         return {p.name: min(max(vals[p.name], p.lo), p.hi) for p in self.params}
+
+
+JOINT_XV = 0.01  # spool opening (normalised) at which joint_modes linearises the joint
+
+
+def joint_modes(sc: Any, values: dict[str, float]) -> tuple[float, float]:
+    """(omega_h, zeta_h) of the `paper` joint with values applied: jumboctl.hydraulics.derived
+    at the scenario's x0 and spool JOINT_XV (the oil springs alone; J&K eq. 4.247)."""
+    from jumboctl.hydraulics import derived, load_joint
+    from jumboctl.sim.reproduce import apply_fitted
+
+    sc2, joint = apply_fitted(sc, values)
+    joint = joint or load_joint(str(sc2.resolve_joint()))
+    d = derived(joint, x=sc2.plant.x0, xv=JOINT_XV)
+    return float(d.omega_h), float(d.zeta_h)
 
 
 def nonlinear_from_linear(ka: float = 0.005, xv: float = 0.02) -> dict[str, float]:
@@ -894,6 +947,25 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="count the single +-5 %% changes that keep every band (exact inference); recorded",
     )
+    ap.add_argument(
+        "--omega-h",
+        default="",
+        metavar="LO:HI",
+        help="paper: penalise a joint whose omega_h (rad/s, joint_modes) leaves LO:HI",
+    )
+    ap.add_argument(
+        "--zeta-h-min",
+        type=float,
+        default=0.0,
+        help="paper: penalise a joint whose zeta_h (joint_modes) is below this",
+    )
+    ap.add_argument(
+        "--rise-margin",
+        type=float,
+        default=0.0,
+        help="also cost the rise bands at the first crossings of 0.9 -+ this (a crossing on a "
+        "shoulder of the response is fragile)",
+    )
     ap.add_argument("--dry-run", action="store_true", help="fit and print, write nothing")
     ap.add_argument("--checkpoint", type=Path, default=None, help="write the best vector here")
     ap.add_argument("--write-from", type=Path, default=None, help="write this checkpoint JSON")
@@ -925,6 +997,13 @@ def main(argv: list[str] | None = None) -> None:
     if not args.slope_min > 0.0:
         ap.error(f"--slope-min {args.slope_min}: must be > 0")
     problem.slope_min = args.slope_min
+    if args.omega_h:
+        lo_s, _, hi_s = args.omega_h.partition(":")
+        if not 0.0 < float(lo_s) < float(hi_s):
+            ap.error(f"--omega-h {args.omega_h}: LO:HI with 0 < LO < HI")
+        problem.omega_h = (float(lo_s), float(hi_s))
+    problem.zeta_h_min = args.zeta_h_min
+    problem.rise_margin = args.rise_margin
     if not 0.0 <= args.inner <= 1.0:
         ap.error(f"--inner {args.inner}: must be in [0, 1]")
     problem.inner = args.inner
@@ -1078,6 +1157,8 @@ def main(argv: list[str] | None = None) -> None:
         problem.inner,
     )
     exact.slope_min = problem.slope_min
+    exact.omega_h, exact.zeta_h_min = problem.omega_h, problem.zeta_h_min
+    exact.rise_margin = problem.rise_margin
     exact.params = problem.params
     if args.exact_polish > 0:
         lo = np.array([b[0] for b in bounds(params)])
@@ -1130,6 +1211,11 @@ def main(argv: list[str] | None = None) -> None:
         "slope_min": args.slope_min,
         "ripple_weight": args.ripple_weight,
         "inner": args.inner,
+        **(
+            {"omega_h_range": list(problem.omega_h)} if problem.omega_h is not None else {}
+        ),
+        **({"zeta_h_min": problem.zeta_h_min} if problem.zeta_h_min > 0.0 else {}),
+        **({"rise_margin": problem.rise_margin} if problem.rise_margin > 0.0 else {}),
         "fitted": [p.name for p in params]
         + (["controller.feedback_gain = 1/x_ref"] if "setpoint.amplitude" in values else [])
         + (["controller.pid.u_min/u_max = -/+1/Ka"] if "joint.amplifier.gain" in values else []),

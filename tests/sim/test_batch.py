@@ -21,18 +21,21 @@ from jumboctl.sim import (
 
 
 def _short():
-    return load_scenario("paper").with_updates({"duration": 1.5, "disturbance.t0": 1.0})
+    # the whole paper run (the issue-25 boom joint rises in ~1 s: a shorter run ends mid-rise)
+    return load_scenario("paper")
 
 
-GRID = {"controller.pid.kp": [0.5, 1.0], "joint.load.mass": [300.0, 600.0]}
+GRID = {"controller.pid.kp": [0.5, 1.0], "joint.load.mass": [1.0, 2.0]}  # factors of the file's
 
 
 def _scaled_grid(sc):
-    kp = float(sc.controller.pid["kp"])
-    return {
-        "controller.pid.kp": [f * kp for f in GRID["controller.pid.kp"]],
-        **{k: v for k, v in GRID.items() if k != "controller.pid.kp"},
+    from jumboctl.hydraulics._params import load_joint
+
+    base = {
+        "controller.pid.kp": float(sc.controller.pid["kp"]),
+        "joint.load.mass": load_joint(sc.resolve_joint()).load.mass,
     }
+    return {k: [f * base[k] for f in v] for k, v in GRID.items()}
 
 
 def test_expand_grid() -> None:
@@ -58,16 +61,19 @@ def test_batch_executors_agree_and_match_simulate(tmp_path: Path) -> None:
     from jumboctl.hydraulics._params import load_joint
     from jumboctl.sim._run import build_run, run_compiled
 
-    joint = load_joint(sc1.resolve_joint()).with_changes(load={"mass": 300.0})
+    joint = load_joint(sc1.resolve_joint()).with_changes(
+        load={"mass": first.params["joint.load.mass"]}
+    )
     direct = compute_metrics(run_compiled(build_run(sc1, "pid", joint=joint)), sc1)
     assert first.metrics == pytest.approx(direct, nan_ok=True)
     # the grid's effects have physical signs (computed, not tabulated):
     by = {(r.params["controller.pid.kp"], r.params["joint.load.mass"]): r.metrics for r in fast}
     kp_lo, kp_hi = grid["controller.pid.kp"]
+    m_lo, m_hi = grid["joint.load.mass"]
     for kp in (kp_lo, kp_hi):
         # more inertia on the same hydraulic spring lowers the damping: more overshoot
-        assert by[(kp, 600.0)]["overshoot_pct"] > by[(kp, 300.0)]["overshoot_pct"]
-    for m in (300.0, 600.0):
+        assert by[(kp, m_hi)]["overshoot_pct"] > by[(kp, m_lo)]["overshoot_pct"]
+    for m in (m_lo, m_hi):
         # twice the proportional gain: a stiffer loop, so the 10 kN impact moves the rod less
         # (a purely static spring would halve it; the transient peak shrinks by 20 .. 60 %)
         ratio = (

@@ -68,7 +68,8 @@ def test_holding_position_without_command() -> None:
     # 160 kN, leakage, 5 % spool overlap): it may creep, but only until the error opens the
     # valve past its overlap: |e| <= overlap / (Ka Kp Kf).
     upd = {"duration": 2.0, "setpoint.kind": "constant", "disturbance.kind": "none"}
-    paper = load_scenario("paper").with_updates(upd)
+    # the paper joint (issue 25: a 57 t boom joint, omega_h 12 rad/s) corrects it within 4 s
+    paper = load_scenario("paper").with_updates({**upd, "duration": 4.0})
     res = simulate(paper, "pid")
     dev = np.abs(res.x - paper.plant.x0)
     assert np.max(dev) < 0.05 * paper.x_ref  # small drift ...

@@ -23,11 +23,13 @@ from jumboctl.sim.reproduce import (
     uses_table,
 )
 
-# the paper scenarios whose [calibration] reached every band (see the report's summary table);
-# the others are reported band by band (test_partial_scenario_reports_which_bands_hold)
+# the linear paper scenario, whose [calibration] reached every band with >= 18 of 20 single
+# +-5 % changes keeping every band (issue 25 item 2); the nonlinear `paper` reaches every band
+# too (issue 25 item 3, NONLINEAR); a scenario that misses one is reported band by band
+# (test_partial_scenario_reports_which_bands_hold)
 CALIBRATED = ("paper_linear",)
 ROBUST_KEPT = 20  # single +-5 % changes that keep every band (issue 25 asks >= 18; README)
-PARTIAL = ("paper",)
+NONLINEAR = ("paper",)
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +55,7 @@ def test_paper_scenarios_carry_the_issue_15_bands(outcomes, name: str) -> None:
     _check_bands_are_issue_15s(outcomes[name])
 
 
-@pytest.mark.parametrize("name", CALIBRATED)
+@pytest.mark.parametrize("name", CALIBRATED + NONLINEAR)
 def test_every_band_holds_on_the_calibrated_scenario(outcomes, name: str) -> None:
     o = outcomes[name]
     _check_bands_are_issue_15s(o)
@@ -190,26 +192,31 @@ def test_nonlinear_paper_metrics_are_converged_in_the_substeps(outcomes) -> None
     assert substep_convergence(outcomes["paper_linear"]) is None  # exact discretisation
 
 
-@pytest.mark.parametrize("name", PARTIAL)
-def test_partial_scenario_reports_which_bands_hold(outcomes, name: str) -> None:
-    # the nonlinear `paper` scenario does not hold every band; the report and the exit rule say
-    # so, band by band (when it does hold them all, move it to CALIBRATED)
-    o = outcomes[name]
+def test_partial_scenario_reports_which_bands_hold(outcomes) -> None:
+    # a paper scenario that misses bands is reported band by band, and the exit rule says so:
+    # `paper` with half its base gains (the PID slows down, the impact peaks rise)
+    name = "paper"
+    sc = outcomes[name].scenario
+    pid = sc.controller.pid
+    o = run_scenario(
+        sc.with_updates({f"controller.pid.{k}": 0.5 * float(pid[k]) for k in ("kp", "ki", "kd")})
+    )
     failed = [c for c in o.checks if not c["passed"]]
-    assert failed, f"{name} now holds every band: move it to CALIBRATED"
+    assert failed
     assert not o.passed
     assert o.bands_held == f"{len(o.checks) - len(failed)} of {len(o.checks)} checks hold"
-    text = render_report(ReproduceOutcome(dict(outcomes)))
+    both = {name: o, "paper_linear": outcomes["paper_linear"]}
+    text = render_report(ReproduceOutcome(both))
     summary = text.split("## Which bands hold, per scenario")[1].split("**Correction")[0]
     rows = [line for line in summary.splitlines() if line.startswith("| ") and "±" in line]
-    col = 1 + list(outcomes).index(name)
+    col = 1 + list(both).index(name)
     cells = [line.split(" | ")[col] for line in rows]
     bands = [c for c in o.checks if c["kind"] == "band"]
     assert len(cells) == len(bands)
     for cell, c in zip(cells, bands, strict=True):
         assert ("**FAIL**" in cell) == (not c["passed"]), (cell, c["text"])
     # one passing paper scenario is enough for the exit status
-    assert ReproduceOutcome(dict(outcomes)).passed == any(outcomes[n].passed for n in CALIBRATED)
+    assert ReproduceOutcome(both).passed and not ReproduceOutcome({name: o}).passed
 
 
 @pytest.mark.parametrize("name", CALIBRATED)
@@ -316,7 +323,7 @@ def test_report_corrects_the_impossibility_claim(outcomes) -> None:
     assert math.isfinite(o.metrics["pid"]["rise_time"])
 
 
-@pytest.mark.parametrize("name", ["paper_linear"])
+@pytest.mark.parametrize("name", ["paper_linear", "paper"])
 def test_scenario_file_records_its_calibration(name: str, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     # the [calibration] table names the command, the fitted keys and the objective value it
     # reached; re-evaluating the objective on the values in the files gives that value again
@@ -340,15 +347,41 @@ def test_scenario_file_records_its_calibration(name: str, monkeypatch) -> None: 
     problem.slope_weight = cal.get("slope_weight", 0.0)
     problem.slope_min = cal.get("slope_min", cp.SLOPE_MIN)
     problem.inner = cal.get("inner", cp.INNER)
+    if "omega_h_range" in cal:
+        problem.omega_h = tuple(cal["omega_h_range"])
+    problem.zeta_h_min = cal.get("zeta_h_min", 0.0)
     assert cal.get("objective_inference") == "exact" and not uses_table(problem.base)
     assert fitted_names(problem.base) == [p.name for p in problem.params]
     cost, _ = problem.evaluate(problem.current_values())
     assert cost == pytest.approx(cal["objective_value"], abs=2e-4)
 
 
-def test_paper_keeps_the_earlier_calibration_and_says_why() -> None:
-    sc = load_scenario("paper")
-    assert "earlier calibration" in sc.calibration["note"]
-    text = " ".join(sc.assumptions)
-    assert "n_sub = 2" in text and "paper_linear" in text
-    assert sc.plant.model == "nonlinear"
+@pytest.mark.parametrize("name", NONLINEAR)
+def test_nonlinear_paper_is_a_typical_boom_joint_that_does_not_ring(  # type: ignore[no-untyped-def]
+    outcomes, name, monkeypatch
+) -> None:
+    # issue 25 item 3: the nonlinear joint, linearised near the hold (jumboctl.hydraulics.
+    # derived), is a well-damped boom joint (omega_h in the documented 10-40 rad/s, zeta_h >=
+    # 0.15), neither controller rings, and the spool never saturates (the rise is the gains',
+    # not the valve's largest flow)
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "scripts" / "calibrate_paper.py"
+    spec = importlib.util.spec_from_file_location("calibrate_paper", script)
+    assert spec is not None and spec.loader is not None
+    cp = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "calibrate_paper", cp)  # dataclasses look the module up
+    spec.loader.exec_module(cp)
+    o = outcomes[name]
+    assert o.scenario.plant.model == "nonlinear"
+    wh, zh = cp.joint_modes(o.scenario, {})
+    assert 10.0 <= wh <= 40.0 and zh >= 0.15, (wh, zh)
+    u_max = float(o.scenario.controller.pid["u_max"])
+    for c, m in o.metrics.items():
+        assert m["ripple_step_pp"] < 0.005, (c, m["ripple_step_pp"])
+        assert m["ripple_impact_pp"] < 0.005, (c, m["ripple_impact_pp"])
+        assert float(np.nanmax(np.abs(o.results[c].u))) < u_max, c
+    text = " ".join(o.scenario.assumptions)
+    assert "Issue 25" in text and "substeps" in text

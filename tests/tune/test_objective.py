@@ -15,7 +15,9 @@ from jumboctl.tune._objective import DIVERGED_COST, run_metrics
 
 
 def test_metrics_match_direct_computation(short_paper) -> None:
-    sc, joint = configure(short_paper, {})
+    # four times Kp0, so that the step saturates the valve at first (at Kp0 it does not)
+    kp4 = 4.0 * float(short_paper.controller.pid["kp"])
+    sc, joint = configure(short_paper, {"controller.pid.kp": kp4})
     res = run_compiled(build_run(sc, "fuzzy", joint=joint))
     m = run_metrics(res, sc, joint)
     amp = joint.amplifier
@@ -25,7 +27,7 @@ def test_metrics_match_direct_computation(short_paper) -> None:
     spool = np.clip(amp.gain * res.u, -amp.u_max, amp.u_max)
     n_sat = sum(1 for s in spool if abs(s) >= amp.u_max - 1e-9)
     assert m["saturation_time"] == pytest.approx(n_sat * sc.controller.dt)
-    assert m["saturation_time"] > 0.0  # the paper's step saturates the valve at first
+    assert m["saturation_time"] > 0.0
     # ITAE of the step: ∫ t |e_n| dt, by a rectangle sum (close to the trapezoidal value)
     h, t_d = sc.setpoint.amplitude, sc.t_dist
     w = res.t < t_d
