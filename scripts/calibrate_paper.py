@@ -84,6 +84,16 @@ robust_objective (the objective plus the mean objective over the 20 single +-5 %
 --robustness counts the changes that keep every band (exact inference); both are recorded.
 The commands and the values each step started from are in the scenario's [calibration]
 history (an earlier staged search, issue 15, fitted the PID alone first).
+Issue 25, item 3 (the current `paper`): the nonlinear joint started from
+scripts/calibration/paper_issue25_start.json (benchmarks/paper_nonlinear_study.py transplant():
+`paper_linear`'s plant as Merritt's physical parameters in the nonlinear joint, 80 mm bore),
+then two time-limited differential evolution runs in boxes around it, the second with
+--omega-h 10.5:40 --zeta-h-min 0.15 (joint_penalty: FAIL_PENALTY + 1000 d^2 when the joint's
+omega_h / zeta_h from joint_modes, i.e. jumboctl.hydraulics.derived at x0 and spool 1 %, leave
+the range, d the distance in ln); the commands are in the scenario's [calibration] table and
+every checkpoint in scripts/calibration/. --rise-margin M also costs the rise bands at the
+first crossings of 0.9 -+ M (a 90 % crossing on a peak of the response is fragile; a search
+with M = 0.03 found no point holding every band).
 Writes the fitted values into the scenario file (and joints/paper.toml for `paper`), lines
 marked [fit], and a [calibration] table recording what was fitted, how and by which command.
 """

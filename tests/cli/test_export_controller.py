@@ -42,7 +42,10 @@ def test_export_controller_writes_the_scenario_controller(
     assert doc["inference"] == inference
     if fmt == "c":
         src = (tmp_path / "fuzzy_pid.c").read_text()
-        kp = "5.49026" if scenario == "paper" else None
+        from jumboctl.sim import load_scenario
+
+        kp0 = float(load_scenario("paper").controller.pid["kp"])
+        kp = repr(kp0) if scenario == "paper" else None
         if kp:
             assert f"#define PRM_KP0 ({kp})" in src  # the scenario's base gain
 
