@@ -147,7 +147,7 @@ def _pin_boom(model: pin.Model, geom: pin.GeometryModel, g: CarrierGeometry, i: 
     RZ, PX) with coal capsules on its links, for the telescope q3, feed q7 and travel given."""
     boom = g.booms[i]
     L_b, a_f, l_f = boom.params.geo
-    fl, cb, ca, dl = g.shapes[i]
+    fl, cb, ca, dl, lift = g.shapes[i]
     B = g.Ts[i]
     parent = 0
     joints = [
@@ -173,8 +173,8 @@ def _pin_boom(model: pin.Model, geom: pin.GeometryModel, g: CarrierGeometry, i: 
     feed = l_f + q[6]
     objs = [
         ("boom", ids[2], capsule_along_x(-ext, 0.0), coal.Capsule(r[0], ext)),
-        ("cradle", ids[5], pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5 * a_f])),
-         coal.Capsule(r[1], a_f)),
+        ("cradle", ids[5], pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5 * (a_f - lift)])),
+         coal.Capsule(r[1], a_f - lift)),
         ("feed", ids[6], capsule_along_x(-fl, 0.0), coal.Capsule(r[2], fl)),
         ("drill", ids[6], capsule_along_x(travel - cb - 0.5 * dl, travel - cb + 0.5 * dl, ca),
          coal.Capsule(r[3], dl)),
@@ -275,3 +275,59 @@ def _write5(tmp_path: Path, text: str) -> Path:
     p.write_text(text + '\n[[booms]]\nname = "b4"\nmount = { x = -2.0, y = 0.0, z = 3.5 }\n'
                  'pump = "pp_left"\n')  # fmt: skip
     return p
+
+
+def _face_geo() -> tuple[CarrierGeometry, CarrierGeometry]:
+    from jumboctl.boom.geometry import FaceStep
+
+    c, _ = load_carrier("one_boom")
+    toes = np.array([[-0.5, 7.1, 0.2], [0.5, 7.1, 0.2], [4.6, 2.0, 0.1], [-4.6, 2.0, 0.1],
+                     [0.0, -0.1, 0.1]])  # fmt: skip
+    fs = FaceStep(0.0, 2.0, toes)
+    return (CarrierGeometry(c, PROFILE, RigPose(x=-7.0), face_step=fs),
+            CarrierGeometry(c, PROFILE, RigPose(x=-7.0)))  # fmt: skip
+
+
+def test_face_step_segment_minimum_is_exact_and_tapers() -> None:
+    """The wall moved out by the previous round's step near the face: a segment's distance
+    (end points and breakpoints) equals the minimum over 4001 points along it; at the face a
+    roof point gains the roof's step, 1 m behind half of it, beyond the zone nothing."""
+    from jumboctl.boom.geometry import segment_tunnel_nb, tunnel_point_nb
+
+    g, g0 = _face_geo()
+    T_RN = np.linalg.inv(g.T_NR)
+
+    def rig(x: float, y: float, z: float) -> np.ndarray:
+        return T_RN[:3, :3] @ np.array([x, y, z]) + T_RN[:3, 3]
+
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        a = rig(rng.uniform(-4, 1), rng.uniform(-4, 4), rng.uniform(0.2, 6.8))
+        b = rig(rng.uniform(-4, 1), rng.uniform(-4, 4), rng.uniform(0.2, 6.8))
+        d = segment_tunnel_nb(a, b, g.T_NR, g.edges, g.face)
+        ts = np.linspace(0.0, 1.0, 4001)
+        ref = min(tunnel_point_nb(a + t * (b - a), g.T_NR, g.edges, g.face) for t in ts)
+        assert d <= ref + 1e-12 and d == pytest.approx(ref, abs=2e-4)
+    top = [tunnel_point_nb(rig(x, 0.0, 6.5), g.T_NR, g.edges, g.face) for x in (0.0, -1.0, -3.0)]
+    bare = tunnel_point_nb(rig(0.0, 0.0, 6.5), g0.T_NR, g0.edges, g0.face)
+    assert top == pytest.approx([bare + 0.2, bare + 0.1, bare], abs=1e-9)
+    with pytest.raises(ParameterError):
+        from jumboctl.boom.geometry import FaceStep
+
+        FaceStep(0.0, 0.0, np.zeros((1, 3)))
+
+
+def test_path_clear_lets_a_boom_move_away_from_the_wall() -> None:
+    """A path that starts inside the tunnel stop zone is clear if it gets no closer (moving
+    away), and not if it goes on toward the wall."""
+    c, _ = load_carrier("one_boom")
+    g = CarrierGeometry(c, TunnelProfile("horseshoe", 6.0, 5.5), RigPose(x=-7.5))
+    q = np.array(c.rig_config(0).motion.q_park, dtype=float)
+    lifts = np.linspace(0.0, 0.95, 191)
+    d = np.array([g.part_tunnel_distances(0, np.r_[q[0], L, q[2:]]).min() for L in lifts])
+    t_stop = c.proximity.tunnel_stop_distance_m
+    k = int(np.argmax(d < t_stop))  # the first lift closer than the stop distance
+    assert k > 0 and d[k - 1] > d[k]
+    near, far, nearer = (np.r_[q[0], lifts[j], q[2:]] for j in (k, 0, min(k + 20, 190)))
+    assert g.path_clear(0, np.array([near, far]), [q])[0]
+    assert not g.path_clear(0, np.array([near, nearer]), [q])[0]

@@ -148,3 +148,21 @@ def test_parallel_holding_along_a_boom_move() -> None:
     np.testing.assert_allclose(
         path[[0, -1]][:, [0, 1, 2, 3, 6]], np.array([a, b])[:, [0, 1, 2, 3, 6]]
     )
+
+
+def test_feed_roll_resolves_the_redundancy_to_that_roll() -> None:
+    """ik(feed_roll=r) reaches the same hole with the feed rotation at r (the two rolls put
+    the wrist on opposite sides of the feed axis); a roll outside the joint is refused."""
+    p, u = np.array([9.0, 1.0, 2.5]), np.array([1.0, 0.0, 0.05])
+    wrists = []
+    for r in (0.0, math.pi * 0.9):
+        res = ik(BOOM, p, u, feed_roll=r)
+        got = fk(BOOM, res.q)
+        assert np.linalg.norm(got.collar - p) <= 1e-3
+        assert abs(res.q[3] - r) < math.radians(10.0)
+        from jumboctl.boom._kinematics import frames
+
+        wrists.append(frames(BOOM, res.q)[3, :3, 3])
+    assert wrists[0][2] > p[2] + 0.1 and wrists[1][2] < p[2] - 0.1  # head above, then below
+    with pytest.raises(ParameterError, match="feed_roll"):
+        ik(BOOM, p, u, feed_roll=4.0)

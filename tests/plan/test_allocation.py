@@ -208,3 +208,25 @@ def test_bad_arguments(plan: DrillPlan) -> None:
         allocate_holes(plan, carrier, POSE, method="greedy")
     with pytest.raises(ParameterError, match="separation"):
         allocate_holes(plan, carrier, POSE, separation=-1.0)
+
+
+def test_feed_roll_keeps_every_hole_pose_inside_the_tunnel(plan: DrillPlan) -> None:
+    """The rolled hole poses (boom inside the feed) keep every part of every boom of the
+    three-boom carrier at least the tunnel stop distance from the wall (the profile, with the
+    previous round's step at the face), the drill retracted; without the roll the boom head of
+    the roof holes lies outside the profile."""
+    from jumboctl.plan import face_step
+
+    carrier = load_carrier("three_boom")[0]
+    fs = face_step(plan)
+    assert fs is not None and fs.zone > 0.5 and fs.toes[:, 2].min() > 0.05
+    geo = CarrierGeometry(carrier, plan.profile, POSE, face_step=fs)
+    stop = carrier.proximity.tunnel_stop_distance_m
+    rolled = boom_sites(plan, carrier, POSE, feed_roll=True)
+    plain = boom_sites(plan, carrier, POSE)
+    for b in range(carrier.n):
+        assert len(rolled[b].reach) == plan.n_holes
+        d = np.array([geo.part_tunnel_distances(b, q) for q in rolled[b].reach.values()])
+        assert d.min() >= stop
+        d0 = np.array([geo.part_tunnel_distances(b, q) for q in plain[b].reach.values()])
+        assert d0[:, 0].min() < 0.0  # the boom part, at the roof

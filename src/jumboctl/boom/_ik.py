@@ -533,6 +533,7 @@ def ik(
     *,
     q0: object | None = None,
     feed_extension: float | None = None,
+    feed_roll: float | None = None,
     tol_position: float = 1e-4,
     tol_angle: float = 1e-4,
     max_iter: int = 100,
@@ -543,8 +544,11 @@ def ik(
     """Joint values (rad/m) placing the collar point at `collar` with feed along `direction`.
 
     collar (m) and direction (any length) are in the boom base frame. q0 warm-starts the
-    search; feed_extension (m) sets the preferred compensation stroke (null-space target).
-    Raises UnreachableError if no seed meets tol_position (m) and tol_angle (rad).
+    search; feed_extension (m) sets the preferred compensation stroke (null-space target);
+    feed_roll (rad) resolves the redundancy to that feed rotation q4 instead of the boom's
+    preferred one: the null-space target, and the first seed is the analytic guess at that
+    roll (it replaces q0). Raises UnreachableError if no seed meets tol_position (m) and
+    tol_angle (rad).
     """
     p = _point(collar, "collar")
     u = _unit(direction, "direction")
@@ -556,11 +560,22 @@ def ik(
             )
         pref[6] = feed_extension
     warm = np.zeros(7) if q0 is None else np.asarray(q0, dtype=float).reshape(7)
+    use_warm = q0 is not None
+    if feed_roll is not None:
+        if not (math.isfinite(feed_roll) and boom.lo[3] <= feed_roll <= boom.hi[3]):
+            raise ParameterError(
+                "feed_roll", feed_roll,
+                f"{math.degrees(boom.lo[3]):g} .. {math.degrees(boom.hi[3]):g} deg (in rad)",
+            )  # fmt: skip
+        pref[3] = feed_roll
+        warm = analytic_seed_nb(p, u, float(feed_roll), pref[6], boom.params.geo, boom.lo,
+                                boom.hi)  # fmt: skip
+        use_warm = True
     q, ep, ea, it, ns, status = ik_nb(
         p,
         u,
         warm,
-        q0 is not None,
+        use_warm,
         boom.params.geo,
         boom.lo,
         boom.hi,

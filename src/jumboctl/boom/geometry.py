@@ -7,12 +7,16 @@ jumboctl.boom._kinematics, base frame B of boom i placed in the rig frame R by i
 part        segment                                                       radius (data set)
 ==========  ============================================================  ===================
 boom        root pivot o_2 -> wrist o_3 (base section and telescope)      boom_radius_m
-cradle      wrist o_3 -> the feed axis below it, o_3 - a_f z_6            cradle_radius_m
+cradle      wrist o_3 -> the feed beam below it, o_3 - (a_f - c) z_6      cradle_radius_m
 feed        feed front o_7 -> o_7 - feed_length x_7 (the feed beam)       feed_radius_m
 drill       the rock drill on the feed: centre o_7 + (travel - c_b) x_7   drill_radius_m
             + c_a z_7 (c_b, c_a the drill's CoM behind the bit / above
             the axis), length drill_length_m along x_7
 ==========  ============================================================  ===================
+
+The cradle ends c = min(a_f, max(0, cradle_radius - feed_radius)) above the feed axis: it sits
+on the feed beam and clamps it, so its capsule reaches no further beyond the feed axis than the
+feed beam's own (before: to the axis, 0.06 m beyond the beam's far side with the defaults).
 
 The carrier body is an axis-aligned box in R; the tunnel is the plan's profile
 (jumboctl.plan.TunnelProfile, convex) extruded along the tunnel axis x_N, placed by the rig
@@ -29,6 +33,16 @@ pose. Distances (m; negative or zero: touching):
   minimum of affine functions, hence concave, so its minimum over a segment is at an end
   point (exact for the polygon; the outline's vertices lie on the true profile, so the polygon
   is inside it and the distance errs by at most the chord sag, < 0.5 mm for the defaults).
+  Near the face the walls are further out (``face_step``): the previous round's perimeter holes
+  were collared inside the profile and drilled outward (the look-out), so at the face plane
+  x_face its toe line lies ``step`` outside the profile, and going back the half-casts come in
+  to meet the profile ``zone`` m behind the face (`jumboctl.plan.face_step` takes both from the
+  plan, the smallest over its perimeter holes). Behind the face, at s = x_face - x_N, the wall
+  is the profile moved out by w(s) = step (1 - s/zone) (s < zone; step ahead of the face; 0
+  beyond): an affine offset in s keeps each piece concave, so a segment's minimum is at its end
+  points or where it crosses s = 0 or s = zone (all evaluated). Why it matters: the feed front
+  is the collar point, inside the profile only by the plan's collar inset (0.1 m, less than the
+  feed's radius); the wall it meets at the face is the previous round's toe line.
 
 Pairs: every part of boom i with every part of boom j; the body with the cradle, feed and drill
 (not with the boom part, whose root is mounted on the carrier); the tunnel with every part.
@@ -235,6 +249,55 @@ def point_profile_nb(
 
 
 @njit(cache=True)
+def tunnel_point_nb(
+    p: NDArray[np.float64], T_NR: NDArray[np.float64], edges: NDArray[np.float64],
+    face: NDArray[np.float64],
+) -> float:  # fmt: skip
+    """Distance (m, > 0 inside) of rig-frame point p to the tunnel wall: the profile polygon,
+    each edge e moved out near the face by the previous round's step (module docstring):
+    step_e·phi(s), phi = 1 for s <= 0, 1 - s/zone for 0 < s < zone, 0 beyond; s = x_face - x_N
+    the distance behind the face. face = [x_face, zone, step_0 .. step_m-1] (m edges); zone <= 0
+    (or a shorter array): the profile alone."""
+    y = T_NR[1, 0] * p[0] + T_NR[1, 1] * p[1] + T_NR[1, 2] * p[2] + T_NR[1, 3]
+    z = T_NR[2, 0] * p[0] + T_NR[2, 1] * p[1] + T_NR[2, 2] * p[2] + T_NR[2, 3]
+    if face.shape[0] < 2 + edges.shape[0] or face[1] <= 0.0:
+        d, _k = point_profile_nb(y, z, edges)
+        return d
+    x = T_NR[0, 0] * p[0] + T_NR[0, 1] * p[1] + T_NR[0, 2] * p[2] + T_NR[0, 3]
+    s = face[0] - x
+    phi = 1.0 if s <= 0.0 else (1.0 - s / face[1] if s < face[1] else 0.0)
+    best = math.inf
+    for k in range(edges.shape[0]):
+        v = edges[k, 0] * y + edges[k, 1] * z + edges[k, 2] + face[2 + k] * phi
+        if v < best:
+            best = v
+    return best
+
+
+@njit(cache=True)
+def segment_tunnel_nb(
+    a: NDArray[np.float64], b: NDArray[np.float64], T_NR: NDArray[np.float64],
+    edges: NDArray[np.float64], face: NDArray[np.float64],
+) -> float:  # fmt: skip
+    """Minimum of `tunnel_point_nb` over the segment a-b (exact: on each piece between the
+    step's breakpoints s = 0 and s = zone it is a minimum of affine functions, concave, so the
+    minimum is at an end point or a breakpoint)."""
+    d = min(tunnel_point_nb(a, T_NR, edges, face), tunnel_point_nb(b, T_NR, edges, face))
+    if face.shape[0] >= 2 + edges.shape[0] and face[1] > 0.0:
+        xa = T_NR[0, 0] * a[0] + T_NR[0, 1] * a[1] + T_NR[0, 2] * a[2] + T_NR[0, 3]
+        xb = T_NR[0, 0] * b[0] + T_NR[0, 1] * b[1] + T_NR[0, 2] * b[2] + T_NR[0, 3]
+        if xb != xa:
+            p = np.empty(3)
+            for xw in (face[0], face[0] - face[1]):
+                t = (xw - xa) / (xb - xa)
+                if 0.0 < t < 1.0:
+                    for r in range(3):
+                        p[r] = a[r] + t * (b[r] - a[r])
+                    d = min(d, tunnel_point_nb(p, T_NR, edges, face))
+    return d
+
+
+@njit(cache=True)
 def boom_capsules_nb(
     q: NDArray[np.float64], travel: float, geo: NDArray[np.float64], T: NDArray[np.float64],
     shape: NDArray[np.float64], R: NDArray[np.float64], o: NDArray[np.float64],
@@ -243,7 +306,8 @@ def boom_capsules_nb(
     """Fill seg (N_PARTS, 2, 3) with the end points (rig frame) of one boom's capsules.
 
     geo: boom params.geo (L_b, a_f, l_f); T: T_R<-B (4, 4); shape: [feed_length, drill CoM
-    behind the bit, drill CoM above the axis, drill length]; R (8, 3, 3), o (8, 3): scratch."""
+    behind the bit, drill CoM above the axis, drill length, the cradle's end above the feed
+    axis]; R (8, 3, 3), o (8, 3): scratch."""
     frames_into(q, geo, R, o)
     fl = shape[0]
     feed = geo[2] + q[6]
@@ -254,7 +318,7 @@ def boom_capsules_nb(
         pts[0, 0, r] = o[2, r]
         pts[0, 1, r] = o[3, r]
         pts[1, 0, r] = o[3, r]
-        pts[1, 1, r] = o[7, r] - feed * x7
+        pts[1, 1, r] = o[7, r] - feed * x7 + shape[4] * z7
         pts[2, 0, r] = o[7, r]
         pts[2, 1, r] = o[7, r] - fl * x7
         c = o[7, r] + (travel - shape[1]) * x7 + shape[2] * z7
@@ -275,9 +339,10 @@ def carrier_distances_nb(
     body_hi: NDArray[np.float64], body_parts: NDArray[np.bool_], T_NR: NDArray[np.float64],
     edges: NDArray[np.float64], bb: NDArray[np.float64], bb_part: NDArray[np.int64],
     body: NDArray[np.float64], body_part: NDArray[np.int64], tun: NDArray[np.float64],
-    tun_part: NDArray[np.int64],
+    tun_part: NDArray[np.int64], face: NDArray[np.float64],
 ) -> None:  # fmt: skip
-    """All distances of one query from the capsules segs (N, N_PARTS, 2, 3) (module docstring).
+    """All distances of one query from the capsules segs (N, N_PARTS, 2, 3) (module docstring;
+    face: [x_face, step, zone] of `segment_tunnel_nb`).
 
     bb (N, N): boom-boom minimum (inf on the diagonal), bb_part (N, N, 2) its parts; body (N),
     body_part (N); tun (N), tun_part (N) (inf / -1 if edges has no rows)."""
@@ -320,15 +385,10 @@ def carrier_distances_nb(
         pt = -1
         if edges.shape[0] > 0:
             for a in range(N_PARTS):
-                for e in range(2):
-                    p = segs[i, a, e]
-                    y = T_NR[1, 0] * p[0] + T_NR[1, 1] * p[1] + T_NR[1, 2] * p[2] + T_NR[1, 3]
-                    z = T_NR[2, 0] * p[0] + T_NR[2, 1] * p[1] + T_NR[2, 2] * p[2] + T_NR[2, 3]
-                    d, _k = point_profile_nb(y, z, edges)
-                    d -= radii[a]
-                    if d < best:
-                        best = d
-                        pt = a
+                d = segment_tunnel_nb(segs[i, a, 0], segs[i, a, 1], T_NR, edges, face) - radii[a]
+                if d < best:
+                    best = d
+                    pt = a
         tun[i] = best
         tun_part[i] = pt
 
@@ -351,6 +411,7 @@ def path_min_distance_nb(
     shapes: NDArray[np.float64], radii: NDArray[np.float64], body_lo: NDArray[np.float64],
     body_hi: NDArray[np.float64], body_parts: NDArray[np.bool_], T_NR: NDArray[np.float64],
     edges: NDArray[np.float64], tunnel_offset: float, out: NDArray[np.float64],
+    face: NDArray[np.float64],
 ) -> None:  # fmt: skip
     """Boom i along q_path (k, 7), the others at qs: out = [min boom-boom-or-body distance,
     min tunnel distance minus tunnel_offset... per sample] as out (k, 2): column 0 the nearest
@@ -370,7 +431,7 @@ def path_min_distance_nb(
     for k in range(q_path.shape[0]):
         boom_capsules_nb(q_path[k], travel, geos[i], Ts[i], shapes[i], R, o, segs[i])
         carrier_distances_nb(segs, radii, body_lo, body_hi, body_parts, T_NR, edges, bb, bbp,
-                             body, bp, tun, tp)  # fmt: skip
+                             body, bp, tun, tp, face)  # fmt: skip
         m = body[i]
         for j in range(n):
             if j != i and bb[i, j] < m:
@@ -380,6 +441,44 @@ def path_min_distance_nb(
 
 
 # ---------------------------------------------------------------- the model
+
+
+@dataclass(frozen=True)
+class FaceStep:
+    """The excavated step at the face (m, tunnel frame): the face plane x_face; zone, how far
+    behind the face the step has come in to the profile; toes (k, 3): (y, z, step) of the
+    previous round's perimeter holes' toes, step = how far outside the profile each lies."""
+
+    x_face: float
+    zone: float
+    toes: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.toes, dtype=float)
+        if not (math.isfinite(self.x_face) and math.isfinite(self.zone) and 0.0 < self.zone <= 20):
+            raise ParameterError("face_step.zone", self.zone, "0 < zone <= 20 m")
+        if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] < 1 or not np.all(np.isfinite(t)):
+            raise ParameterError("face_step.toes", t.shape, "(k >= 1, 3) finite (y, z, step)")
+        if np.any(t[:, 2] < 0.0) or np.any(t[:, 2] > 1.0):
+            raise ParameterError("face_step.toes", t[:, 2].tolist(), "steps 0 .. 1 m")
+
+
+def face_array(edges: NDArray[np.float64], profile: TunnelProfile | None, fs: FaceStep
+               ) -> NDArray[np.float64]:  # fmt: skip
+    """[x_face, zone, step per edge] for the kernels: an edge's step is the smaller of the two
+    toes nearest to its midpoint (the blasted perimeter taken to follow the toes)."""
+    assert profile is not None
+    pts = profile.outline(_OUTLINE_POINTS)
+    mids = []
+    for a, b in itertools.pairwise(pts):
+        if float(np.hypot(*(b - a))) >= 1e-9:
+            mids.append(0.5 * (a + b))
+    m = np.array(mids)
+    toes = np.asarray(fs.toes, dtype=float)
+    d = np.hypot(m[:, None, 0] - toes[None, :, 0], m[:, None, 1] - toes[None, :, 1])
+    near = np.argsort(d, axis=1)[:, : min(2, toes.shape[0])]
+    steps = toes[near, 2].min(axis=1)
+    return np.concatenate([[fs.x_face, fs.zone], steps])
 
 
 def profile_edges(profile: TunnelProfile, n: int = _OUTLINE_POINTS) -> NDArray[np.float64]:
@@ -408,7 +507,8 @@ class CarrierGeometry:
     (None: no tunnel); rig_pose: the rig in the tunnel frame (jumboctl.boom.RigPose);
     tunnel_offset (m): the walls the booms work between lie this far outside the profile (the
     excavated section behind the face: for a round, the previous round's look-out, since its
-    contour holes were drilled outward; 0: the profile itself)."""
+    contour holes were drilled outward; 0: the profile itself); face_step: the excavated step
+    at the face (`FaceStep`, module docstring; None: none)."""
 
     def __init__(
         self,
@@ -417,6 +517,7 @@ class CarrierGeometry:
         rig_pose: RigPose | None = None,
         *,
         tunnel_offset: float = 0.0,
+        face_step: FaceStep | None = None,
     ) -> None:
         if not (math.isfinite(tunnel_offset) and -1.0 < tunnel_offset <= 2.0):
             raise ParameterError("tunnel_offset", tunnel_offset, "-1 < offset <= 2 m")
@@ -434,7 +535,9 @@ class CarrierGeometry:
         self.shapes = np.array(
             [
                 [b.spec.geometry.feed_length_m, b.spec.drill.com_behind_bit_m,
-                 b.spec.drill.com_above_axis_m, env.drill_length_m]
+                 b.spec.drill.com_above_axis_m, env.drill_length_m,
+                 min(float(b.params.geo[1]),
+                     max(0.0, env.cradle_radius_m - env.feed_radius_m))]
                 for b in self.booms
             ]
         )  # fmt: skip
@@ -448,6 +551,9 @@ class CarrierGeometry:
             profile_edges(tunnel_profile) if tunnel_profile is not None else np.zeros((0, 3))
         )
         self.edges[:, 2] += tunnel_offset  # every wall line moved outward: an exact offset
+        self.face = np.zeros(2)
+        if face_step is not None and self.edges.shape[0] > 0:
+            self.face = face_array(self.edges, self.profile, face_step)
         n = self.n
         self._segs = np.empty((n, N_PARTS, 2, 3))
         self._bb = np.empty((n, n))
@@ -464,15 +570,14 @@ class CarrierGeometry:
         """Boom i's capsules in the rig frame R (numpy reference path, module docstring)."""
         boom = self.booms[i]
         T = frames(boom, np.asarray(q, float))
-        fl, cb, ca, dl = self.shapes[i]
-        a_f, l_f = boom.params.geo[1], boom.params.geo[2]
-        del a_f
+        fl, cb, ca, dl, lift = self.shapes[i]
+        l_f = boom.params.geo[2]
         x7, z7, o7 = T[7, :3, 0], T[7, :3, 2], T[7, :3, 3]
         feed = l_f + float(q[6])
         c = o7 + (travel - cb) * x7 + ca * z7
         seg = [
             (T[2, :3, 3], T[3, :3, 3]),
-            (T[3, :3, 3], o7 - feed * x7),
+            (T[3, :3, 3], o7 - feed * x7 + lift * z7),
             (o7, o7 - fl * x7),
             (c - 0.5 * dl * x7, c + 0.5 * dl * x7),
         ]
@@ -511,7 +616,7 @@ class CarrierGeometry:
         _all_capsules_nb(qa, tr, self.geos, self.Ts, self.shapes, self._segs)
         carrier_distances_nb(
             self._segs, self.radii, self.body_lo, self.body_hi, BODY_PARTS, self.T_NR, self.edges,
-            self._bb, self._bbp, self._body, self._bp, self._tun, self._tp,
+            self._bb, self._bbp, self._body, self._bp, self._tun, self._tp, self.face,
         )  # fmt: skip
         return self._proximity()
 
@@ -540,6 +645,22 @@ class CarrierGeometry:
             per_boom_tunnel_m=np.array(tun),
         )  # fmt: skip
 
+    def part_tunnel_distances(
+        self, i: int, q: NDArray[np.float64], travel: float = 0.0
+    ) -> NDArray[np.float64]:  # fmt: skip
+        """Boom i at q (7,) with the drill at ``travel``: each part's distance to the tunnel wall
+        (N_PARTS,) m, in PART_NAMES order (inf without a profile)."""
+        out = np.full(N_PARTS, math.inf)
+        if self.edges.shape[0] == 0:
+            return out
+        seg = np.empty((N_PARTS, 2, 3))
+        boom_capsules_nb(np.asarray(q, dtype=float), float(travel), self.geos[i], self.Ts[i],
+                         self.shapes[i], np.empty((8, 3, 3)), np.empty((8, 3)), seg)  # fmt: skip
+        for k in range(N_PARTS):
+            out[k] = segment_tunnel_nb(seg[k, 0], seg[k, 1], self.T_NR, self.edges,
+                                       self.face) - self.radii[k]  # fmt: skip
+        return out
+
     def boom_distances(
         self, i: int, q_i: NDArray[np.float64], qs: NDArray[np.float64],
         travels: NDArray[np.float64],
@@ -551,6 +672,7 @@ class CarrierGeometry:
         path_min_distance_nb(
             int(i), self._q1, float(travels[i]), qs, travels, self.geos, self.Ts, self.shapes,
             self.radii, self.body_lo, self.body_hi, BODY_PARTS, self.T_NR, self.edges, 0.0, out,
+            self.face,
         )  # fmt: skip
         return float(out[0, 0]), float(out[0, 1])
 
@@ -567,7 +689,7 @@ class CarrierGeometry:
         out = np.empty((qp.shape[0], 2))
         path_min_distance_nb(
             int(i), qp, float(travel), qa, tr, self.geos, self.Ts, self.shapes, self.radii,
-            self.body_lo, self.body_hi, BODY_PARTS, self.T_NR, self.edges, 0.0, out,
+            self.body_lo, self.body_hi, BODY_PARTS, self.T_NR, self.edges, 0.0, out, self.face,
         )  # fmt: skip
         return out
 
@@ -580,7 +702,9 @@ class CarrierGeometry:
         body and the tunnel? The path is densified to at most ``step`` (rad|m) per joint between
         samples. Returns (clear, the smallest boom-boom-or-body distance along it, m): clear
         when that stays >= stop_distance (default: the carrier's) and the tunnel distance >=
-        tunnel_stop_distance (default: the carrier's)."""
+        tunnel_stop_distance (default: the carrier's), or, for a path that starts closer to
+        the tunnel than that, >= its start's tunnel distance - 1 mm (a boom may always move
+        away or along the wall, as the proximity supervision lets it)."""
         prox = self.carrier.proximity
         stop = prox.stop_distance_m if stop_distance is None else float(stop_distance)
         t_stop = (
@@ -589,7 +713,7 @@ class CarrierGeometry:
         qp = densify(np.atleast_2d(np.asarray(q_path, dtype=float)), step)
         d = self.path_distances(i, qp, qs_others, travel)
         m = float(d[:, 0].min())
-        ok = bool(m >= stop and d[:, 1].min() >= t_stop)
+        ok = bool(m >= stop and d[:, 1].min() >= min(t_stop, float(d[0, 1]) - 1e-3))
         return ok, m
 
 

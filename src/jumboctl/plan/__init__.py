@@ -143,6 +143,7 @@ _LAZY = {
     "run_carrier_round": "jumboctl.plan._carrier_round",
     "CarrierRoundRunner": "jumboctl.plan._carrier_round",
     "CarrierRoundResult": "jumboctl.plan._carrier_round",
+    "face_step": "jumboctl.plan._allocation",
 }
 __all__ += list(_LAZY)
 

@@ -67,7 +67,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -87,6 +87,9 @@ from jumboctl.plan._sequence import (
     sequence,
     travel_time_matrix,
 )
+
+if TYPE_CHECKING:
+    from jumboctl.boom.geometry import FaceStep
 
 ALLOCATION_METHODS = ("ortools", "split")
 DEFAULT_SEPARATION = 1.2  # m, when the carrier data give no feed radius / slow-down distance
@@ -259,17 +262,83 @@ def carrier_separation(carrier: Any) -> float:
     return float(2.0 * r_feed + slow)
 
 
+PERIMETER_TYPES = ("contour", "lifter")
+
+
+def face_step(plan: DrillPlan) -> FaceStep | None:
+    """The excavated step at the face left by the previous round (the same plan), for
+    `CarrierGeometry(face_step=...)` (jumboctl.boom.geometry); None without a profile or if a
+    perimeter hole does not end outside it.
+
+    Each perimeter (contour, lifter) hole runs from its collar (inside the profile by the
+    plan's inset) outward along its look-out; the previous round's hole left a half-cast from
+    this face (x = 0, its toe, ``out_k`` = the toe's distance outside the profile) back to its
+    collar, crossing the profile s_k = L_x out_k / (out_k - collar_out_k) m behind the face (L_x
+    the hole's length along x, collar_out_k < 0 the collar's). The toes (y, z, out_k) and
+    zone = min s_k: each edge's line step (1 - s/zone) lies inside its nearest holes'
+    half-casts (straight holes; the blasted perimeter between holes taken to follow the toes).
+    """
+    from jumboctl.boom.geometry import FaceStep
+
+    prof = plan.profile
+    if prof is None:
+        return None
+    toes, zones = [], []
+    for h in plan.holes:
+        if h.hole_type not in PERIMETER_TYPES:
+            continue
+        toe = h.collar + h.length * h.direction
+        out = -prof.distance_inside(float(toe[1]), float(toe[2]))
+        c_out = -prof.distance_inside(float(h.collar[1]), float(h.collar[2]))
+        if out <= 0.0 or out <= c_out:
+            return None  # a perimeter hole that does not end outside: no step to count on
+        toes.append((float(toe[1]), float(toe[2]), min(out, 1.0)))
+        zones.append(h.length * float(h.direction[0]) * out / (out - c_out))
+    if not toes:
+        return None
+    return FaceStep(0.0, min(zones), np.array(toes))
+
+
+ROLL_PARTS = (0, 1)  # boom, cradle: the parts whose wrist end the feed roll moves (PART_NAMES)
+ROLL_MARGIN = 0.05  # m: the feed is rolled where they come closer than tunnel stop + this
+
+
 def boom_sites(
-    plan: DrillPlan, carrier: Any, rig_pose: RigPose, q_start: list[np.ndarray] | None = None
+    plan: DrillPlan, carrier: Any, rig_pose: RigPose, q_start: list[np.ndarray] | None = None,
+    *, feed_roll: bool = False,
 ) -> list[BoomSite]:
     """IK of the plan for every boom of ``carrier`` (a jumboctl.rig CarrierConfig) inside its
-    rig's software limits, from its park pose (or ``q_start[i]``)."""
+    rig's software limits, from its park pose (or ``q_start[i]``). feed_roll (with a plan
+    profile): roll the feed (boom inside the feed, toward the tunnel's inside: the inward normal
+    of the profile edge nearest the collar) where the boom or the cradle would come closer than
+    the carrier's tunnel stop distance + ROLL_MARGIN to the wall (`plan_targets`'
+    tunnel_clearance and inward; the wall of `CarrierGeometry` with the plan's `face_step`).
+    The feed beam and the rock drill are not in the criterion: they lie on the hole's axis,
+    which the plan fixes (no joint choice moves them off the wall); the face step is what keeps
+    their front ends clear at a perimeter collar."""
+    from jumboctl.boom.geometry import CarrierGeometry
+
+    geo = None
+    if feed_roll and plan.profile is not None:
+        geo = CarrierGeometry(carrier, plan.profile, rig_pose, face_step=face_step(plan))
+    clear = float(carrier.proximity.tunnel_stop_distance_m) + ROLL_MARGIN
+    inward = None
+    if geo is not None:
+        e = geo.edges
+        yz = plan.collars()[:, 1:]
+        k = np.argmin(yz @ e[:, :2].T + e[:, 2], axis=1)  # the nearest edge of each collar
+        inward = np.column_stack([np.zeros(len(k)), e[k, 0], e[k, 1]])
     sites = []
     for i, b in enumerate(carrier.booms):
         cfg = carrier.rig_config(i)
         env = rig_envelope(cfg)
         q0 = np.asarray(cfg.motion.q_park if q_start is None else q_start[i], dtype=float)
-        tg = plan_targets(plan, env.boom, rig_pose, b.mount, q_start=q0, envelope=env)
+        fn = None
+        if geo is not None:
+            def fn(q: np.ndarray, i: int = i, g: Any = geo) -> float:
+                return float(min(g.part_tunnel_distances(i, q)[k] for k in ROLL_PARTS))
+        tg = plan_targets(plan, env.boom, rig_pose, b.mount, q_start=q0, envelope=env,
+                          tunnel_clearance=fn, clear_m=clear, inward=inward)  # fmt: skip
         sites.append(BoomSite(b.name, b.mount, MotionLimits.from_rig(cfg), q0, tg))
     return sites
 
@@ -447,7 +516,7 @@ class PathModel:
                 path_min_distance_nb(
                     0, self.path(b, j, k), 0.0, qs, np.zeros(2), g.geos[idx], g.Ts[idx],
                     g.shapes[idx], g.radii, g.body_lo, g.body_hi, BODY_PARTS, g.T_NR,
-                    self._edges, 0.0, self._out,
+                    self._edges, 0.0, self._out, g.face,
                 )  # fmt: skip
                 r = bool(self._out[:, 0].min() < self.stop)
             self._hit[key] = r

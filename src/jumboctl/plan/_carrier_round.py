@@ -32,11 +32,18 @@
    part and hole came closest to the tunnel. The carrier rig's own minima (from the measured
    joints, every tick) are reported beside them.
 
-The carrier rig runs without the tunnel profile by default (``tunnel_check=False``): with the
-packaged boom and carriers the IK's feed roll of 0 puts the boom head above the feed, so at the
-roof contour holes of the example plan the boom capsule lies up to 0.3 m outside the profile,
-and the rig (rightly) refuses those moves. The boom-tunnel distance is still measured and
-reported; ``tunnel_check=True`` turns the rig's tunnel zones on.
+With ``feed_roll=True`` the hole poses roll the feed so that the boom lies inside the feed,
+toward the tunnel's inside, wherever the boom or the cradle would come within the tunnel stop
+distance + 5 cm of the wall (`boom_sites`, jumboctl.plan._sequence.plan_targets); the tunnel
+wall is the plan's profile with the previous round's step at the face (`face_step`,
+`CarrierGeometry`). At every hole pose of the example plan every part then keeps >= the
+tunnel stop distance. It is off by default, and the carrier rig runs without the tunnel
+profile by default (``tunnel_check=False``): the direct moves between perimeter holes whose
+rolls differ much (across the roof, where the roll unwinds from about +150 to -150 deg, or
+from a wall to the floor) sweep the feed and the boom head through the wall, and the long roll
+moves fault the packaged rotation motor ('joint(s) in fault: rotation_motor'; the round has no
+fault recovery), so holes are skipped and the round is slower. The boom-tunnel distance is
+measured and reported either way; ``tunnel_check=True`` turns the rig's tunnel zones on.
 
 Holds (``fast_holds``, default on): while no boom moves (every boom drilling, waiting or done)
 the rig is not ticked: the round clock jumps to the next event (a drilling end, a wait's
@@ -66,7 +73,7 @@ import numpy as np
 from jumboctl.boom import RigPose, base_in_tunnel, fk
 from jumboctl.boom._placement import transform_directions, transform_points
 from jumboctl.errors import ParameterError
-from jumboctl.plan._allocation import Allocation, allocate_holes, boom_sites
+from jumboctl.plan._allocation import Allocation, allocate_holes, boom_sites, face_step
 from jumboctl.plan._drilling import DrillParams, drill_hole
 from jumboctl.plan._model import DrillPlan
 from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
@@ -140,7 +147,8 @@ class CarrierRoundRunner:
     None; allocation: 'ortools' | 'split' or an `Allocation` made already; separation: a
     keep-apart distance on the face (m, default 0: the poses' rule alone); drill_time_scale:
     0..1 (module docstring); time_limit: the OR-Tools search (s); sample_every: the true
-    distances every that many ticks; fast_holds: `skip_holds` (module docstring)."""
+    distances every that many ticks; fast_holds: `skip_holds` (module docstring); feed_roll:
+    the hole poses with the feed rolled off the tunnel wall (`boom_sites`; module docstring)."""
 
     def __init__(
         self,
@@ -157,6 +165,7 @@ class CarrierRoundRunner:
         max_wait_s: float = 300.0,
         sample_every: int = 5,
         fast_holds: bool = True,
+        feed_roll: bool = False,
     ) -> None:
         if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
             raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
@@ -193,11 +202,13 @@ class CarrierRoundRunner:
         self.current_tunnel: tuple[float, str, str, str] | None = (math.inf, "", "", "")
         self.sample_every = int(sample_every)
         self.fast_holds = bool(fast_holds)
+        self.feed_roll = bool(feed_roll)
         self.skipped = 0.0
         self._ticks = 0
         from jumboctl.boom.geometry import CarrierGeometry
 
-        self.geometry = CarrierGeometry(self.carrier, plan.profile, self.true_pose)
+        self.geometry = CarrierGeometry(self.carrier, plan.profile, self.true_pose,
+                                        face_step=face_step(plan))  # fmt: skip
         self._yz = {h.hole_id: h.collar[1:].copy() for h in plan.holes}
 
     # ---- planning ------------------------------------------------------------------------------
@@ -210,7 +221,8 @@ class CarrierRoundRunner:
         self.estimated_pose = estimate_pose(rd, self.plan.reference_point,
                                             self.plan.reference_direction)  # fmt: skip
         q0 = [pg.q_meas.copy() for pg in self.rig.programs]
-        sites = boom_sites(self.plan, self.carrier, self.estimated_pose, q0)
+        sites = boom_sites(self.plan, self.carrier, self.estimated_pose, q0,
+                           feed_roll=self.feed_roll)  # fmt: skip
         if isinstance(self.alloc_in, Allocation):
             self.allocation = self.alloc_in
         else:
@@ -608,11 +620,14 @@ def run_carrier_round(
     max_rig_time: float | None = None,
     tunnel_check: bool = False,
     fast_holds: bool = True,
+    feed_roll: bool = False,
 ) -> CarrierRoundResult:
     """Run a round on the carrier's booms (module docstring) on a CarrierRig of its own:
     `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s).
-    tunnel_check: give the carrier rig the plan's profile, so that its proximity check and
-    move planning keep the booms off the tunnel (off by default: module docstring)."""
+    tunnel_check: give the carrier rig the plan's profile (with the plan's `face_step`), so
+    that its proximity check and move planning keep the booms off the tunnel (off by default;
+    module docstring); feed_roll: the hole poses with the feed rolled off the wall (off by
+    default: module docstring)."""
     from jumboctl.rig import CarrierRig, StatusMemory
 
     s = settings or RoundSettings()
@@ -629,11 +644,12 @@ def run_carrier_round(
                                                          "carrier": carrier.name})  # fmt: skip
     tp, _ = true_pose(plan, s)
     rig = CarrierRig(carrier, rig_pose=tp, tunnel=plan.profile if tunnel_check else None,
-                     seed=s.seed,
+                     face_step=face_step(plan) if tunnel_check else None, seed=s.seed,
                      memories=[mem] * carrier.n)  # fmt: skip
     runner = CarrierRoundRunner(plan, s, rig, memory=mem, allocation=allocation,
                                 separation=separation, drill_time_scale=drill_time_scale,
-                                time_limit=time_limit, fast_holds=fast_holds)  # fmt: skip
+                                time_limit=time_limit, fast_holds=fast_holds,
+                                feed_roll=feed_roll)  # fmt: skip
     try:
         if not rig.start_up():
             raise RuntimeError("the carrier's booms did not start: "

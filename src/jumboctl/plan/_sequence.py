@@ -27,6 +27,7 @@ from the top, alternating direction), 'plan' (the plan's order).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -39,6 +40,7 @@ from jumboctl.boom import (
     RigPose,
     UnreachableError,
     cylinder_params,
+    frames,
     ik,
     joints_to_actuators_nb,
     transform_holes,
@@ -139,11 +141,31 @@ def plan_targets(
     mount: BoomMount | None = None,
     q_start: np.ndarray | None = None,
     envelope: RigEnvelope | None = None,
+    tunnel_clearance: Callable[[np.ndarray], float] | None = None,
+    clear_m: float = 0.3,
+    inward: np.ndarray | None = None,
 ) -> Targets:
     """Transform the plan into the boom base frame and solve IK per hole (warm-started along
     the plan order); an unreachable hole is recorded in `skipped` with its reason. With an
     `envelope` (`rig_envelope`) the IK runs inside the rig's software limits, and a solution
-    that still leaves them (coupled rear-arm cylinders) is skipped with that reason."""
+    that still leaves them (coupled rear-arm cylinders) is skipped with that reason.
+
+    Feed roll (``tunnel_clearance``: q -> the clearance, m, of the boom's parts that the roll
+    moves, e.g. boom and cradle against the tunnel wall; ``inward`` (n_holes, 3): per hole the
+    direction toward the tunnel's inside, tunnel frame): the IK leaves the redundancy at the
+    warm start's roll, which for roof and upper-wall holes puts the boom head (the wrist, a_f
+    from the feed axis along the cradle's z_6) between the feed and the wall. Real rigs roll
+    the feed there so that the boom lies inside the feed, toward the tunnel axis (the feed
+    rotation's purpose on face-drilling booms: the contour drilled with the boom inside the
+    feed). Where the clearance of the first solution is below ``clear_m``, the IK is solved for
+    feed rolls every 15 deg over the joint's range less 30 deg at each end (near its end stops
+    the packaged rotation motor faults on a move's overshoot) (`ik(feed_roll=...)`, inside the
+    envelope)
+    and the roll whose z_6 points most along ``inward`` is taken, at the preferred or the
+    longest feed extension (the second redundant joint: a longer extension puts the wrist
+    further back, where a perimeter hole's look-out has brought the feed axis further inside),
+    whichever is clearer; the first solution stays if neither is clearer than it.
+    """
     if envelope is not None:
         boom = envelope.boom
     p0, m0 = default_pose(boom)
@@ -160,11 +182,57 @@ def plan_targets(
         if envelope is not None and not envelope.feasible(res.q):
             skipped[h.hole_id] = "hole unreachable: IK solution outside the rig's software limits"
             continue
-        qs.append(res.q)
+        q = res.q
+        if tunnel_clearance is not None and inward is not None:
+            q = _roll_for_clearance(boom, collars[i], dirs[i], q, tunnel_clearance, clear_m,
+                                    envelope, T[:3, :3] @ inward[i])  # fmt: skip
+        qs.append(q)
         idx.append(i)
-        warm = res.q
+        warm = q
     q = np.array(qs) if qs else np.zeros((0, 7))
     return Targets(plan, boom, collars, dirs, q, np.array(idx, dtype=np.int64), skipped)
+
+
+ROLL_STEP_DEG = 15.0  # candidate feed rolls, deg apart
+ROLL_LIMIT_MARGIN_DEG = 30.0  # candidates kept this far inside the feed rotation's range
+
+
+def _roll_for_clearance(
+    boom: Boom, collar: np.ndarray, direction: np.ndarray, q: np.ndarray,
+    clearance: Callable[[np.ndarray], float], clear_m: float, envelope: RigEnvelope | None,
+    inward: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """The feed-roll choice of `plan_targets` for one hole (its docstring)."""
+    c0 = clearance(q)
+    if c0 >= clear_m:
+        return q
+    lo = math.degrees(boom.lo[3]) + ROLL_LIMIT_MARGIN_DEG
+    hi = math.degrees(boom.hi[3]) - ROLL_LIMIT_MARGIN_DEG
+    rolls = np.arange(math.ceil(lo / ROLL_STEP_DEG), math.floor(hi / ROLL_STEP_DEG) + 1)
+    best_a, best_r = -math.inf, None
+    for r in rolls * math.radians(ROLL_STEP_DEG):
+        try:
+            res = ik(boom, collar, direction, feed_roll=float(r))
+        except UnreachableError:
+            continue
+        if envelope is not None and not envelope.feasible(res.q):
+            continue
+        a = float(frames(boom, res.q)[6, :3, 2] @ inward)  # boom head's side of the feed
+        if a > best_a:
+            best_a, best_r = a, res.q
+    if best_r is None:
+        return q
+    best, best_c = best_r, clearance(best_r)
+    try:  # the second redundant joint: the longest feed extension
+        res = ik(boom, collar, direction, feed_roll=float(best_r[3]),
+                 feed_extension=float(boom.hi[6]))  # fmt: skip
+        if envelope is None or envelope.feasible(res.q):
+            c = clearance(res.q)
+            if c > best_c:
+                best, best_c = res.q, c
+    except UnreachableError:
+        pass
+    return best if best_c > c0 else q
 
 
 @njit(cache=True)

@@ -128,7 +128,9 @@ class CarrierRig:
     poses (default the park poses); memories: one StatusMemory per boom or None; record: keep
     each boom's Recorder; avoid: run the collision avoidance (False: the bare booms, for
     comparisons); wait_limit: s a move may stay held before it is aborted; tunnel_offset (m):
-    the walls this far outside the profile (CarrierGeometry: the previous round's look-out).
+    the walls this far outside the profile (CarrierGeometry: the previous round's look-out);
+    face_step: the excavated step at the face (jumboctl.boom.geometry.FaceStep, e.g.
+    jumboctl.plan.face_step(plan)) or None.
     """
 
     def __init__(
@@ -144,12 +146,14 @@ class CarrierRig:
         avoid: bool = True,
         wait_limit: float = WAIT_LIMIT,
         tunnel_offset: float = 0.0,
+        face_step: Any = None,
     ) -> None:
         self.carrier = carrier
         self.n = carrier.n
         self.rig_pose = rig_pose if rig_pose is not None else RigPose()
         self.geometry = CarrierGeometry(carrier, tunnel, self.rig_pose,
-                                        tunnel_offset=tunnel_offset)  # fmt: skip
+                                        tunnel_offset=tunnel_offset,
+                                        face_step=face_step)  # fmt: skip
         n = self.n
         q0s = list(q0) if q0 is not None else [None] * n
         mems = list(memories) if memories is not None else [None] * n
