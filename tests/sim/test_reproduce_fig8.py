@@ -323,21 +323,26 @@ def test_report_corrects_the_impossibility_claim(outcomes) -> None:
     assert math.isfinite(o.metrics["pid"]["rise_time"])
 
 
-@pytest.mark.parametrize("name", ["paper_linear", "paper"])
-def test_scenario_file_records_its_calibration(name: str, monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    # the [calibration] table names the command, the fitted keys and the objective value it
-    # reached; re-evaluating the objective on the values in the files gives that value again
+def _calibrate_paper(monkeypatch):  # type: ignore[no-untyped-def]
+    """scripts/calibrate_paper.py as a module (for its Problem and joint_modes)."""
     import importlib.util
+    import sys
     from pathlib import Path
 
     script = Path(__file__).resolve().parents[2] / "scripts" / "calibrate_paper.py"
     spec = importlib.util.spec_from_file_location("calibrate_paper", script)
     assert spec is not None and spec.loader is not None
     cp = importlib.util.module_from_spec(spec)
-    import sys
-
     monkeypatch.setitem(sys.modules, "calibrate_paper", cp)  # dataclasses look the module up
     spec.loader.exec_module(cp)
+    return cp
+
+
+@pytest.mark.parametrize("name", ["paper_linear", "paper"])
+def test_scenario_file_records_its_calibration(name: str, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    # the [calibration] table names the command, the fitted keys and the objective value it
+    # reached; re-evaluating the objective on the values in the files gives that value again
+    cp = _calibrate_paper(monkeypatch)
     cal = load_scenario(name).calibration
     assert cal["fitted_by"] == "scripts/calibrate_paper.py"
     assert cal["command"].startswith("scripts/calibrate_paper.py --scenario " + name)
@@ -364,16 +369,7 @@ def test_nonlinear_paper_is_a_typical_boom_joint_that_does_not_ring(  # type: ig
     # derived), is a well-damped boom joint (omega_h in the documented 10-40 rad/s, zeta_h >=
     # 0.15), neither controller rings, and the spool never saturates (the rise is the gains',
     # not the valve's largest flow)
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    script = Path(__file__).resolve().parents[2] / "scripts" / "calibrate_paper.py"
-    spec = importlib.util.spec_from_file_location("calibrate_paper", script)
-    assert spec is not None and spec.loader is not None
-    cp = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "calibrate_paper", cp)  # dataclasses look the module up
-    spec.loader.exec_module(cp)
+    cp = _calibrate_paper(monkeypatch)
     o = outcomes[name]
     assert o.scenario.plant.model == "nonlinear"
     wh, zh = cp.joint_modes(o.scenario, {})
