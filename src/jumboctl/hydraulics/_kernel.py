@@ -32,7 +32,6 @@ from jumboctl.hydraulics._params import (
     P_KA,
     P_KSTOP,
     P_MASS,
-    P_NU_REF,
     P_OV_AT,
     P_OV_BT,
     P_OV_PA,
@@ -52,8 +51,6 @@ from jumboctl.hydraulics._params import (
     P_VARVOL,
     P_VBRK,
     P_VMIN,
-    P_WAL_A,
-    P_WAL_B,
     P_WV,
     P_ZV,
 )
@@ -70,6 +67,7 @@ from jumboctl.hydraulics._reference import (
     S_VV,
     S_X,
     S_XV,
+    viscosity_ratio_ref,
 )
 
 _SQRT_2E = math.sqrt(2.0 * math.e)
@@ -113,13 +111,8 @@ def _chamber_volumes(
     return max(va, vmin), max(vb, vmin)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def viscosity_factor(p: np.ndarray, t_oil: float) -> float:
-    """nu_ref / nu(t_oil) (Walther, `_reference.viscosity_ratio_ref`); 1 for t_oil <= 0."""
-    if t_oil > 0.0:
-        nu = (10.0 ** (10.0 ** (p[P_WAL_A] - p[P_WAL_B] * math.log10(t_oil))) - 0.7) * 1e-6
-        return p[P_NU_REF] / nu
-    return 1.0
+#: nu_ref / nu(t_oil) (Walther; 1 for t_oil <= 0): the reference's own source, compiled inline
+viscosity_ratio = njit(inline="always", error_model="numpy")(viscosity_ratio_ref)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -290,7 +283,7 @@ def joint_substep(
 ) -> None:
     """One of the n_sub substeps of a control step dt (after `joint_begin`), the state in
     place: `_substep` from the state vector, its flow, conductance and loss times h added to
-    S_QS, S_GS, S_PLOSS. visc: `viscosity_factor` of the step."""
+    S_QS, S_GS, S_PLOSS. visc: `viscosity_ratio` of the step."""
     h = dt / n_sub
     xv, vv, x, v, ma, mb, dq, dg, dl = _substep(
         p, state[S_UH], state[S_XV], state[S_VV], state[S_X], state[S_V], state[S_MA],
@@ -338,7 +331,7 @@ def joint_step(
     `joint_substep`, `joint_end`: a caller stepping several actuators can interleave their
     substeps (independent chains keep the CPU busy) with the same result, bit for bit.
     """
-    visc = viscosity_factor(p, t_oil)
+    visc = viscosity_ratio(t_oil, p)
     joint_begin(state, u_cmd, p)
     ps = p_s if p_s > 0.0 else p[P_PS]
     mass = p[P_MASS] + m_load

@@ -74,7 +74,7 @@ from jumboctl.hydraulics import (
     pump_step,
     thermal_step,
 )
-from jumboctl.hydraulics._kernel import joint_begin, joint_end, joint_substep
+from jumboctl.hydraulics._kernel import joint_begin, joint_end, joint_substep, viscosity_ratio
 from jumboctl.hydraulics._params import (
     P_CEA,
     P_CEB,
@@ -89,13 +89,11 @@ from jumboctl.hydraulics._params import (
     P_WAL_B,
 )
 from jumboctl.hydraulics._pump import Q_PFULL, Q_PSET
-from jumboctl.hydraulics._reference import viscosity_ratio_ref
 from jumboctl.rig._config import DRILL_TRAVEL, RigConfig
 from jumboctl.rig._image import IOMap, build_iomap
 from jumboctl.rig._layout import rig_layout
 from jumboctl.sim._loop import _sensor_measure_inl  # inlined, with its output stage
 
-_visc_ratio = njit(inline="always", error_model="numpy")(viscosity_ratio_ref)
 _pump_step_inl = njit(inline="always", error_model="numpy")(pump_step.py_func)
 
 
@@ -116,7 +114,7 @@ def effective_params(jp: NDArray[np.float64], t_oil: float, jpe: NDArray[np.floa
             or jp[i, P_WAL_B] != jp[i - 1, P_WAL_B]
             or jp[i, P_NU_REF] != jp[i - 1, P_NU_REF]
         ):
-            visc = _visc_ratio(t_oil, jp[i])
+            visc = viscosity_ratio(t_oil, jp[i])
         for k in range(jp.shape[1]):
             jpe[i, k] = jp[i, k]
         jpe[i, P_CI] = visc * jp[i, P_CI]
@@ -207,7 +205,7 @@ def plant_cycle_multirate_ref(
     loss = 0.0
     # every actuator's joint_step (jumboctl.hydraulics), its substeps interleaved with the
     # others' (substep-major: independent chains for the CPU; the same result bit for bit)
-    idle = 0  # bit i: actuator i idle
+    idle = 0  # bit i: actuator i idle (a rig has at most 32 actuators: RigConfig)
     for i in range(n):
         u = ao[valve_ch[i]] if enable else 0.0
         if n_sub_idle != n_sub and u == 0.0 and abs(js[i, S_XV]) < 1e-3:
