@@ -195,6 +195,37 @@ def test_a_boom_stops_short_of_the_tunnel_wall() -> None:
     assert not ack.accepted and "goal pose" in ack.reason
 
 
+def test_planner_reaches_a_goal_inside_the_margin_not_inside_the_stop_zone() -> None:
+    """A goal between the tunnel stop distance and stop + the planner's margin (a contour hole's
+    feed sits there) is planned to, and the plan as run is clear; a goal inside the bare stop
+    zone is refused."""
+    from jumboctl.rig._planner import MARGIN, plan_path
+
+    c, _ = load_carrier("one_boom")
+    cr = CarrierRig(c, tunnel=TunnelProfile("horseshoe", 5.5, 5.0), rig_pose=RigPose(x=-7.0))
+    q0 = cr.programs[0].q_meas.copy()
+    stop = c.proximity.tunnel_stop_distance_m
+
+    def swung(s: float) -> tuple[np.ndarray, float]:
+        q = q0.copy()
+        q[0] = s
+        return q, float(cr.geometry.part_tunnel_distances(0, q).min())
+
+    lo, hi = 0.0, 0.6  # bisect the swing toward the left wall to stop + MARGIN / 2
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if swung(mid)[1] > stop + 0.5 * MARGIN else (lo, mid)
+    goal, d_goal = swung(lo)
+    assert stop < d_goal < stop + MARGIN
+    res = plan_path(cr, 0, q0, goal, time_limit=1.0)
+    assert res.path is not None, res.reason
+    ok, _m = cr.path_clear(0, cr.direct_path(0, res.path[1:], "chain"))
+    assert ok
+    inside, d_in = swung(hi + 0.02)
+    assert d_in < stop
+    assert plan_path(cr, 0, q0, inside, time_limit=1.0).reason.startswith("the goal pose")
+
+
 def test_speed_override_keeps_the_path_and_halves_the_speed() -> None:
     """GS_OVR_SET = 0.5: the compiled fast task equals its reference with the override, and a
     move takes twice its plan and ends at its target."""

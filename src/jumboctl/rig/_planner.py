@@ -3,7 +3,10 @@
 The planning problem: boom i's 7 joints within their limits (the joint space, rad|m); a state
 is valid when boom i there keeps at least stop + margin from every other boom (held where it is
 and where its move in progress goes) and from the carrier body, and tunnel_stop + margin from
-the tunnel (jumboctl.boom.geometry.CarrierGeometry.path_distances, the compiled query); the
+the tunnel, each margin lowered to what the start and the goal keep (never below the bare stop
+distance: a contour hole's pose has the feed a few cm inside the tunnel margin; nor below the
+start's own for a start already inside a stop zone: a boom may move away)
+(jumboctl.boom.geometry.CarrierGeometry.path_distances, the compiled query); the
 motion between states is checked at a resolution of 0.5 % of the space's extent (OMPL's
 discrete motion validator). Planner: RRT-Connect (Kuffner & LaValle, ICRA 2000), from OMPL
 (Sucan, Moll & Kavraki, IEEE RAM 2012; its Python bindings, PyPI ``ompl``), then OMPL's path
@@ -59,21 +62,32 @@ def plan_path(
     lo, hi = boom.params.lo, boom.params.hi
     buf = np.empty((1, 7))
 
+    def dist_q(q: NDArray[np.float64]) -> tuple[float, float]:
+        buf[0] = q
+        d_b = d_t = np.inf
+        for qs in others:
+            d = geo.path_distances(i, buf, qs, travel)
+            d_b, d_t = min(d_b, float(d[0, 0])), min(d_t, float(d[0, 1]))
+        return d_b, d_t
+
+    # the thresholds: the stop distances + margin, lowered to what the start and the goal
+    # keep (1 mm less) but not below the bare stop distances (a contour hole's pose keeps the
+    # feed a few cm inside the tunnel margin: planning to it must still be possible), nor,
+    # for a start already closer than those, below the start's own (a boom may move away)
+    (s_b, s_t), (g_b, g_t) = dist_q(q_start), dist_q(q_goal)
+    if g_b < stop - margin or g_t < t_stop - margin:
+        return PlanResult(None, "ompl.RRTConnect", "the goal pose is inside a stop zone")
+    lim_b = min(stop, max(min(stop - margin, s_b - 1e-3), min(s_b, g_b) - 1e-3))
+    lim_t = min(t_stop, max(min(t_stop - margin, s_t - 1e-3), min(s_t, g_t) - 1e-3))
+
     def valid_q(q: NDArray[np.float64]) -> bool:
         buf[0] = q
         for qs in others:
             d = geo.path_distances(i, buf, qs, travel)
-            if d[0, 0] < stop or d[0, 1] < t_stop:
+            if d[0, 0] < lim_b or d[0, 1] < lim_t:
                 return False
         return True
 
-    if not valid_q(q_goal):
-        return PlanResult(None, "ompl.RRTConnect", "the goal pose is inside a stop zone (+ margin)")
-    if not valid_q(q_start):  # starting inside the margin: plan with the bare stop distances
-        stop -= margin
-        t_stop -= margin
-        if not valid_q(q_start):
-            return PlanResult(None, "ompl.RRTConnect", "the start pose is inside a stop zone")
     space = ob.RealVectorStateSpace(7)
     bounds = ob.RealVectorBounds(7)
     for k in range(7):
