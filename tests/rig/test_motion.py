@@ -209,3 +209,66 @@ def test_hold_parks_the_valve_in_position() -> None:
     cs[0, mo.CS_R] = 0.5 + 2e-3  # disturbed beyond the tolerance: control resumes
     mo.motion_cycle(0.2, 1e-3, ai, di, ao, do, *args)
     assert cs[0, mo.CS_PARK] == 0.0 and ao[0] > 0.0
+
+
+def test_a_kicked_rear_arm_at_a_far_reach_settles(make_rig) -> None:
+    """The rear arm at a heavy, far-reaching pose, kicked (a 30 mrad swing move stopped after
+    0.4 s), comes to rest within 10 s: the rear arm's gains are scheduled by the mass it moves
+    (Drive.mass_ref). With the fixed gains the swing grew into a 1.6 Hz limit cycle of about
+    45 mrad peak to peak (benchmarks/carrier_swing_study.py)."""
+    rig = make_rig()
+    q = np.array([-0.638, 0.211, 0.799, -0.215, -0.064, 0.599, 0.53])  # far right, feed low
+    assert rig.pg.move_joints(q).accepted
+    rig.rt.run(30.0)
+    assert rig.pg.moves[-1].state == "done"
+    qk = q.copy()
+    qk[0] += 0.03
+    assert rig.pg.move_joints(qk).accepted
+    rig.rt.run(0.4)
+    rig.pg.stop()
+    rig.rt.run(10.0)
+    sw = []
+    for _ in range(50):  # the eleventh second after the stop
+        rig.rt.run(0.02)
+        sw.append(float(rig.sim.truth().q[0]))
+    assert np.ptp(sw) < 1e-3
+
+
+def test_the_gain_schedule_scales_the_feedback() -> None:
+    """CS_GRED = 1 - g scales the controller's output by g (reference and compiled paths)."""
+    out = []
+    for fn in (mo.motion_cycle, mo.motion_cycle_ref):
+        for red in (0.0, 0.6):
+            ai, di, ao, do, args = _cycle_setup()
+            sp, cs = args[1], args[2]
+            ai[0] = _sig(0.5, sp[0])
+            fn(0.0, 1e-3, ai, di, ao, do, *args)
+            cs[0, mo.CS_MODE] = mo.MODE_HOLD
+            cs[0, mo.CS_R] = 0.5 + 3e-3
+            cs[0, mo.CS_GRED] = red
+            fn(1e-3, 1e-3, ai, di, ao, do, *args)
+            out.append(float(ao[0]))
+    assert out[0] == pytest.approx(100.0 * 3e-3) and out[1] == pytest.approx(0.4 * out[0])
+    assert out[2:] == pytest.approx(out[:2])
+
+
+def test_the_rear_arm_gains_follow_the_moved_mass(cfg) -> None:
+    """Drive.mass_ref: the supervision sets g = min(1, mass_ref / m_eff) at the measured pose
+    for the scheduled actuators (the rear arm in the default rig) and leaves the others at 1."""
+    from jumboctl.boom._loads import actuator_loads
+    from jumboctl.rig import RigProgram
+
+    pg = RigProgram(cfg)
+    q = np.array([-0.638, 0.211, 0.799, -0.215, -0.064, 0.599, 0.53])  # far right, feed low
+    pg.q_meas = q.copy()
+    pg.travel_meas = 0.1
+    pg._schedule_gains()
+    m_eff = actuator_loads(pg.layout.boom, q, 0.1)[1]
+    for i, a in enumerate(cfg.actuators[:7]):
+        g = 1.0 - pg.cs[i, mo.CS_GRED]
+        if a.drive.mass_ref is None:
+            assert g == 1.0
+        else:
+            assert g == pytest.approx(min(1.0, a.drive.mass_ref / m_eff[i]))
+            assert g < 0.5  # the heavy pose: m_eff above twice the reference
+    assert cfg.actuators[0].drive.mass_ref is not None

@@ -79,7 +79,11 @@ class Drive(StrictModel):
     unit/s): velocity feedforward (default (u_max - deadband)/v_full, v_full the unloaded
     full-spool speed of the hydraulic set by jumboctl.hydraulics.steady_motion); deadband (V):
     valve-overlap compensation (default (overlap + hysteresis/2) / amplifier gain: the command
-    at which the metering edge opens); jog_speed (unit/s) at full
+    at which the metering edge opens); mass_ref (kg; kg m^2 for a motor): gain scheduling:
+    where the actuator moves a larger effective mass m_eff (the boom model at the measured
+    pose, jumboctl.boom actuator_loads) the feedback is scaled by mass_ref / m_eff, which keeps
+    the P-control limit Kv < 2 zeta_h omega_h = B_p / (2 m_eff) (Merritt, viscous damping) at
+    its margin at mass_ref (None: fixed gains); jog_speed (unit/s) at full
     lever; following_error (unit) for following_time (s) stops the joint; soft_margin (unit):
     software limits inside the joint limits; stuck_time (s) / stuck_motion (unit) /
     stuck_opening (fraction of the valve span): no motion despite an open valve;
@@ -106,6 +110,7 @@ class Drive(StrictModel):
     tolerance: float = Field(default=0.002, gt=0.0, le=0.1)
     kff: float | None = Field(default=None, ge=0.0, le=1e4)
     deadband: float | None = Field(default=None, ge=0.0, le=5.0)
+    mass_ref: float | None = Field(default=None, gt=0.0, le=1e7)
     jog_speed: float = Field(default=0.0, ge=0.0, le=10.0)
     following_error: float = Field(gt=0.0, le=1.0)
     following_time: float = Field(default=0.2, gt=0.0, le=10.0)

@@ -41,6 +41,8 @@ Each controller has the two modules of seed Figure 6(b):
     r is clamped to the software limits [x_min, x_max];
     u_fb = fuzzy PID (seed §2.3; jumboctl.control.fuzzy_pid_step, lookup-table inference) or
     PID (pid_step), both on the piston coordinate x (m) or motor angle (rad);
+    u_fb *= g, the gain schedule g = 1 - CS_GRED in (0, 1] set by the supervision task from
+    the pose (jumboctl.rig._program: mass_ref / m_eff; 1, the default, changes nothing);
     u = u_fb + kff·v (velocity feedforward: the valve opening the profile needs);
     valve-overlap (deadband) compensation u_c = u + db·sign(u) for |u| >= eps, and the
     continuous ramp u_c = u·(1 + db/eps) inside |u| < eps, then |u_c| <= u_max, with
@@ -158,7 +160,8 @@ CS_PARK = _B + 26  #: 1 while parked in position at hold (valve closed)
 CS_PARK_T = _B + 27
 CS_YLAST = _B + 28  #: the plausible position of the previous cycle
 CS_JOG = _B + 29  #: remote lever -1..1 (the HMI's jog; the supervision task sets and expires it)
-N_CS = _B + 30
+CS_GRED = _B + 30  #: gain scheduling: the feedback's reduction 1 - g (the supervision task sets it)
+N_CS = _B + 31
 _PARK_TIME = 0.1  # s within half the tolerance before the valve closes at hold
 _UF_TAU = 0.05
 
@@ -373,6 +376,8 @@ def motion_cycle_ref(
                 c[CS_KP] = p[MP_KP0]
                 c[CS_KI] = p[MP_KI0]
                 c[CS_KD] = p[MP_KD0]
+            if c[CS_GRED] != 0.0:  # gain scheduling: the feedback scaled by g = 1 - CS_GRED
+                u_fb *= 1.0 - c[CS_GRED]
             u_raw = u_fb + p[MP_KFF] * v
             u = 0.0
             if c[CS_PARK] == 0.0:

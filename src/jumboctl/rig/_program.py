@@ -60,6 +60,7 @@ from jumboctl import sensors as _s
 from jumboctl._numba import ArgTable, take1, take2, view
 from jumboctl.boom import JOINT_NAMES, UnreachableError, actuators_to_joints_nb, fk, ik
 from jumboctl.boom import joints_to_actuators as _j2a
+from jumboctl.boom._loads import GRAVITY, actuator_loads_nb
 from jumboctl.control import FuzzyPIDParams, PIDParams, ThreePhaseProfile
 from jumboctl.control._fuzzy_pid import fuzzy_pid_param_size
 from jumboctl.control.profile import profile_param_size
@@ -86,6 +87,10 @@ _PHASES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("feed", ("feed_extension",)),
 )
 _LUT_POINTS = 61
+
+
+#: the gain schedule (Drive.mass_ref) is evaluated every that many supervision ticks
+SCHED_EVERY = 5
 
 
 @dataclass(frozen=True)
@@ -238,6 +243,13 @@ class RigProgram:
             p[mo.MP_HARD_MAX] = x_hi + d.soft_margin + 2.0 * d.tolerance
         self.sp = np.stack(sens)
         self._pos_scale = [_Scaling(p) for p in sens]
+        # gain scheduling (Drive.mass_ref): the boom actuators with a reference mass
+        mref = [a.drive.mass_ref for a in cfg.actuators[: lay.n_boom]]
+        self._sched = np.array([i for i, v in enumerate(mref) if v is not None], dtype=np.int64)
+        self._mass_ref = np.array([v or 0.0 for v in mref])
+        if self._sched.size:
+            bp = lay.boom.params
+            self._loads_args = (bp.geo, bp.body_frame, bp.body_mass, bp.body_com, bp.drill)
         m = self.iomap
         self.pos_idx = m.indices("ai", [f"pos.{a}" for a in self.names])
         self.valve_idx = m.indices("ao", [f"valve.{a}" for a in self.names])
@@ -847,6 +859,16 @@ class RigProgram:
             self._abort_move("position not reached in time")
 
     # ---- supervision task ----------------------------------------------------------------------
+    def _schedule_gains(self) -> None:
+        """Gain scheduling (Drive.mass_ref): g = min(1, mass_ref / m_eff) per scheduled
+        actuator, m_eff the mass it moves at the measured pose with the others held
+        (jumboctl.boom._loads.actuator_loads_nb, point masses), into CS_GRED = 1 - g."""
+        _f, m_eff = actuator_loads_nb(self.q_meas, *self._loads_args, float(self.travel_meas),
+                                      GRAVITY, self.layout.cyl)  # fmt: skip
+        for i in self._sched.tolist():
+            g = min(1.0, self._mass_ref[i] / m_eff[i]) if m_eff[i] > 0.0 else 1.0
+            self.cs[i, mo.CS_GRED] = 1.0 - g
+
     def supervise(self, t: float, inputs: InputImage, outputs: OutputImage) -> None:
         """One supervision tick at time t (s): reads the inputs, writes the slow outputs."""
         self.t = t
@@ -882,6 +904,8 @@ class RigProgram:
             self.q_meas = self._q_guess.copy()
         if self._i_travel >= 0:
             self.travel_meas = v[SC_TRAVEL]
+        if self._sched.size and self._ticks % SCHED_EVERY == 1:
+            self._schedule_gains()
         upd_h = self.alarms.update_instance
         for k, (_j, _sc, _ch, guards, _e) in enumerate(self.encoders):
             disagree = v[SC_ENC + 2 * k + 1] != 0.0
@@ -1072,6 +1096,7 @@ class RigProgram:
                     target_m=float(c[mo.CS_TARGET]),
                     fault=mo.FAULT_NAMES[int(c[mo.CS_FAULT])] if mode == mo.MODE_FAULT else "none",
                     kp=float(c[mo.CS_KP]), ki=float(c[mo.CS_KI]), kd=float(c[mo.CS_KD]),
+                    gain_scale=1.0 - float(c[mo.CS_GRED]),
                     following_error_m=float(c[mo.CS_E]),
                     sensor_status=_s.SensorStatus(int(c[mo.CS_STATUS])).name,
                 )  # fmt: skip
