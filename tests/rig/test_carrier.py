@@ -199,7 +199,7 @@ def test_planner_reaches_a_goal_inside_the_margin_not_inside_the_stop_zone() -> 
     """A goal between the tunnel stop distance and stop + the planner's margin (a contour hole's
     feed sits there) is planned to, and the plan as run is clear; a goal inside the bare stop
     zone is refused."""
-    from jumboctl.rig._planner import MARGIN, plan_path
+    from jumboctl.rig._planner import TUNNEL_MARGIN, plan_path
 
     c, _ = load_carrier("one_boom")
     cr = CarrierRig(c, tunnel=TunnelProfile("horseshoe", 5.5, 5.0), rig_pose=RigPose(x=-7.0))
@@ -211,12 +211,12 @@ def test_planner_reaches_a_goal_inside_the_margin_not_inside_the_stop_zone() -> 
         q[0] = s
         return q, float(cr.geometry.part_tunnel_distances(0, q).min())
 
-    lo, hi = 0.0, 0.6  # bisect the swing toward the left wall to stop + MARGIN / 2
+    lo, hi = 0.0, 0.6  # bisect the swing toward the left wall to stop + TUNNEL_MARGIN / 2
     for _ in range(30):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if swung(mid)[1] > stop + 0.5 * MARGIN else (lo, mid)
+        lo, hi = (mid, hi) if swung(mid)[1] > stop + 0.5 * TUNNEL_MARGIN else (lo, mid)
     goal, d_goal = swung(lo)
-    assert stop < d_goal < stop + MARGIN
+    assert stop < d_goal < stop + TUNNEL_MARGIN
     res = plan_path(cr, 0, q0, goal, time_limit=1.0)
     assert res.path is not None, res.reason
     ok, _m = cr.path_clear(0, cr.direct_path(0, res.path[1:], "chain"))

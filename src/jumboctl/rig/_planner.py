@@ -1,9 +1,11 @@
 """Collision-free joint paths for one boom among the others: OMPL's RRT-Connect.
 
-The planning problem: boom i's 7 joints within their limits (the joint space, rad|m); a state
-is valid when boom i there keeps at least stop + margin from every other boom (held where it is
-and where its move in progress goes) and from the carrier body, and tunnel_stop + margin from
-the tunnel, each margin lowered to what the start and the goal keep (never below the bare stop
+The planning problem: boom i's 7 actuator coordinates (the cylinders' lengths and the motor's
+angle, m|rad: the space in which the rig runs each leg of a plan as a synchronised move, so that
+a straight motion here is the rig's), its joints within their limits; a state
+is valid when boom i there keeps at least stop + MARGIN from every other boom (held where it is
+and where its move in progress goes) and from the carrier body, and tunnel_stop + TUNNEL_MARGIN
+from the tunnel, each margin lowered to what the start and the goal keep (never below the bare stop
 distance: a contour hole's pose has the feed a few cm inside the tunnel margin; nor below the
 start's own for a start already inside a stop zone: a boom may move away)
 (jumboctl.boom.geometry.CarrierGeometry.path_distances, the compiled query); the
@@ -23,10 +25,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from jumboctl.boom._cylinders import actuators_to_joints_nb, joints_to_actuators_nb
+
 if TYPE_CHECKING:
     from jumboctl.rig._carrier_rig import CarrierRig
 
-MARGIN = 0.05  #: m kept beyond the stop distances by a planned path [E]
+MARGIN = 0.05  #: m kept beyond the boom-boom and boom-carrier stop distance by a planned path [E]
+#: m kept beyond the tunnel stop distance by a planned path: a synchronised move near the wall
+#: deviates up to about 5 cm from its straight actuator-space line (the joints' tracking
+#: errors, measured in the two-boom round with the feed roll) [E]
+TUNNEL_MARGIN = 0.10
 
 
 @dataclass(frozen=True)
@@ -41,7 +49,8 @@ class PlanResult:
 
 def plan_path(
     rig: CarrierRig, i: int, q_start: NDArray[np.float64], q_goal: NDArray[np.float64],
-    *, time_limit: float = 2.0, seed: int = 1, margin: float = MARGIN, attempts: int = 6,
+    *, time_limit: float = 2.0, seed: int = 1, margin: float = MARGIN,
+    tunnel_margin: float = TUNNEL_MARGIN, attempts: int = 6,
 ) -> PlanResult:  # fmt: skip
     """A collision-free joint path of boom i from q_start to q_goal (module docstring)."""
     import time
@@ -55,7 +64,7 @@ def plan_path(
     geo = rig.geometry
     prox = rig.carrier.proximity
     stop = prox.stop_distance_m + margin
-    t_stop = prox.tunnel_stop_distance_m + margin
+    t_stop = prox.tunnel_stop_distance_m + tunnel_margin
     others = rig._others(i)
     travel = float(rig.programs[i].travel_meas)
     boom = rig.programs[i].layout.boom
@@ -75,10 +84,10 @@ def plan_path(
     # feed a few cm inside the tunnel margin: planning to it must still be possible), nor,
     # for a start already closer than those, below the start's own (a boom may move away)
     (s_b, s_t), (g_b, g_t) = dist_q(q_start), dist_q(q_goal)
-    if g_b < stop - margin or g_t < t_stop - margin:
+    if g_b < stop - margin or g_t < t_stop - tunnel_margin:
         return PlanResult(None, "ompl.RRTConnect", "the goal pose is inside a stop zone")
     lim_b = min(stop, max(min(stop - margin, s_b - 1e-3), min(s_b, g_b) - 1e-3))
-    lim_t = min(t_stop, max(min(t_stop - margin, s_t - 1e-3), min(s_t, g_t) - 1e-3))
+    lim_t = min(t_stop, max(min(t_stop - tunnel_margin, s_t - 1e-3), min(s_t, g_t) - 1e-3))
 
     def valid_q(q: NDArray[np.float64]) -> bool:
         buf[0] = q
@@ -88,19 +97,36 @@ def plan_path(
                 return False
         return True
 
+    # the planning space: the actuator coordinates (the rig runs each leg as a synchronised
+    # move, straight in actuator space: OMPL's straight motions are then the rig's)
+    lay = rig.programs[i].layout
+    cyl = lay.cyl
+    s_lo, s_hi = lay.s_min[:7], lay.s_max[:7]
+    s_start = np.clip(joints_to_actuators_nb(np.clip(q_start, lo, hi), cyl), s_lo, s_hi)
+    s_goal = joints_to_actuators_nb(np.asarray(q_goal, dtype=float), cyl)
     space = ob.RealVectorStateSpace(7)
     bounds = ob.RealVectorBounds(7)
     for k in range(7):
-        bounds.setLow(k, float(lo[k]))
-        bounds.setHigh(k, float(hi[k]))
+        bounds.setLow(k, float(min(s_lo[k], s_goal[k])))
+        bounds.setHigh(k, float(max(s_hi[k], s_goal[k])))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
-    q_arr = np.empty(7)
+    s_arr = np.empty(7)
+    guess = np.asarray(q_goal, dtype=float).copy()
 
-    def valid(s: object) -> bool:
+    def joints_of(st: object) -> NDArray[np.float64] | None:
         for k in range(7):
-            q_arr[k] = s[k]  # type: ignore[index]
-        return valid_q(q_arr)
+            s_arr[k] = st[k]  # type: ignore[index]
+        q = actuators_to_joints_nb(s_arr, cyl, guess)
+        if np.max(np.abs(joints_to_actuators_nb(q, cyl) - s_arr)) > 1e-6:
+            return None  # lengths the rear arm cannot take
+        if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+            return None
+        return q
+
+    def valid(st: object) -> bool:
+        q = joints_of(st)
+        return q is not None and valid_q(q)
 
     ss.setStateValidityChecker(valid)
     si = ss.getSpaceInformation()
@@ -108,8 +134,8 @@ def plan_path(
     start = space.allocState()
     goal = space.allocState()
     for k in range(7):
-        start[k] = float(np.clip(q_start[k], lo[k], hi[k]))
-        goal[k] = float(q_goal[k])
+        start[k] = float(s_start[k])
+        goal[k] = float(s_goal[k])
     ss.setStartAndGoalStates(start, goal)
     ss.setPlanner(og.RRTConnect(si))
     w0 = time.perf_counter()
@@ -120,7 +146,7 @@ def plan_path(
         if not ss.solve(time_limit / attempts) or not ss.haveExactSolutionPath():
             continue
         ss.simplifySolution()
-        pts = np.array([[s[k] for k in range(7)] for s in ss.getSolutionPath().getStates()])
+        pts = np.array([joints_of(st) for st in ss.getSolutionPath().getStates()])
         pts[0] = q_start
         pts[-1] = q_goal
         cost = path_cost(pts)
