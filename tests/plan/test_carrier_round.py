@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from jumboctl.plan import DrillPlan, example_plan
@@ -91,3 +92,42 @@ def _records_and_report(res: CarrierRoundResult, d: Path) -> None:
     text = Path(files["report"]).read_text()
     assert "## Booms: carrier two\\_boom, 2 booms" in text and "| left |" in text
     assert "simple split" in text
+
+
+def test_contour_moves_through_approach_poses_keep_off_the_wall(tmp_path: Path) -> None:
+    """With the feed roll and the tunnel zones on, the right boom drills a right-wall, a roof and
+    a left-roof contour hole (the roll unwinding from about -90 via -130 to +115 deg): each hole
+    near the wall has an approach pose clearer of it, a move leaves and arrives through them, and
+    the round keeps every part >= the tunnel stop distance from the wall (true joints)."""
+    from jumboctl.plan import face_step
+    from jumboctl.plan._carrier_round import APPROACH_GAIN_M, CarrierRoundRunner
+    from jumboctl.rig import CarrierRig
+
+    p = example_plan()
+    plan = p.with_holes([p.hole(i) for i in ("CON03", "CON10", "CON12")])
+    carrier = load_carrier("two_boom")[0]
+    s = RoundSettings(seed=3, round_id="c3")
+    tp = true_pose(plan, s)[0]
+    alloc = given_allocation(plan, carrier, [[], ["CON03", "CON10", "CON12"]], tp)
+    rig = CarrierRig(carrier, rig_pose=tp, tunnel=plan.profile, face_step=face_step(plan))
+    run = CarrierRoundRunner(plan, s, rig, allocation=alloc, feed_roll=True)
+    assert rig.start_up()
+    run.prepare()
+    geo = run.geometry
+    for h in ("CON03", "CON10", "CON12"):
+        d_hole = geo.part_tunnel_distances(0, run.q[0][h]).min()
+        assert d_hole < carrier.proximity.tunnel_slow_distance_m
+        assert geo.part_tunnel_distances(0, run.q_in[0][h]).min() >= d_hole + APPROACH_GAIN_M
+    bm = run.booms[0]
+    bm.at, bm.hole = "CON03", "CON10"
+    rig.programs[0].q_meas = run.q[0]["CON03"].copy()
+    legs = run._legs(bm)
+    assert len(legs) == 3
+    for a, b in zip(legs, (run.q_in[0]["CON03"], run.q_in[0]["CON10"], run.q[0]["CON10"]),
+                    strict=True):  # fmt: skip
+        np.testing.assert_array_equal(a, b)
+    res = run_carrier_round(plan, carrier, s, None, allocation=alloc, feed_roll=True,
+                            tunnel_check=True, drill_time_scale=0.05)  # fmt: skip
+    assert res.round.summary()["holes_drilled"] == 3
+    assert res.min_true["boom_tunnel_m"] >= carrier.proximity.tunnel_stop_distance_m
+    assert res.tunnel_contact_samples == 0 and res.collision_samples == 0

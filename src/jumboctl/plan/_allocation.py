@@ -303,6 +303,15 @@ ROLL_PARTS = (0, 1)  # boom, cradle: the parts whose wrist end the feed roll mov
 ROLL_MARGIN = 0.05  # m: the feed is rolled where they come closer than tunnel stop + this
 
 
+def inward_normals(geo: Any, plan: DrillPlan) -> np.ndarray:
+    """Per plan hole (n_holes, 3), tunnel frame: the inward unit normal of the wall edge of
+    ``geo`` (a CarrierGeometry with a profile) nearest the hole's collar."""
+    e = geo.edges
+    yz = plan.collars()[:, 1:]
+    k = np.argmin(yz @ e[:, :2].T + e[:, 2], axis=1)  # the nearest edge of each collar
+    return np.column_stack([np.zeros(len(k)), e[k, 0], e[k, 1]])
+
+
 def boom_sites(
     plan: DrillPlan, carrier: Any, rig_pose: RigPose, q_start: list[np.ndarray] | None = None,
     *, feed_roll: bool = False,
@@ -322,12 +331,7 @@ def boom_sites(
     if feed_roll and plan.profile is not None:
         geo = CarrierGeometry(carrier, plan.profile, rig_pose, face_step=face_step(plan))
     clear = float(carrier.proximity.tunnel_stop_distance_m) + ROLL_MARGIN
-    inward = None
-    if geo is not None:
-        e = geo.edges
-        yz = plan.collars()[:, 1:]
-        k = np.argmin(yz @ e[:, :2].T + e[:, 2], axis=1)  # the nearest edge of each collar
-        inward = np.column_stack([np.zeros(len(k)), e[k, 0], e[k, 1]])
+    inward = None if geo is None else inward_normals(geo, plan)
     sites = []
     for i, b in enumerate(carrier.booms):
         cfg = carrier.rig_config(i)

@@ -37,7 +37,16 @@ toward the tunnel's inside, wherever the boom or the cradle would come within th
 distance + 5 cm of the wall (`boom_sites`, jumboctl.plan._sequence.plan_targets); the tunnel
 wall is the plan's profile with the previous round's step at the face (`face_step`,
 `CarrierGeometry`). At every hole pose of the example plan every part then keeps >= the
-tunnel stop distance. It is off by default, and the carrier rig runs without the tunnel
+tunnel stop distance. With the feed roll the moves to and from those holes have approach legs
+(``approach_m``, default APPROACH_M = 0.3 m): a hole whose pose keeps a part within the tunnel
+slow distance of the wall has an approach pose, its collar moved approach_m inward (the nearest
+wall edge's normal) and approach_m back along the hole (or one of the two, whichever is
+clearest; `_approach_poses`), same direction, roll and extension; a
+move leaves such a hole through its approach pose and arrives through the new hole's, so the
+long moves (the roll unwinding across the roof, wall to wall) start and end 0.3 m off the wall
+and the face, where the tracking error of a synchronised move has room, and only the short
+legs in and out run inside the tunnel slow zone (each leg checked and replanned by the
+carrier rig). It is off by default, and the carrier rig runs without the tunnel
 profile by default (``tunnel_check=False``): the direct moves between perimeter holes whose
 rolls differ much (across the roof, where the roll unwinds from about +150 to -150 deg, or
 from a wall to the floor) sweep the feed and the boom head through the wall, and the long roll
@@ -80,6 +89,8 @@ from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, RoundResult, RoundSettings, alarm_activations
 
 BOOM_STATES = ("next", "waiting", "moving", "drilling", "done")
+APPROACH_M = 0.3  #: m, the contour holes' approach offset, inward and back (module docstring) [E]
+APPROACH_GAIN_M = 0.05  #: m an approach pose must be clearer of the wall than its hole's pose
 
 
 @dataclass
@@ -136,6 +147,8 @@ class _Boom:
         self.progress = 0  # holes it has arrived at (or skipped, deferred): the plan order
         self.why = ""  # the reason of the wait in progress, since t_why
         self.t_why = math.nan
+        self.legs: list[np.ndarray] = []  # the move's joint targets still to go (approach legs)
+        self.at: str | None = None  # the hole it last drilled (its pose, until it moves)
 
 
 class CarrierRoundRunner:
@@ -148,7 +161,9 @@ class CarrierRoundRunner:
     keep-apart distance on the face (m, default 0: the poses' rule alone); drill_time_scale:
     0..1 (module docstring); time_limit: the OR-Tools search (s); sample_every: the true
     distances every that many ticks; fast_holds: `skip_holds` (module docstring); feed_roll:
-    the hole poses with the feed rolled off the tunnel wall (`boom_sites`; module docstring)."""
+    the hole poses with the feed rolled off the tunnel wall (`boom_sites`; module docstring);
+    approach_m: the contour holes' approach offset (m; default APPROACH_M with feed_roll, else
+    0: off; module docstring)."""
 
     def __init__(
         self,
@@ -166,6 +181,7 @@ class CarrierRoundRunner:
         sample_every: int = 5,
         fast_holds: bool = True,
         feed_roll: bool = False,
+        approach_m: float | None = None,
     ) -> None:
         if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
             raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
@@ -203,6 +219,11 @@ class CarrierRoundRunner:
         self.sample_every = int(sample_every)
         self.fast_holds = bool(fast_holds)
         self.feed_roll = bool(feed_roll)
+        am = (APPROACH_M if feed_roll else 0.0) if approach_m is None else float(approach_m)
+        if not (math.isfinite(am) and 0.0 <= am <= 1.0):
+            raise ParameterError("approach_m", approach_m, "0 .. 1 m")
+        self.approach_m = am
+        self.q_in: list[dict[str, np.ndarray]] = []
         self.skipped = 0.0
         self._ticks = 0
         from jumboctl.boom.geometry import CarrierGeometry
@@ -241,9 +262,77 @@ class CarrierRoundRunner:
             pg = self.rig.programs[b]
             self.q.append({self.plan.holes[int(i)].hole_id: _soft_clip(pg, q)
                            for i, q in site.reach.items()})  # fmt: skip
+        self.q_in = self._approach_poses(sites) if self.approach_m > 0.0 else [
+            {} for _ in sites]  # fmt: skip
         self.booms = [_Boom(b, self.carrier.booms[b].name, self.allocation.per_boom[b])
                       for b in range(self.carrier.n)]  # fmt: skip
         self.state = "prepared"
+
+    def _approach_poses(self, sites: list[Any]) -> list[dict[str, np.ndarray]]:
+        """Per boom, {hole id: the approach pose} of the holes whose pose keeps a part within
+        the tunnel slow distance of the wall (module docstring): the collar moved approach_m
+        inward (the nearest wall edge's normal) and approach_m back along the hole, or only one
+        of the two, the same direction, feed roll and extension (IK inside the software
+        limits), whichever keeps the boom clearest of the wall; a hole whose candidates are not
+        APPROACH_GAIN_M clearer than its own pose is approached directly."""
+        from jumboctl.boom import UnreachableError, ik
+        from jumboctl.boom._placement import transform_holes, tunnel_to_base
+        from jumboctl.plan._allocation import inward_normals
+        from jumboctl.plan._runner import _soft_clip
+        from jumboctl.plan._sequence import rig_envelope
+
+        if self.plan.profile is None:
+            return [{} for _ in sites]
+        slow = float(self.carrier.proximity.tunnel_slow_distance_m)
+        n_in = inward_normals(self.geometry, self.plan)
+        a = self.approach_m
+        out: list[dict[str, np.ndarray]] = []
+        for b, site in enumerate(sites):
+            env = rig_envelope(self.carrier.rig_config(b))
+            T = tunnel_to_base(self.estimated_pose, self.carrier.booms[b].mount)
+            pg = self.rig.programs[b]
+            poses: dict[str, np.ndarray] = {}
+            for k, q in site.reach.items():
+                d_hole = float(self.geometry.part_tunnel_distances(b, q).min())
+                if d_hole >= slow:
+                    continue
+                h = self.plan.holes[k]
+                best, d_best = None, d_hole + APPROACH_GAIN_M
+                for a_in, a_back in ((a, a), (a, 0.0), (0.0, a)):  # the clearest of these
+                    c, d = transform_holes(
+                        T, (h.collar + a_in * n_in[k] - a_back * h.direction)[None, :],
+                        h.direction[None, :])  # fmt: skip
+                    try:
+                        r = ik(env.boom, c[0], d[0], feed_roll=float(q[3]),
+                               feed_extension=float(q[6]))  # fmt: skip
+                    except (UnreachableError, ParameterError):
+                        continue
+                    if not env.feasible(r.q):
+                        continue
+                    qa = _soft_clip(pg, r.q)
+                    d_a = float(self.geometry.part_tunnel_distances(b, qa).min())
+                    if d_a > d_best:
+                        best, d_best = qa, d_a
+                if best is not None:
+                    poses[h.hole_id] = best
+            out.append(poses)
+        return out
+
+    def _legs(self, bm: _Boom) -> list[np.ndarray]:
+        """The joint targets of boom bm's move to its hole from where it is: its last hole's
+        approach pose first (depart) if it stands at that hole, the new hole's approach pose
+        (unless it is there), then the hole."""
+        assert bm.hole is not None
+        q_now = self.rig.programs[bm.i].q_meas
+        legs = []
+        qi = self.q_in[bm.i]
+        if bm.at is not None and bm.at in qi and bm.at in self.q[bm.i] and float(
+                np.max(np.abs(q_now - self.q[bm.i][bm.at]))) < 0.05:  # fmt: skip
+            legs.append(qi[bm.at])
+        if bm.hole in qi and float(np.max(np.abs(q_now - qi[bm.hole]))) > 0.02:
+            legs.append(qi[bm.hole])
+        legs.append(self.q[bm.i][bm.hole])
+        return legs
 
     def start(self) -> None:
         """Start the prepared round (the rig active); the 'start' record."""
@@ -378,11 +467,13 @@ class CarrierRoundRunner:
                 return self._wait_more(bm, t, "plan order")
             if self._clashes(bm):
                 return self._wait_more(bm, t, "keep-apart")
-            ack = rig.move_joints(bm.i, self.q[bm.i][bm.hole], mode="sync")
+            bm.legs = self._legs(bm)
+            ack = rig.move_joints(bm.i, bm.legs[0], mode="sync")
             if not ack.accepted:
                 bm.stats.refused_moves += 1
                 return self._wait_more(bm, t, "path blocked" if "blocked" in ack.reason
                                        or "not clear" in ack.reason else ack.reason)
+            bm.legs.pop(0)
             if ack.reason.startswith("replanned"):
                 bm.stats.replanned_moves += 1
             self._note_wait(bm, t)
@@ -404,6 +495,20 @@ class CarrierRoundRunner:
             last = pg.moves[-1] if pg.moves else None
             plan = rig.plans[bm.i]
             ok = last is not None and last.state == "done" and (plan is None or not plan.failed)
+            if ok and bm.legs:  # an approach leg reached: the next one (checked by the rig)
+                bm.at = None
+                ack = rig.move_joints(bm.i, bm.legs[0], mode="sync")
+                if ack.accepted:
+                    bm.legs.pop(0)
+                    bm.stats.replanned_moves += ack.reason.startswith("replanned")
+                    bm.t_mark = t
+                    return False
+                bm.stats.refused_moves += 1
+                bm.t_wait0 = t
+                bm.t_retry = t + self.retry_s
+                bm.state = "waiting"
+                self._note_wait(bm, t, "path blocked")
+                return False
             if ok:
                 bm.progress += bm.hole not in bm.deferred  # arrived (a deferred one: counted)
                 return self._drill_start(bm)
@@ -463,6 +568,7 @@ class CarrierRoundRunner:
         Te = base_in_tunnel(self.estimated_pose, mount)
         c_meas = transform_points(Te, fk(boom, self.rig.programs[bm.i].q_meas).collar)
         bm.pending = (c, u, res, c + res.depth * u + dev, c_meas)
+        bm.at = bm.hole
         bm.t_end = self.clock() + res.total * self.drill_time_scale
         bm.state = "drilling"
         return True
@@ -621,13 +727,15 @@ def run_carrier_round(
     tunnel_check: bool = False,
     fast_holds: bool = True,
     feed_roll: bool = False,
+    approach_m: float | None = None,
 ) -> CarrierRoundResult:
     """Run a round on the carrier's booms (module docstring) on a CarrierRig of its own:
     `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s).
     tunnel_check: give the carrier rig the plan's profile (with the plan's `face_step`), so
     that its proximity check and move planning keep the booms off the tunnel (off by default;
     module docstring); feed_roll: the hole poses with the feed rolled off the wall (off by
-    default: module docstring)."""
+    default: module docstring); approach_m: the contour holes' approach offset (module
+    docstring)."""
     from jumboctl.rig import CarrierRig, StatusMemory
 
     s = settings or RoundSettings()
@@ -649,7 +757,7 @@ def run_carrier_round(
     runner = CarrierRoundRunner(plan, s, rig, memory=mem, allocation=allocation,
                                 separation=separation, drill_time_scale=drill_time_scale,
                                 time_limit=time_limit, fast_holds=fast_holds,
-                                feed_roll=feed_roll)  # fmt: skip
+                                feed_roll=feed_roll, approach_m=approach_m)  # fmt: skip
     try:
         if not rig.start_up():
             raise RuntimeError("the carrier's booms did not start: "
