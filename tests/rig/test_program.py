@@ -578,3 +578,31 @@ def test_a_rig_without_encoders_starts_and_moves(cfg, q_short) -> None:
     assert rt.start_up()
     assert pg.move_joints(q_short).accepted
     assert rt.run_move()
+
+
+def test_fine_positioning_tightens_the_joints_until_the_collar_is_in(cfg) -> None:
+    """A move whose joints are all in their tolerances while its collar is not (a 3 mm collar
+    tolerance here) holds the joints to FINE_TOL of their tolerances, and gives them back when
+    it ends."""
+    from jumboctl.rig import AlarmManager, RigProgram, Runtime, SimulatedRig
+    from jumboctl.rig._program import FINE_TOL
+
+    tight = cfg.model_copy(update={"motion": cfg.motion.model_copy(
+        update={"collar_tolerance": 0.003})})  # fmt: skip
+    sim = SimulatedRig(tight, seed=0)
+    pg = RigProgram(tight, alarms=AlarmManager())
+    rt = Runtime(pg, sim)
+    assert rt.start_up()
+    tol0 = pg.mp[:, mo.MP_TOL].copy()
+    q = pg.q_meas.copy()
+    q[:3] += [0.05, 0.05, 0.1]
+    assert pg.move_joints(q).accepted
+    mv = pg.move
+    fine_seen = False
+    while pg.move is not None and rt.t < 60.0:
+        rt.run(0.1)
+        if mv.fine and pg.move is not None:
+            fine_seen = True
+            assert np.all(pg.mp[:7, mo.MP_TOL] <= FINE_TOL * tol0[:7] + 1e-15)
+    assert fine_seen and mv.state in ("done", "aborted")
+    np.testing.assert_array_equal(pg.mp[:, mo.MP_TOL], tol0)

@@ -83,7 +83,9 @@ class Drive(StrictModel):
     where the actuator moves a larger effective mass m_eff (the boom model at the measured
     pose, jumboctl.boom actuator_loads) the feedback is scaled by mass_ref / m_eff, which keeps
     the P-control limit Kv < 2 zeta_h omega_h = B_p / (2 m_eff) (Merritt, viscous damping) at
-    its margin at mass_ref (None: fixed gains); jog_speed (unit/s) at full
+    its margin at mass_ref, and a move's settling margin (motion.timeout_margin) is divided by
+    the smallest factor at its target (settling time ~ 1 / loop gain) (None: fixed gains);
+    jog_speed (unit/s) at full
     lever; following_error (unit) for following_time (s) stops the joint; soft_margin (unit):
     software limits inside the joint limits; stuck_time (s) / stuck_motion (unit) /
     stuck_opening (fraction of the valve span): no motion despite an open valve;

@@ -91,6 +91,9 @@ _LUT_POINTS = 61
 
 #: the gain schedule (Drive.mass_ref) is evaluated every that many supervision ticks
 SCHED_EVERY = 5
+#: fine positioning: a move whose joints are all in their tolerances while the collar or the
+#: direction is not holds its joints to this share of their tolerances until it is done
+FINE_TOL = 0.5
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,7 @@ class Move:
     peak_error: dict[str, float] = field(default_factory=dict)
     collar_target: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     direction_target: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    fine: bool = False  #: fine positioning: the joints' tolerances tightened (_progress_move)
 
     def summary(self) -> dict[str, Any]:
         """JSON-able record of the move (SI)."""
@@ -243,6 +247,7 @@ class RigProgram:
             p[mo.MP_HARD_MAX] = x_hi + d.soft_margin + 2.0 * d.tolerance
         self.sp = np.stack(sens)
         self._pos_scale = [_Scaling(p) for p in sens]
+        self._tol = self.mp[:, mo.MP_TOL].copy()  # the joints' tolerances (fine positioning)
         # gain scheduling (Drive.mass_ref): the boom actuators with a reference mass
         mref = [a.drive.mass_ref for a in cfg.actuators[: lay.n_boom]]
         self._sched = np.array([i for i, v in enumerate(mref) if v is not None], dtype=np.int64)
@@ -646,6 +651,7 @@ class RigProgram:
             x_target=x, t_start=self.t, phases=phases,
             collar_target=pose.collar, direction_target=pose.direction,
         )  # fmt: skip
+        self._restore_tolerances()
         self.move = mv
         self.moves.append(mv)
         self.alarms.update(self.t, "POSITION_TIMEOUT", "rig", False)
@@ -653,8 +659,11 @@ class RigProgram:
         if mode == "sequenced":
             planned = self._plan_total(mv)
         mv.planned = planned
+        # the settling margin grows as the scheduled gains at the target shrink (settling
+        # time ~ 1 / loop gain)
+        g = float(self._gains_at(qa, self.travel_meas).min()) if self._sched.size else 1.0
         mv.deadline = (
-            self.t + self.cfg.motion.timeout_factor * planned + self.cfg.motion.timeout_margin
+            self.t + self.cfg.motion.timeout_factor * planned + self.cfg.motion.timeout_margin / g
         )
         if self.memory is not None:
             self.memory.move(self.t, mv.move_id, "start", target=mv.summary(), result=None)
@@ -808,10 +817,14 @@ class RigProgram:
                     mv.peak_error.get(name, 0.0), float(self.cs[i, mo.CS_PEAK_E])
                 )
 
+    def _restore_tolerances(self) -> None:
+        self.mp[:, mo.MP_TOL] = self._tol
+
     def _abort_move(self, reason: str) -> None:
         mv = self.move
         if mv is None:
             return
+        self._restore_tolerances()
         self._note_peaks(mv)
         mv.state = "aborted"
         mv.reason = reason
@@ -853,21 +866,34 @@ class RigProgram:
                     self.memory.move(self.t, mv.move_id, "done", target=None, result=mv.summary())
                 self.move = None
                 self.pump.anticipate(0.0)
+                self._restore_tolerances()
                 return
+            if not mv.fine:
+                # every joint in its tolerance but the collar or the direction not: fine
+                # positioning, the move's joints held to FINE_TOL of their tolerances
+                mv.fine = True
+                for _p, ids in mv.phases:
+                    for i in ids:
+                        self.mp[i, mo.MP_TOL] = FINE_TOL * self._tol[i]
         if self.t > mv.deadline:
             self.alarms.update(self.t, "POSITION_TIMEOUT", "rig", True, self.t - mv.t_start)
             self._abort_move("position not reached in time")
 
     # ---- supervision task ----------------------------------------------------------------------
+    def _gains_at(self, q: NDArray[np.float64], travel: float) -> NDArray[np.float64]:
+        """The scheduled actuators' gain factors g = min(1, mass_ref / m_eff) at joints q,
+        m_eff the mass each moves with the others held (jumboctl.boom._loads.actuator_loads_nb,
+        point masses)."""
+        _f, m_eff = actuator_loads_nb(np.asarray(q, dtype=float), *self._loads_args,
+                                      float(travel), GRAVITY, self.layout.cyl)  # fmt: skip
+        k = self._sched
+        m = m_eff[k]
+        return np.where(m > 0.0, np.minimum(1.0, self._mass_ref[k] / np.maximum(m, 1e-9)), 1.0)
+
     def _schedule_gains(self) -> None:
-        """Gain scheduling (Drive.mass_ref): g = min(1, mass_ref / m_eff) per scheduled
-        actuator, m_eff the mass it moves at the measured pose with the others held
-        (jumboctl.boom._loads.actuator_loads_nb, point masses), into CS_GRED = 1 - g."""
-        _f, m_eff = actuator_loads_nb(self.q_meas, *self._loads_args, float(self.travel_meas),
-                                      GRAVITY, self.layout.cyl)  # fmt: skip
-        for i in self._sched.tolist():
-            g = min(1.0, self._mass_ref[i] / m_eff[i]) if m_eff[i] > 0.0 else 1.0
-            self.cs[i, mo.CS_GRED] = 1.0 - g
+        """Gain scheduling (Drive.mass_ref): the gain factors at the measured pose into
+        CS_GRED = 1 - g."""
+        self.cs[self._sched, mo.CS_GRED] = 1.0 - self._gains_at(self.q_meas, self.travel_meas)
 
     def supervise(self, t: float, inputs: InputImage, outputs: OutputImage) -> None:
         """One supervision tick at time t (s): reads the inputs, writes the slow outputs."""
