@@ -53,19 +53,28 @@ class JogStop(_Cmd):
     actuator: str | None = Field(default=None, max_length=64)
 
 
+class Stop(_Cmd):
+    """Stop motion: every boom (boom null), or one boom of a carrier (its index)."""
+
+    boom: int | None = None  # checked by the runtime against its booms (0..n-1)
+
+
 class MoveToHole(_Cmd):
-    """Coordinated move to a hole of the loaded plan."""
+    """Coordinated move to a hole of the loaded plan (boom: a carrier's boom index, 0 first)."""
 
     hole_id: str = Field(max_length=64)
     mode: Literal["sequenced", "sync"] = "sequenced"
+    boom: int = 0  # checked by the runtime against its booms (0..n-1)
 
 
 class MoveJoints(_Cmd):
-    """Coordinated move to joints q (rad|m, 7) and the drill to travel_m (null: keep)."""
+    """Coordinated move to joints q (rad|m, 7) and the drill to travel_m (null: keep); boom: a
+    carrier's boom index (0 first)."""
 
     q: list[float] = Field(min_length=7, max_length=7)
     mode: Literal["sequenced", "sync"] = "sync"
     travel_m: float | None = None
+    boom: int = 0  # checked by the runtime against its booms (0..n-1)
 
 
 class SelectHole(_Cmd):
@@ -97,7 +106,7 @@ COMMANDS: dict[str, tuple[type[_Cmd], str]] = {
     "pump_start": (Empty, "operator"),
     "pump_stop": (Empty, "operator"),
     "operation": (Operation, "operator"),
-    "stop": (Empty, "operator"),
+    "stop": (Stop, "operator"),
     "estop": (Empty, "viewer"),
     "estop_release": (Empty, "operator"),
     "enable": (Enable, "operator"),

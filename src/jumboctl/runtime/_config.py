@@ -23,7 +23,11 @@ class RuntimeConfig:
     the holder; door_rate / door_burst: frames per second a client connection may send;
     drill_model: 'rig' (each hole drilled on the rig, the 1 ms fast task, in rig time) or
     'side' (the side model, whose drilling time drill_time_scale < 1 shortens for a
-    demonstration).
+    demonstration); carrier: a carrier data set (jumboctl.rig.load_carrier: a bundled name
+    such as two_boom or three_boom, or a TOML path) to run N booms on one carrier
+    (jumboctl.rig.CarrierRig; None: the single boom of ``rig``), whose round is the carrier
+    round (jumboctl.plan.CarrierRoundRunner, drilling with the side model: drill_model 'side');
+    allocation: the carrier round's hole allocation, 'ortools' or the simple 'split'.
     """
 
     speed: float = 1.0
@@ -44,6 +48,8 @@ class RuntimeConfig:
     max_clients: int = 32
     door_rate: float = 400.0
     door_burst: float = 800.0
+    carrier: str | None = None
+    allocation: str = "ortools"
 
     def __post_init__(self) -> None:
         checks: list[tuple[str, float, float, float]] = [
@@ -77,9 +83,38 @@ class RuntimeConfig:
             why = (f"<= {30.0 / self.speed:g} s at speed {self.speed:g} (the program's jog "
                    "hold, 2 x deadman x speed, is at most 60 s)")  # fmt: skip
             raise ParameterError("deadman", self.deadman, why)
+        if self.allocation not in ("ortools", "split"):
+            raise ParameterError("allocation", self.allocation, "ortools | split")
+        if self.carrier is not None:
+            self._check_carrier()
         if self.plan is not None and self.plan != "none" and self.db is None:
             raise ParameterError("db", None, "a status memory file when a plan is loaded (the "
                                  "round records every hole there)")  # fmt: skip
+
+    def _check_carrier(self) -> None:
+        """The carrier names a data set; the settings a carrier runtime does not have are
+        refused (each boom's rig and controller come from the carrier's data)."""
+        import jumboctl  # the data folder of jumboctl.rig._carrier, without importing the rig
+
+        c = self.carrier
+        folder = Path(jumboctl.__file__).parent / "rig" / "data" / "carriers"
+        names = sorted(p.stem for p in folder.glob("*.toml"))
+        if not isinstance(c, str) or not c or (
+            c not in names and not (Path(c).suffix == ".toml" and Path(c).is_file())
+        ):
+            raise ParameterError("carrier", c, " | ".join(names) + " | a carrier TOML file")
+        if self.bus is not None:
+            raise ParameterError("bus", self.bus, "none with a carrier (the CANopen bus serves "
+                                 "one boom's process image)")  # fmt: skip
+        if self.rig != "default":
+            raise ParameterError("rig", self.rig, "default with a carrier (the carrier data "
+                                 "set names each boom's rig)")  # fmt: skip
+        if self.controller is not None:
+            raise ParameterError("controller", self.controller, "none with a carrier (each "
+                                 "boom runs its rig data's controller)")  # fmt: skip
+        if self.drill_model != "side":
+            raise ParameterError("drill_model", self.drill_model, "side with a carrier (the "
+                                 "carrier round drills with the side model)")  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able (the runtime process's command line carries it)."""

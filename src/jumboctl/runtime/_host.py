@@ -62,6 +62,7 @@ import numpy as np
 from jumboctl.errors import ParameterError
 from jumboctl.runtime import _wire as wire
 from jumboctl.runtime._board import STATE_RUNNING, STATE_STOPPED, StatusBoard
+from jumboctl.runtime._carrier import carrier_info
 from jumboctl.runtime._config import RuntimeConfig
 
 _log = logging.getLogger("jumboctl.runtime")
@@ -141,6 +142,7 @@ class RuntimeHost:
 
         self.cfg = cfg
         self.in_thread = in_thread
+        self._looping = False  # True once run() has started the loop
         #: the starter's pid: when it is gone and no client has attached for orphan_grace s,
         #: the rig is stopped safe and the runtime ends (no runtime is left running unowned)
         self.parent = parent
@@ -150,7 +152,16 @@ class RuntimeHost:
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
         os.chmod(self.run_dir, 0o700)
-        rcfg, _ = load_rig(cfg.rig)
+        #: carrier mode (RuntimeConfig.carrier): the CarrierRig of N booms, else None
+        self.crig: Any = None
+        self.carrier: Any = None
+        if cfg.carrier is not None:
+            from jumboctl.rig import load_carrier
+
+            self.carrier, _ = load_carrier(cfg.carrier)
+            rcfg = self.carrier.rig_config(0)  # boom 0's: the top-level status and info
+        else:
+            rcfg, _ = load_rig(cfg.rig)
         if cfg.controller is not None:
             rcfg = with_controller(rcfg, cfg.controller)
         self.rig_cfg = rcfg
@@ -158,32 +169,46 @@ class RuntimeHost:
         if cfg.db is not None:
             db = Path(cfg.db)
             db.parent.mkdir(parents=True, exist_ok=True)
+            conf = {"command": "runtime", "speed": cfg.speed, "plan": cfg.plan,
+                    "controller": cfg.controller, "seed": cfg.seed}  # fmt: skip
+            if self.carrier is not None:
+                conf["carrier"] = self.carrier.name
             self.memory = StatusMemory(
-                db, rig=rcfg.name,
-                config={"command": "runtime", "speed": cfg.speed, "plan": cfg.plan,
-                        "controller": cfg.controller, "seed": cfg.seed},
+                db, rig=rcfg.name if self.carrier is None else self.carrier.name, config=conf,
                 snapshot_period=max(rcfg.timing.snapshot_period, 5.0),
             )  # fmt: skip
-        self.sim = SimulatedRig(rcfg, seed=cfg.seed)
-        self.program = RigProgram(rcfg, memory=self.memory, alarms=AlarmManager())
         self.master: Any = None
-        if cfg.bus is None:
-            self.runtime = Runtime(self.program, self.sim, record=False)
-        else:  # the same program and plant, the process image over CANopen nodes
-            from jumboctl.bus import open_bus_rig
+        #: every boom's program and runtime (one boom: [program], [runtime])
+        self.programs: list[Any]
+        self.runtimes: list[Any]
+        if self.carrier is not None:
+            self._init_carrier(cfg)
+        else:
+            self.sim = SimulatedRig(rcfg, seed=cfg.seed)
+            self.program = RigProgram(rcfg, memory=self.memory, alarms=AlarmManager())
+            if cfg.bus is None:
+                self.runtime = Runtime(self.program, self.sim, record=False)
+            else:  # the same program and plant, the process image over CANopen nodes
+                from jumboctl.bus import open_bus_rig
 
-            _, self.runtime, self.master = open_bus_rig(
-                rcfg, sim=self.sim, program=self.program, record=False
-            )
-        self.runtime.speed = cfg.speed
-        self.runtime.realtime = False  # the host paces (it serves commands while it waits)
+                _, self.runtime, self.master = open_bus_rig(
+                    rcfg, sim=self.sim, program=self.program, record=False
+                )
+            self.programs, self.runtimes = [self.program], [self.runtime]
+        for rt in self.runtimes:
+            rt.speed = cfg.speed
+            rt.realtime = False  # the host paces (it serves commands while it waits)
         self.limit = rcfg.timing.watchdog_factor * rcfg.timing.supervision_period
         if in_thread:  # a host on a thread shares its interpreter with a test: a looser watchdog
             self.limit = max(self.limit, THREAD_WATCHDOG)
         # warm-up, unpaced: the first input image and every compiled kernel of a tick loaded
-        for _ in range(5):
-            self.runtime.tick()
-        self.runtime.warm_drilling()  # and the drilling path's (the round drills on the rig)
+        if self.crig is not None:
+            for _ in range(5):
+                self.crig.step()
+        else:
+            for _ in range(5):
+                self.runtime.tick()
+            self.runtime.warm_drilling()  # and the drilling path's (the round drills on the rig)
         # and the MWD writer's imports (pandas inside pyarrow, ~0.4-1 s of held GIL): else a
         # runtime started without a plan took them on its plan-intake thread at the first
         # upload, beside the loop (a watchdog trip)
@@ -235,6 +260,31 @@ class RuntimeHost:
         _atomic_json(self.run_dir / "info.json", self.info())
         self._warm_up()
 
+    def _init_carrier(self, cfg: RuntimeConfig) -> None:
+        """Carrier mode: the CarrierRig (every boom's program and simulated rig, the proximity
+        check, move replanning), on the true pose of the plan's round (the carrier stands
+        where the round's laser positioning finds it; jumboctl.plan._carrier_round.true_pose).
+        Boom 0's program, plant and runtime are also the host's ``program``, ``sim`` and
+        ``runtime`` (the top-level status, the jog, the injected faults, the clock)."""
+        from jumboctl.boom import RigPose
+        from jumboctl.rig import CarrierRig
+
+        pose = RigPose()
+        plan = _load_plan(cfg.plan)
+        if plan is not None:
+            from jumboctl.plan import RoundSettings
+            from jumboctl.plan._carrier_round import true_pose
+
+            pose, _ = true_pose(plan, RoundSettings(seed=cfg.seed))
+        self.crig = CarrierRig(self.carrier, rig_pose=pose, seed=cfg.seed,
+                               memories=[self.memory] * self.carrier.n)  # fmt: skip
+        self.programs = list(self.crig.programs)
+        self.runtimes = list(self.crig.runtimes)
+        self.program = self.programs[0]
+        self.sim = self.crig.rigs[0]
+        self.runtime = self.runtimes[0]
+        self._spare: concurrent.futures.Future[Any] | None = None
+
     def _warm_up(self) -> None:
         """Load, before the loop starts, what the first command and snapshot would load: the
         command models (pydantic builds its validators on first use), a refused command's
@@ -277,6 +327,7 @@ class RuntimeHost:
             "encoders": [f"enc.{e.joint}" for e in self.rig_cfg.encoders],
             "db": None if self.memory is None else str(Path(self.cfg.db).resolve()),
             "run_id": None if self.memory is None else self.memory.run_id,
+            **({} if self.carrier is None else {"carrier": carrier_info(self.carrier)}),
         }  # fmt: skip
 
     # ---- the round ---------------------------------------------------------------------------
@@ -287,6 +338,8 @@ class RuntimeHost:
 
         if len(plan.holes) > MAX_HOLES:
             raise ParameterError("plan.holes", len(plan.holes), f"at most {MAX_HOLES} holes")
+        if self.crig is not None:
+            return self._carrier_round(plan)
         settings = RoundSettings(seed=self.cfg.seed, controller=self.cfg.controller or "fuzzy")
         runner = RoundRunner(
             plan, settings, program=self.program, runtime=self.runtime, sim=self.sim,
@@ -300,6 +353,19 @@ class RuntimeHost:
         runner.on_mwd = self._mwd_finished
         _warm_mwd()
         return runner
+
+    def _carrier_round(self, plan: Any) -> Any:
+        """Carrier mode: the prepared `CarrierRound` of ``plan`` (the configured allocation
+        before the loop starts; a plan installed while it runs: the simple split, since
+        OR-Tools' search would hold the interpreter lock beside the loop)."""
+        from jumboctl.runtime._carrier import CarrierRound
+
+        alloc = "split" if self._looping else self.cfg.allocation
+        rn = CarrierRound(plan, self.crig, seed=self.cfg.seed, memory=self.memory,
+                          allocation=alloc, drill_time_scale=self.cfg.drill_time_scale)  # fmt: skip
+        if not rn.order:
+            raise ParameterError("plan", plan.plan_id, "a plan some boom of the carrier reaches")
+        return rn
 
     # ---- measure while drilling ----------------------------------------------------------
     def _mwd_finished(self, hole: Any) -> None:
@@ -343,6 +409,8 @@ class RuntimeHost:
         self.selected_hole = None
         self.plan_seq += 1
         if view_text is None:
+            if view is None and self.crig is not None:
+                view = runner.view()  # boom 0's base frame, each hole's boom
             v = view if view is not None else plan_view(plan, runner)
             view_text = json.dumps(v, default=json_default)
         path = self.run_dir / "plan_view.json"
@@ -367,6 +435,9 @@ class RuntimeHost:
         gc.freeze()  # the start-up heap is never scanned again (a full collection stays short)
         if gc_ok:  # on a thread, the host process keeps its collector
             gc.disable()
+        tick = rt.tick if self.crig is None else self.crig.step  # one boom | the carrier
+        others = self.runtimes[1:]  # a carrier's other booms (their watchdogs trip too)
+        self._looping = True
         self.board.set_state(STATE_RUNNING)
         wall0 = time.perf_counter() - rt.t / speed  # the wall clock starts with the loop
         try:
@@ -377,6 +448,8 @@ class RuntimeHost:
                 # WALL time at any speed (a simulated plant waits for the program)
                 if late > self.limit:
                     rt.overrun(late)
+                    for o in others:
+                        o.overrun(late)
                     self.log_event("safety", "runtime",
                                    f"scan overrun: tick {late * 1e3:.1f} ms late (limit "
                                    f"{self.limit * 1e3:.0f} ms; previous scan "
@@ -390,7 +463,7 @@ class RuntimeHost:
                 if self.parent is not None and now_m >= self._next_parent_check:
                     self._check_parent(now_m)
                 self._control_timeouts(time.time())
-                rt.tick()
+                tick()
                 if self._held:
                     self._release_held()
                 if self._plans:
@@ -410,7 +483,8 @@ class RuntimeHost:
         except Exception as exc:  # the loop must not die silently: safe state, logged
             self.error = exc
             _log.exception("runtime loop stopped by an error; the rig is in safe stop")
-            self.program.request_safe_stop(f"runtime error: {type(exc).__name__}: {exc}")
+            for pg in self.programs:
+                pg.request_safe_stop(f"runtime error: {type(exc).__name__}: {exc}")
             self._publish(time.time())
         finally:
             if gc_ok:
@@ -429,7 +503,8 @@ class RuntimeHost:
             self.log_event("safety", "runtime", f"starter (pid {self.parent}) gone; ending in "
                            f"{self.orphan_grace:g} s unless a client attaches")  # fmt: skip
         elif now - self._orphan_since > self.orphan_grace:
-            self.program.request_safe_stop("runtime: starter gone, no client")
+            for pg in self.programs:
+                pg.request_safe_stop("runtime: starter gone, no client")
             self.log_event("safety", "runtime", "no client since the starter left: rig stopped")
             self.stop()
 
@@ -531,6 +606,11 @@ class RuntimeHost:
             rec[1] += 1
         self.jog_stop(None)
         rn = self.runner
+        if self.crig is not None:  # every boom safe-stopped; the carrier round ends
+            if rn is not None and rn.state == "running":
+                rn.abort(reason)
+            acks = [pg.request_safe_stop(reason) for pg in self.programs]
+            return self._merge("estop", acks)
         if rn is not None and rn.state == "running":
             rn.pause(reason)
         return self.program.request_safe_stop(reason)
@@ -737,7 +817,7 @@ class RuntimeHost:
             runner = self._build_runner(plan, prep)
         except (ConfigFormatError, ParameterError, ValueError, KeyError, TypeError) as exc:
             raise CommandError(422, f"plan: {exc}") from None
-        view = m.get("view")
+        view = m.get("view") if self.crig is None else runner.view()
         if not isinstance(view, dict):
             from jumboctl.runtime._plans import plan_view
 
@@ -795,28 +875,32 @@ class RuntimeHost:
             raise CommandError(403, f"{name}: needs the operator role (you are {who.role})")
         self._seen[who.key] = time.monotonic()
         if name == "estop":
-            pg = self.program
-            old, pg.command_source = pg.command_source, who.source
-            try:
+            with self._source(who.source):
                 ack = self._estop(f"e-stop ({who.source})", who.source)
-            finally:
-                pg.command_source = old
             return {"command": name, "accepted": ack.accepted, "reason": ack.reason,
                     "move_id": None}  # fmt: skip
         if name not in FREE:
             self._check_control(name, who)
-        pg = self.program
-        old = pg.command_source
-        pg.command_source = who.source
         try:
-            ack = self._dispatch(name, a, who, session)
+            with self._source(who.source):
+                ack = self._dispatch(name, a, who, session)
         except ParameterError as exc:  # the rig layer names the key, value and allowed range
             self.log_event("command", who.source, f"{name}: refused (invalid: {exc})")
             raise CommandError(422, f"{name}: {exc}") from None
-        finally:
-            pg.command_source = old
         return {"command": name, "accepted": ack.accepted, "reason": ack.reason,
                 "move_id": ack.move_id}  # fmt: skip
+
+    @contextlib.contextmanager
+    def _source(self, source: str) -> Any:
+        """Every boom's program records its commands as from ``source`` meanwhile."""
+        old = [pg.command_source for pg in self.programs]
+        for pg in self.programs:
+            pg.command_source = source
+        try:
+            yield
+        finally:
+            for pg, o in zip(self.programs, old, strict=True):
+                pg.command_source = o
 
     def _check_control(self, name: str, who: Who) -> None:
         if self.holder is None:
@@ -897,6 +981,8 @@ class RuntimeHost:
     def _dispatch(self, name: str, a: Any, who: Who, session: str) -> Any:
         from jumboctl.rig import Ack
 
+        if self.crig is not None and name in _CARRIER:
+            return self._dispatch_carrier(name, a, who)
         pg = self.program
         rn = self.runner
         round_busy = rn is not None and rn.state == "running"
@@ -915,6 +1001,7 @@ class RuntimeHost:
                 return self._ack("operation", False, "a round is running; pause it first")
             return pg.set_operation(a.mode)
         if name == "stop":
+            self._boom(a.boom)
             if round_busy:
                 rn.pause(f"stop command ({who.name})")
             self.jog_stop(None)
@@ -933,6 +1020,8 @@ class RuntimeHost:
             return self.jog_stop(a.actuator)
         if name in ("move_to_hole", "move_joints") and round_busy:
             return self._ack(name, False, "a round is running; pause or abort it first")
+        if name in ("move_to_hole", "move_joints"):
+            self._boom(a.boom)
         if name == "move_to_hole":
             self._hole(a.hole_id)
             if rn is None:
@@ -976,6 +1065,124 @@ class RuntimeHost:
             what = ", ".join(done) if done else "no injected fault"
             return self._ack("clear_fault", True, f"repaired: {what}; reset to clear the joint")
         raise CommandError(404, f"unknown command {name!r}")
+
+    def _boom(self, i: int | None, *, all_ok: bool = False) -> int | None:
+        """A command's boom index, checked against this rig's booms (None: boom 0, or every
+        boom where ``all_ok``)."""
+        n = len(self.programs)
+        if i is None:
+            return None if all_ok else 0
+        if not 0 <= i < n:
+            names = ", ".join(f"{k} {pg.cfg.name}" for k, pg in enumerate(self.programs))
+            raise CommandError(422, f"boom: {i} is not a boom of this rig; allowed 0..{n - 1} "
+                               f"({names})")  # fmt: skip
+        return i
+
+    def _merge(self, command: str, acks: list[Any]) -> Any:
+        """One Ack of a command every boom got: accepted if every boom accepted; each boom's
+        reason named."""
+        from jumboctl.rig import Ack
+
+        names = [b.name for b in self.carrier.booms]
+        why = "; ".join(f"{names[i]}: {k.reason}" for i, k in enumerate(acks) if k.reason)
+        return Ack(command, all(k.accepted for k in acks), why)
+
+    def _dispatch_carrier(self, name: str, a: Any, who: Who) -> Any:
+        """Carrier mode: the commands that address the booms (`_CARRIER`; the others are the
+        single-boom path's, on boom 0: jog, injected faults). A command without a boom index
+        goes to every boom; moves go through the CarrierRig (checked against the other booms,
+        replanned around them); a stop or an e-stop ends the carrier round (it has no pause)."""
+
+        crig = self.crig
+        rn = self.runner
+        busy = rn is not None and rn.state == "running"
+        pgs = self.programs
+        if name == "reset":
+            return self._merge(name, [pg.reset() for pg in pgs])
+        if name == "acknowledge":
+            return self._merge(name, [pg.acknowledge(a.code, a.source) for pg in pgs])
+        if name == "pump_start":
+            return self._merge(name, [pg.pump_start() for pg in pgs])
+        if name == "pump_stop":
+            return self._merge(name, [pg.pump_stop() for pg in pgs])
+        if name == "operation":
+            if busy and a.mode == "manual":
+                return self._ack("operation", False, "a round is running; abort it first")
+            return self._merge(name, [pg.set_operation(a.mode) for pg in pgs])
+        if name == "stop":
+            i = self._boom(a.boom, all_ok=True)
+            why = ""
+            if busy:
+                rn.abort(f"stop command ({who.name})")
+                why = "; the carrier round is aborted (it has no pause)"
+            if i in (None, 0):
+                self.jog_stop(None)
+            crig.stop(i)
+            what = "every boom" if i is None else f"boom {i} ({crig.carrier.booms[i].name})"
+            return self._ack("stop", True, f"{what} stopped{why}")
+        if name in ("estop_release", "enable"):
+            for sim in crig.rigs:
+                if name == "enable":
+                    sim.set_panel(enable=a.on)
+                else:
+                    sim.set_panel(estop_ok=True)
+            if name == "enable":
+                return self._ack(name, True, "enabling device " + ("held" if a.on else "released"))
+            return self._ack(name, True, "cab e-stop released; reset to restart")
+        if name in ("move_to_hole", "move_joints") and busy:
+            return self._ack(name, False, "a round is running; abort it first")
+        if name == "move_to_hole":
+            i = self._boom(a.boom)
+            self._hole(a.hole_id)
+            if rn is None:
+                raise CommandError(409, "no drill plan loaded")
+            q = rn.targets_q(i, a.hole_id)
+            if q is None:
+                b = rn.boom_of.get(a.hole_id)
+                why = rn.skipped_ik.get(a.hole_id) or (
+                    f"outside its reach (allocated to boom {b})" if b is not None
+                    else "outside its reach")  # fmt: skip
+                return self._ack(name, False, f"hole {a.hole_id}, boom {i}: {why}")
+            self.selected_hole = a.hole_id
+            ack = crig.move_joints(i, q, mode=a.mode)
+            return self._ack_of(name, i, ack)
+        if name == "move_joints":
+            i = self._boom(a.boom)
+            return self._ack_of(name, i, crig.move_joints(i, a.q, mode=a.mode, travel=a.travel_m))
+        if rn is None:
+            raise CommandError(409, "no drill plan loaded (load one with PUT /api/v1/plan)")
+        if name == "round_start":
+            if rn.ended:  # a new round on the same plan and allocation, built off the loop
+                spare = self._spare
+                if spare is None or not spare.done():
+                    if spare is None:
+                        self._spare = self._intake.submit(rn.again)
+                    return self._ack(name, False, "the next round is being prepared; "
+                                     "start it again in a moment")  # fmt: skip
+                self._spare = None
+                try:
+                    rn = spare.result()
+                except Exception as exc:
+                    return self._ack(name, False, f"the next round could not be prepared: {exc}")
+                self.runner = rn
+            ok, why = rn.start()
+            if ok:  # the round after this one: prepared while this one runs
+                self._spare = self._intake.submit(rn.again)
+            return self._ack(name, ok, why)
+        if name in ("round_pause", "round_resume"):
+            return self._ack(name, False, "the carrier round has no pause or resume: stop or "
+                             "abort it, then start a new round")  # fmt: skip
+        ok, why = rn.abort(f"operator ({who.name})") if name == "round_abort" else (False, "?")
+        return self._ack(name, ok, why)
+
+    def _ack_of(self, name: str, i: int, ack: Any) -> Any:
+        """A carrier move's Ack (boom i's), recorded."""
+        from jumboctl.rig import Ack
+
+        self.log_event("command", self.program.command_source,
+                       f"{name} boom {i}: {'accepted' if ack.accepted else 'refused'}"
+                       + (f" ({ack.reason})" if ack.reason else ""))  # fmt: skip
+        return Ack(name, ack.accepted, ack.reason, ack.move_id)
 
     # ---- dead-man --------------------------------------------------------------------------
     def jog(self, session: str, actuator: str, lever: float) -> Any:
@@ -1097,10 +1304,38 @@ class RuntimeHost:
         }  # fmt: skip
         out["runtime"] = {"pid": os.getpid(), **self.granted}
         out["error"] = None if self.error is None else str(self.error)
+        if self.crig is not None:
+            self._carrier_status(out)
         return out
+
+    def _carrier_status(self, out: dict[str, Any]) -> None:
+        """Carrier mode: ``booms`` (per boom: name, mount on the carrier, measured joints and
+        drill travel, state, speed override, proximity stop, replanned move, its round hole)
+        and ``carrier`` (name, the proximity now and its minima since start). The top-level
+        fields stay boom 0's."""
+        from jumboctl.runtime._carrier import mount_dict
+
+        cs = self.crig.status()
+        rn = self.runner
+        for i, b in enumerate(cs["booms"]):
+            b["index"] = i
+            b["stopped_by_proximity"] = bool(b["stopped_by_proximity"])
+            b["mount"] = mount_dict(self.carrier, i)
+            rb = rn.boom_status(i) if rn is not None else {"state": None, "hole": None}
+            b["round_state"] = rb["state"]
+            b["hole"] = rb["hole"]
+        out["booms"] = cs["booms"]
+        out["carrier"] = {"name": cs["carrier"], "n": len(cs["booms"]),
+                          "proximity": cs["proximity"], "min_seen": cs["min_seen"],
+                          "stop_distance_m": self.carrier.proximity.stop_distance_m,
+                          "slow_distance_m": self.carrier.proximity.slow_distance_m}  # fmt: skip
 
 
 _ID = re.compile(rb'^\{"id":\s*(\d{1,18})\b')
+#: the commands a carrier runtime runs on its booms (`RuntimeHost._dispatch_carrier`)
+_CARRIER = frozenset({"reset", "acknowledge", "pump_start", "pump_stop", "operation", "stop",
+                      "estop_release", "enable", "move_to_hole", "move_joints", "round_start",
+                      "round_pause", "round_resume", "round_abort"})  # fmt: skip
 #: commands after which the same connection's next frame need not wait for a tick
 _NO_TURN = frozenset({"jog", "jog_stop", "estop", "select_hole"})
 

@@ -231,6 +231,8 @@ def clean(obj: Any) -> Any:
         return f if math.isfinite(f) else None
     if isinstance(obj, np.integer):
         return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
     if isinstance(obj, np.ndarray):
         return clean(obj.tolist())
     return obj
