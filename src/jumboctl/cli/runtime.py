@@ -66,10 +66,19 @@ def run_cmd(
                      help="With --drill-model side: shorten drilling in the round (0-1]."),
     ] = 1.0,
     drill_model: Annotated[
-        str,
+        str | None,
         typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
-                     "side: the side model (with --drill-time-scale < 1)."),
-    ] = "rig",
+                     "side: the side model (with --drill-time-scale < 1). Default: rig, "
+                     "side with --carrier."),
+    ] = None,
+    carrier: Annotated[
+        str | None,
+        typer.Option("--carrier", help="N booms on one carrier: a carrier data set "
+                     "(two_boom, three_boom, ... or a TOML path)."),
+    ] = None,
+    allocation: Annotated[
+        str, typer.Option("--allocation", help="With --carrier: ortools | split (holes to booms).")
+    ] = "ortools",
 ) -> None:
     """Run the control runtime in the foreground until Ctrl-C or `jumboctl runtime stop`."""
     with clean_errors():
@@ -81,12 +90,15 @@ def run_cmd(
         cfg = RuntimeConfig(
             speed=speed, rig=rig, controller=controller, plan=None if plan == "none" else plan,
             db=str(db), seed=seed, rt_priority=rt_priority, cpus=tuple(cpu or ()), mlock=mlock,
-            bus=bus, drill_time_scale=drill_time_scale, drill_model=drill_model,
+            bus=bus, drill_time_scale=drill_time_scale,
+            drill_model=drill_model or ("side" if carrier else "rig"), carrier=carrier,
+            allocation=allocation,
         )  # fmt: skip
         host = RuntimeHost(cfg, d)
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: host.stop())
-        typer.echo(f"jumboctl runtime in {d} (rig {rig}, speed {speed:g}x, memory {db}); "
+        what = f"carrier {carrier}" if carrier else f"rig {rig}"
+        typer.echo(f"jumboctl runtime in {d} ({what}, speed {speed:g}x, memory {db}); "
                    "Ctrl-C stops", err=True)  # fmt: skip
         host.run()
         if host.error is not None:

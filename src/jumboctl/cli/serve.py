@@ -98,10 +98,19 @@ def serve_cmd(
                      help="With --drill-model side: shorten drilling in the round (0-1]."),
     ] = 1.0,
     drill_model: Annotated[
-        str,
+        str | None,
         typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
-                     "side: the side model (with --drill-time-scale < 1)."),
-    ] = "rig",
+                     "side: the side model (with --drill-time-scale < 1). Default: rig, "
+                     "side with --carrier."),
+    ] = None,
+    carrier: Annotated[
+        str | None,
+        typer.Option("--carrier", help="N booms on one carrier: a carrier data set "
+                     "(two_boom, three_boom, ... or a TOML path)."),
+    ] = None,
+    allocation: Annotated[
+        str, typer.Option("--allocation", help="With --carrier: ortools | split (holes to booms).")
+    ] = "ortools",
     seed: Annotated[int, typer.Option("--seed", help="Noise seed.")] = 0,
     rt_priority: Annotated[
         int, typer.Option("--rt-priority", help="Rig thread under SCHED_FIFO at this priority.")
@@ -170,7 +179,8 @@ def serve_cmd(
             host=host, port=port, speed=speed, rig=rig, controller=controller, plan=plan,
             db=str(db), seed=seed, anonymous=anon, allow_origins=tuple(allow_origin or ()),
             allow_hosts=tuple(allow_host or ()), drill_time_scale=drill_time_scale,
-            drill_model=drill_model, rt_priority=rt_priority, bus=bus, cab=cab,
+            drill_model=drill_model or ("side" if carrier else "rig"), rt_priority=rt_priority,
+            bus=bus, cab=cab, carrier=carrier, allocation=allocation,
             cpus=tuple(cpu or ()), mlock=mlock,
             runtime_dir=None if runtime_dir is None else str(runtime_dir),
         )  # fmt: skip
@@ -189,9 +199,10 @@ def serve_cmd(
                 print(json.dumps({"url": url, "estop_url": e, "speed": speed, "rig": rig,
                                   "db": str(db), "tokens": len(store) if store else 0,
                                   "token_file": str(tokens), "open_url": open_url,
-                                  "cab": cab}), flush=True)  # fmt: skip
+                                  "cab": cab, "carrier": carrier}), flush=True)  # fmt: skip
                 return
-            print(f"jumboctl HMI on {url} (rig {rig}, speed {speed:g}x, memory {db}); "
+            what = f"carrier {carrier}" if carrier else f"rig {rig}"
+            print(f"jumboctl HMI on {url} ({what}, speed {speed:g}x, memory {db}); "
                   f"e-stop also at POST {e or '-'}; Ctrl-C stops", file=sys.stderr,
                   flush=True)  # fmt: skip
             if open_url is not None:

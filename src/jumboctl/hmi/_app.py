@@ -126,7 +126,10 @@ def _boom_geometry(svc: RigService) -> dict[str, Any]:
     from jumboctl.boom import load_boom
     from jumboctl.boom.urdf import geometry_view
 
-    rig = str((svc.info().get("config") or {}).get("rig") or svc.cfg.rig)
+    info = svc.info()
+    if info.get("carrier"):
+        return _carrier_geometry(info["carrier"])
+    rig = str((info.get("config") or {}).get("rig") or svc.cfg.rig)
     path = Path(rig)
     if not path.suffix and not path.exists():  # a bundled name, as jumboctl.rig.load_rig
         path = Path(jumboctl.__file__).parent / "rig" / "data" / f"{rig}.toml"
@@ -139,6 +142,40 @@ def _boom_geometry(svc: RigService) -> dict[str, Any]:
                         "(the drill_travel joint); a status with a list 'booms' gives boom i's "
                         "in booms[i]",
         "booms": [geometry_view(boom, "boom")],
+    }  # fmt: skip
+
+
+def _carrier_geometry(car: dict[str, Any]) -> dict[str, Any]:
+    """GET /api/v1/boom/geometry of a carrier runtime (its info's ``carrier`` block): every
+    boom's chain and shapes placed by its mount, and the carrier body box, all in boom 0's base
+    frame B0 (the plan view's frame): boom i's base_T = T_B0<-R · T_R<-Bi."""
+    import numpy as np
+
+    from jumboctl.boom import load_boom
+    from jumboctl.boom.urdf import geometry_view
+
+    booms = car["booms"]
+    T0inv = np.linalg.inv(np.asarray(booms[0]["base_T"], float))
+    views = []
+    for b in booms:
+        name = b["boom"]
+        model = load_boom(None if name == "default" else name)
+        views.append(geometry_view(model, b["name"], T0inv @ np.asarray(b["base_T"], float)))
+    body = car.get("body")
+    body_view = None
+    if body:
+        T = T0inv.copy()
+        T[:3, 3] = T0inv[:3, :3] @ np.asarray(body["center_m"], float) + T0inv[:3, 3]
+        body_view = {"size_m": list(body["size_m"]), "T": T.tolist()}
+    return {
+        "frame": "the base frame B of boom 0 (x toward the face, y left, z up, at its pivot): "
+                 "the frame of the plan view's collar_base_m / toe_base_m; each boom placed "
+                 "by its mount on the carrier",
+        "joint_values": "status snapshot: booms[i].q_measured (7, rad | m) and "
+                        "booms[i].travel_measured_m (the drill_travel joint) for boom i",
+        "carrier": {"name": car["name"], "body": body_view,
+                    "floor_z_m": float(T0inv[2, 3])},
+        "booms": views,
     }  # fmt: skip
 
 

@@ -42,7 +42,8 @@ class HMIConfig:
     runtime_dir: attach to the runtime running there (None: start one); runtime_mode:
     'process' (the deployment) or 'thread' (fast tests); rt_priority, cpus, mlock: the
     runtime's real-time measures (jumboctl.runtime.RuntimeConfig); cab: anonymous clients on
-    loopback are the cab's operator (a kiosk)."""
+    loopback are the cab's operator (a kiosk); carrier, allocation: N booms on one carrier
+    (RuntimeConfig.carrier: the runtime's carrier mode)."""
 
     host: str = "127.0.0.1"
     port: int = 8750
@@ -70,6 +71,8 @@ class HMIConfig:
     mlock: bool = False
     cab: bool = False
     control_timeout: float = 10.0
+    carrier: str | None = None
+    allocation: str = "ortools"
 
     def __post_init__(self) -> None:
         # the rig's settings are the runtime's, checked there (speed, deadman, bus, db, ...)
@@ -91,7 +94,8 @@ class HMIConfig:
             db=self.db, seed=self.seed, publish_hz=self.publish_hz, deadman=self.deadman,
             drill_time_scale=self.drill_time_scale, drill_model=self.drill_model,
             rt_priority=self.rt_priority, cpus=tuple(self.cpus), mlock=self.mlock, bus=self.bus,
-            control_timeout=self.control_timeout,
+            control_timeout=self.control_timeout, carrier=self.carrier,
+            allocation=self.allocation,
         )  # fmt: skip
 
 

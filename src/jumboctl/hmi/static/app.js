@@ -588,7 +588,10 @@ function bindControls() {
   $("btn-ack-all").addEventListener("click", () => command("acknowledge", { code: null, source: null }));
   $("btn-move-hole").addEventListener("click", () => {
     const h = S.status && S.status.selected_hole;
-    if (h) command("move_to_hole", { hole_id: h, mode: "sequenced" }, { hole: h });
+    const bs = $("boom-select");
+    const args = { hole_id: h, mode: "sequenced" };
+    if (!bs.hidden && bs.value !== "") args.boom = parseInt(bs.value, 10);
+    if (h) command("move_to_hole", args, { hole: h });
   });
   for (const b of document.querySelectorAll(".seg-btn")) {
     b.addEventListener("click", () => {
@@ -729,6 +732,7 @@ function render(d) {
   if (window.jumboctl3D) window.jumboctl3D.update(d);
   renderHoles(d);
   renderMoveRound(d);
+  renderBoomSelect(d);
   if (S.tab === "holes") renderHolesTable(d);
   mwdLive(d);
   const sel = d.selected_hole || null;
@@ -739,6 +743,23 @@ function render(d) {
   const rp = d.round && d.round.plan_id;
   if (rp && (!S.plan || S.plan.plan_id !== rp) && performance.now() - S.planAsked > 2000) loadPlan();
   refreshControls();
+}
+
+// A carrier runtime (status.booms): the boom that "Move to hole" moves, one option per boom.
+function renderBoomSelect(d) {
+  const el = $("boom-select");
+  const booms = Array.isArray(d.booms) ? d.booms : [];
+  el.hidden = booms.length < 2;
+  const sig = booms.map((b) => b.name).join("|");
+  if (el.dataset.sig === sig) return;
+  el.dataset.sig = sig;
+  el.textContent = "";
+  booms.forEach((b, i) => {
+    const o = document.createElement("option");
+    o.value = String(i);
+    o.textContent = `boom ${i}: ${b.name}`;
+    el.appendChild(o);
+  });
 }
 
 function holeInfo(d, hid) {

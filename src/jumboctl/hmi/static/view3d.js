@@ -16,7 +16,7 @@ const SEL = 0x0047b3;
 const S = window.jumboctlHMI.state;
 const V = {
   shown: false, loading: null, three: null, geom: null, error: null, renderer: null, scene: null,
-  camera: null, controls: null, booms: [], planGroup: null, planRef: null, holeMats: new Map(),
+  camera: null, controls: null, booms: [], body: null, planGroup: null, planRef: null, holeMats: new Map(),
   dirty: true, rendered: 0, status: null, raf: 0,
 };
 
@@ -101,12 +101,22 @@ async function init() {
   V.controls.target.set(6.0, 0, 0.0);
   V.controls.update();
   V.controls.addEventListener("change", () => { V.dirty = true; });
-  const floorZ = -(geom.booms[0] ? geom.booms[0].pivot_height_m : 0);
+  const car = geom.carrier || null;   // a carrier runtime: its floor and body, boom 0's frame
+  const floorZ = car && Number.isFinite(car.floor_z_m) ? car.floor_z_m : -(geom.booms[0] ? geom.booms[0].pivot_height_m : 0);
   const grid = new THREE.GridHelper(30, 30, 0xb0b0b0, 0xdddddd);
   grid.rotation.x = Math.PI / 2;   // the helper lies in x-z: turned onto the floor (x-y)
   grid.position.set(6, 0, floorZ);
   scene.add(grid);
   for (const g of geom.booms) V.booms.push(buildBoom(THREE, scene, g));
+  if (car && car.body) {   // the carrier body: a box posed by its 4x4 in the view frame
+    const b = car.body;
+    const mesh = new THREE.Mesh(new THREE.BoxGeometry(b.size_m[0], b.size_m[1], b.size_m[2]),
+      new THREE.MeshStandardMaterial({ color: GREYS.carrier, roughness: 0.8, metalness: 0.05 }));
+    mesh.matrixAutoUpdate = false;
+    setMatrix(THREE, mesh, b.T);
+    scene.add(mesh);
+    V.body = mesh;
+  }
   V.scene = scene;
   resize();
   new ResizeObserver(resize).observe(canvas.parentElement);
@@ -273,8 +283,18 @@ function checkTip() {
   return { js: fk(0, vals.slice(0, 7), vals[7]), server: d.boom.bit_base_m };
 }
 
+// Every boom's bit tip as drawn now (the view frame), from the newest snapshot, for the tests.
+function tips() {
+  const d = V.status || S.status;
+  return V.booms.map((b, i) => {
+    const vals = jointValues(d, i);
+    return vals ? fk(i, vals.slice(0, 7), vals[7]) : null;
+  });
+}
+
 window.jumboctl3D = {
   show, update, fk, checkTip, drawnPixels,
-  stats: () => ({ ready: !!V.scene, error: V.error, rendered: V.rendered, booms: V.booms.length, holes: V.holeMats.size }),
+  stats: () => ({ ready: !!V.scene, error: V.error, rendered: V.rendered, booms: V.booms.length, holes: V.holeMats.size, body: !!V.body }),
+  tips,
 };
 if (S.tab === "3d") show(true);

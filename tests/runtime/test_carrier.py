@@ -1,0 +1,94 @@
+"""The runtime host in carrier mode: N booms on one carrier (jumboctl.rig.CarrierRig) through
+the client: the per-boom snapshot, boom-indexed moves and stops, the e-stop, the carrier round."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jumboctl.errors import ParameterError
+from jumboctl.plan import example_plan, plan_json_text
+from jumboctl.runtime import CommandError, RuntimeClient, RuntimeConfig, RuntimeHandle
+
+from .conftest import OP, activate, wait
+
+Factory = Callable[..., tuple[RuntimeHandle, RuntimeClient]]
+
+
+def small_plan_file(d: Path, k: int = 8) -> str:
+    """Every k-th hole of the example plan (6 holes at k = 8), as a JSON plan file."""
+    p = example_plan()
+    small = p.with_holes([h for i, h in enumerate(p.holes) if i % k == 0])
+    f = d / "small.json"
+    f.write_text(plan_json_text(small), encoding="utf-8")
+    return str(f)
+
+
+def test_a_carrier_config_names_its_data_set_and_refuses_what_it_lacks() -> None:
+    with pytest.raises(ParameterError) as ei:
+        RuntimeConfig(carrier="four_wheels", drill_model="side")
+    assert ei.value.key == "carrier" and "two_boom" in str(ei.value)
+    for kw, key in (({"bus": "virtual"}, "bus"), ({"drill_model": "rig"}, "drill_model"),
+                    ({"controller": "pid"}, "controller")):  # fmt: skip
+        with pytest.raises(ParameterError) as ei:
+            RuntimeConfig(carrier="two_boom", **{"drill_model": "side", **kw})
+        assert ei.value.key == key, kw
+    with pytest.raises(ParameterError) as ei:
+        RuntimeConfig(allocation="greedy")
+    assert ei.value.key == "allocation"
+    assert RuntimeConfig().carrier is None  # the single boom stays the default
+
+
+def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
+    runtime: Factory, tmp_path: Path
+) -> None:
+    _, c = runtime(carrier="two_boom", plan=small_plan_file(tmp_path), speed=8.0,
+                   drill_model="side", drill_time_scale=0.01, allocation="split")  # fmt: skip
+    d = c.snapshot_data
+    booms = d["booms"]
+    assert [b["name"] for b in booms] == ["left", "right"]
+    assert [b["mount"]["y"] for b in booms] == [0.8, -0.8]
+    for b in booms:
+        assert len(b["q_measured"]) == 7 and all(math.isfinite(x) for x in b["q_measured"])
+        assert b["stopped_by_proximity"] is False and b["speed_override"] == 1.0
+    assert d["q_measured"] == booms[0]["q_measured"]  # the top level: boom 0's
+    assert d["carrier"]["name"] == "two_boom" and d["carrier"]["proximity"]["boom_boom_m"] > 0.3
+    assert [b["name"] for b in c.info()["carrier"]["booms"]] == ["left", "right"]
+    assert d["round"]["state"] == "prepared" and d["round"]["counts"]["planned"] > 0
+    # a boom index outside the carrier: named, with the allowed range
+    for name, args in (("move_joints", {"q": booms[1]["q_measured"], "boom": 2}),
+                       ("stop", {"boom": 5})):  # fmt: skip
+        with pytest.raises(CommandError) as ei:
+            c.execute(name, args, OP)
+        assert ei.value.status == 422 and "allowed 0..1" in ei.value.detail, ei.value.detail
+    activate(c)
+    assert wait(lambda: all(b["state"] == "active" for b in c.snapshot_data["booms"]))
+    # a move of boom 1 (the right boom swings right, away from the left one) moves boom 1 only
+    q0 = [np.asarray(b["q_measured"]) for b in c.snapshot_data["booms"]]
+    target = q0[1].copy()
+    target[0] -= 0.1
+    ack = c.execute("move_joints", {"q": target.tolist(), "boom": 1}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: (c.snapshot_data["booms"][1]["last_move"] or {}).get("state") == "done",
+                20.0), c.snapshot_data["booms"][1]  # fmt: skip
+    q1 = [np.asarray(b["q_measured"]) for b in c.snapshot_data["booms"]]
+    assert abs(q1[1][0] - q0[1][0] + 0.1) < 0.01, (q0[1], q1[1])
+    assert np.max(np.abs(q1[0] - q0[0])) < 0.005, (q0[0], q1[0])
+    # the round: allocated among the booms, started, ticked by the host loop
+    ack = c.execute("round_start", {}, OP)
+    assert ack["accepted"] and "2 booms" in ack["reason"], ack
+    assert wait(lambda: any(b["state"] == "moving" for b in c.snapshot_data["round"]["booms"]),
+                20.0), c.snapshot_data["round"]  # fmt: skip
+    assert c.snapshot_data["round"]["state"] == "running"
+    assert not c.execute("round_pause", {}, OP)["accepted"]  # no pause on a carrier: said so
+    # the e-stop: every boom safe-stopped, the round ended
+    assert c.execute("estop", {}, OP)["accepted"]
+    assert wait(lambda: all(b["state"] == "safe_stop" for b in c.snapshot_data["booms"]), 5.0)
+    r = c.snapshot_data["round"]
+    assert r["state"] == "aborted" and "e-stop" in r["reason"], r
+    ack = c.execute("round_start", {}, OP)  # a new round needs every boom active
+    assert not ack["accepted"], ack
