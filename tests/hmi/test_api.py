@@ -553,3 +553,44 @@ def test_the_api_page_loads_nothing_from_the_network(hmi: tuple[TestClient, RigS
     assert "/api/v1/openapi.json" in c.get("/api/docs/init.js").text
     assert c.get(f"{API}/openapi.json").json()["info"]["title"] == "jumboctl HMI"
 
+
+
+def test_the_geometry_of_a_carrier_runtime_places_every_boom(
+    service: Callable[..., RigService], tmp_path: Path
+) -> None:
+    """A carrier runtime (issue 23): GET /boom/geometry gives each boom placed by its mount in
+    boom 0's base frame, and the body box; each boom's chain at its joints in the snapshot's
+    ``booms`` puts its bit where jumboctl's kinematics does (1e-9 m), and boom 1's joint target
+    at a hole puts its collar on the plan view's hole (the same frame)."""
+    from jumboctl.boom import fk, load_boom
+    from jumboctl.plan import example_plan, plan_json_text
+
+    p = example_plan()
+    f = tmp_path / "small.json"
+    f.write_text(plan_json_text(p.with_holes(p.holes[::8])), encoding="utf-8")
+    svc = service(speed=5.0, plan=str(f), carrier="two_boom", drill_model="side",
+                  allocation="split", allow_hosts=TEST_HOSTS)  # fmt: skip
+    app = create_app(svc, TokenStore.from_tokens(TOKENS))
+    svc.start()
+    with TestClient(app) as c:
+        g = c.get(f"{API}/boom/geometry", headers=VW).json()
+        d = c.get(f"{API}/status", headers=VW).json()
+        d = d.get("data", d)
+        view = c.get(f"{API}/plan", headers=VW).json()
+    assert [b["name"] for b in g["booms"]] == ["left", "right"]
+    np.testing.assert_allclose(np.asarray(g["booms"][0]["base_T"]), np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(np.asarray(g["booms"][1]["base_T"])[:3, 3], [0, -1.6, 0])
+    body = g["carrier"]["body"]
+    assert body["size_m"] == [11.0, 2.5, 2.4] and g["carrier"]["floor_z_m"] == -1.8
+    np.testing.assert_allclose(np.asarray(body["T"])[:3, 3], [-6.3, -0.8, 1.5 - 1.8])
+    boom = load_boom()
+    assert len(d["booms"]) == 2
+    for gb, sb in zip(g["booms"], d["booms"], strict=True):
+        vals = [*sb["q_measured"], max(0.0, sb["travel_measured_m"])]
+        bit = np.asarray(gb["base_T"]) @ [*fk(boom, np.asarray(vals[:7]), vals[7]).bit, 1.0]
+        np.testing.assert_allclose(_chain_tip(gb, vals), bit[:3], atol=1e-9)
+    rn = svc.host.runner
+    holes = {h["hole_id"]: h for h in view["holes"]}
+    hid = next(h for h in holes if rn.targets_q(1, h) is not None and holes[h]["boom"] == 1)
+    collar = np.asarray(g["booms"][1]["base_T"]) @ [*fk(boom, rn.targets_q(1, hid)).collar, 1.0]
+    assert np.linalg.norm(collar[:3] - holes[hid]["collar_base_m"]) < 0.02, hid

@@ -975,3 +975,49 @@ def test_the_3d_view_renders_and_its_kinematics_match_the_servers(
     assert page.locator("#face-holes .hole").count() == st["holes"]
     assert page.get_attribute("#boom-side", "points")
     assert not errors, errors
+
+
+def test_the_3d_view_draws_every_boom_of_a_carrier(
+    live_server: Any, browser: Browser, tmp_path: Any
+) -> None:
+    """A carrier runtime (two booms, issue 23): the 3D view draws both booms, the carrier body
+    and the holes; each boom's bit, drawn from its joints in the snapshot's ``booms``, is where
+    jumboctl's kinematics puts it (placed by the boom's mount in boom 0's frame; 1 um at the
+    same joints); the page offers a boom selector."""
+    import numpy as np
+
+    from jumboctl.boom import fk, load_boom
+    from jumboctl.plan import example_plan, plan_json_text
+
+    p = example_plan()
+    f = tmp_path / "small.json"
+    f.write_text(plan_json_text(p.with_holes(p.holes[::8])), encoding="utf-8")
+    server = live_server(speed=2.0, plan=str(f), carrier="two_boom", drill_model="side",
+                         allocation="split")  # fmt: skip
+    page, errors = open_page(browser, server.url)
+    page.wait_for_selector("#boom-select:not([hidden])", timeout=WAIT_MS)
+    assert page.locator("#boom-select option").count() == 2
+    page.locator("#tab-3d").click()
+    page.wait_for_function(
+        "() => { const s = window.jumboctl3D.stats(); return s.rendered > 0 || s.error; }",
+        timeout=WAIT_MS,
+    )
+    st = page.evaluate("window.jumboctl3D.stats()")
+    assert st["error"] is None and st["booms"] == 2 and st["body"], st
+    assert st["holes"] == len(get(server.url, "plan")["holes"]) == 6
+    tips = page.evaluate("window.jumboctl3D.tips()")
+    booms = snapshot(server.url)["booms"]  # the booms stand still (no command was sent)
+    geo = get(server.url, "boom/geometry")["booms"]
+    boom = load_boom()
+    for i, (tip, b, g) in enumerate(zip(tips, booms, geo, strict=True)):
+        q, travel = np.asarray(b["q_measured"]), max(0.0, b["travel_measured_m"])
+        want = np.asarray(g["base_T"]) @ [*fk(boom, q, travel).bit, 1.0]
+        assert math.dist(tip, want[:3]) < 0.01, (tip, want)  # a newer snapshot: sensor noise
+        js = page.evaluate("([i, q, t]) => window.jumboctl3D.fk(i, q, t)", [i, q.tolist(), travel])
+        assert math.dist(js, want[:3]) < 1e-6, (js, want)  # the same joints: the same bit
+    assert abs(tips[0][1] - tips[1][1]) > 1.0  # side by side, 1.6 m apart at the mounts
+    shot = os.environ.get("JUMBOCTL_SCREENSHOT_3D_CARRIER")
+    if shot:  # the view as drawn (a look by eye; nothing is asserted on it)
+        page.wait_for_timeout(500)
+        page.screenshot(path=shot)
+    assert not errors, errors
