@@ -78,6 +78,16 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     q1 = [np.asarray(b["q_measured"]) for b in c.snapshot_data["booms"]]
     assert abs(q1[1][0] - q0[1][0] + 0.1) < 0.01, (q0[1], q1[1])
     assert np.max(np.abs(q1[0] - q0[0])) < 0.005, (q0[0], q1[0])
+    # a move to a hole (the round's joint target of that boom), then a stop of that boom only
+    view = c.plan_view()
+    hole = next(h["hole_id"] for h in view["holes"] if h["boom"] == 1)
+    ack = c.execute("move_to_hole", {"hole_id": hole, "boom": 1, "mode": "sync"}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: (c.snapshot_data["booms"][1]["move"] or {}).get("state") == "running")
+    assert c.execute("stop", {"boom": 1}, OP)["accepted"]
+    assert wait(lambda: c.snapshot_data["booms"][1]["move"] is None, 5.0)
+    b = c.snapshot_data["booms"]
+    assert b[1]["last_move"]["state"] == "aborted" and b[0]["last_move"] is None, b  # no move
     # the round: allocated among the booms, started, ticked by the host loop
     ack = c.execute("round_start", {}, OP)
     assert ack["accepted"] and "2 booms" in ack["reason"], ack

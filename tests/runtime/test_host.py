@@ -34,6 +34,9 @@ def test_commands_are_validated_at_the_runtime_door(runtime: Factory) -> None:
     with pytest.raises(CommandError) as ei:
         c.execute("reset", {}, VIEWER)
     assert ei.value.status == 403
+    with pytest.raises(CommandError) as ei:  # one boom: the boom index is 0 (a carrier's: 0..N-1)
+        c.execute("move_joints", {"q": [0.0] * 7, "boom": 1}, OP)
+    assert ei.value.status == 422 and "allowed 0..0" in ei.value.detail, ei.value.detail
     with pytest.raises(CommandError) as ei:
         c.execute("reset", {}, {"name": "x", "role": "root"})
     assert ei.value.status == 400 and "role" in ei.value.detail

@@ -205,6 +205,9 @@ class RuntimeHost:
         if self.crig is not None:
             for _ in range(5):
                 self.crig.step()
+            for mode in ("sync", "sequenced"):  # a move's path check (25 ms on a first call)
+                q = self.programs[0].q_meas.copy()
+                self.crig.path_clear(0, self.crig.direct_path(0, q, mode))
         else:
             for _ in range(5):
                 self.runtime.tick()
@@ -223,6 +226,8 @@ class RuntimeHost:
         plan = _load_plan(cfg.plan)
         if plan is not None:
             self._install(plan, self._build_runner(plan), None)
+        elif self.crig is not None:  # the carrier round's code (IK, allocation) loaded now,
+            self._warm_carrier()  # not on the intake thread beside the loop at an upload
         # control location and sessions
         self.holder: tuple[str, str] | None = None
         self.request: tuple[tuple[str, str], float] | None = None  # (who, wall deadline)
@@ -284,6 +289,17 @@ class RuntimeHost:
         self.sim = self.crig.rigs[0]
         self.runtime = self.runtimes[0]
         self._spare: concurrent.futures.Future[Any] | None = None
+
+    def _warm_carrier(self) -> None:
+        """Prepare (and drop) a carrier round of two holes of the example plan: the IK, the
+        allocation and the schedule's compiled code loaded before the loop (a first call holds
+        the interpreter lock for up to a second)."""
+        from jumboctl.plan import example_plan
+        from jumboctl.runtime._carrier import CarrierRound
+
+        p = example_plan()
+        CarrierRound(p.with_holes(p.holes[:2]), self.crig, seed=self.cfg.seed, memory=None,
+                     allocation="split", drill_time_scale=1.0)  # fmt: skip
 
     def _warm_up(self) -> None:
         """Load, before the loop starts, what the first command and snapshot would load: the
@@ -407,6 +423,8 @@ class RuntimeHost:
 
         self.plan, self.runner = plan, runner
         self.selected_hole = None
+        if self.crig is not None:
+            self._spare = None  # a next round prepared for the plan before: not this one's
         self.plan_seq += 1
         if view_text is None:
             if view is None and self.crig is not None:
