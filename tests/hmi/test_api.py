@@ -593,4 +593,4 @@ def test_the_geometry_of_a_carrier_runtime_places_every_boom(
     holes = {h["hole_id"]: h for h in view["holes"]}
     hid = next(h for h in holes if rn.targets_q(1, h) is not None and holes[h]["boom"] == 1)
     collar = np.asarray(g["booms"][1]["base_T"]) @ [*fk(boom, rn.targets_q(1, hid)).collar, 1.0]
-    assert np.linalg.norm(collar[:3] - holes[hid]["collar_base_m"]) < 0.02, hid
+    assert np.linalg.norm(collar[:3] - holes[hid]["collar_base_m"]) < 1e-5, hid  # IK: 0.2 um

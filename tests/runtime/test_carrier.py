@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -46,7 +47,7 @@ def test_a_carrier_config_names_its_data_set_and_refuses_what_it_lacks() -> None
 def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     runtime: Factory, tmp_path: Path
 ) -> None:
-    _, c = runtime(carrier="two_boom", plan=small_plan_file(tmp_path), speed=8.0,
+    h, c = runtime(carrier="two_boom", plan=small_plan_file(tmp_path), speed=8.0,
                    drill_model="side", drill_time_scale=0.01, allocation="split")  # fmt: skip
     d = c.snapshot_data
     booms = d["booms"]
@@ -102,3 +103,26 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert r["state"] == "aborted" and "e-stop" in r["reason"], r
     ack = c.execute("round_start", {}, OP)  # a new round needs every boom active
     assert not ack["accepted"], ack
+
+    # every boom's alarms are in the one list, each naming its boom: an alarm raised on boom 1
+    # (on the loop's thread, by a stand-in round) is there
+
+    class Probe:
+        state, ended = "idle", True
+
+        def on_tick(self) -> None:
+            h.host.programs[1].alarms.update(h.host.crig.t, "BOOM_PROXIMITY", "probe", True, 0.2)
+
+        def status(self) -> dict[str, Any]:
+            return {}
+
+        def boom_status(self, i: int) -> dict[str, Any]:
+            return {"state": None, "hole": None}
+
+    h.host.runner = Probe()
+
+    def raised() -> bool:
+        return any(a["boom"] == "right" and a["source"] == "probe" and a["state"] == "UNACK"
+                   for a in c.snapshot_data["alarms"])  # fmt: skip
+
+    assert wait(raised, 5.0), c.snapshot_data["alarms"]

@@ -602,7 +602,9 @@ def create_app(svc: RigService, tokens: TokenStore | None = None,
         """The boom(s) as the page's 3D view draws them (static; read once): per boom its
         joint chain (origin, axis, type, limits: the URDF's, jumboctl.boom.urdf), its primitive
         shapes and its base transform in the view frame; the joint values are the status
-        snapshot's (``q_measured``, ``travel_measured_m`` for the joint ``drill_travel``)."""
+        snapshot's (``q_measured``, ``travel_measured_m`` for the joint ``drill_travel``). A
+        carrier runtime: every boom placed by its mount in boom 0's base frame, the carrier
+        body and the floor (``carrier``), boom i's joints in the snapshot's ``booms[i]``."""
         if "geometry" not in geometry:
             geometry["geometry"] = await asyncio.to_thread(_boom_geometry, svc)
         return geometry["geometry"]

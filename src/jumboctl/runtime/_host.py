@@ -1330,7 +1330,7 @@ class RuntimeHost:
         """Carrier mode: ``booms`` (per boom: name, mount on the carrier, measured joints and
         drill travel, state, speed override, proximity stop, replanned move, its round hole)
         and ``carrier`` (name, the proximity now and its minima since start). The top-level
-        fields stay boom 0's."""
+        fields stay boom 0's, but ``alarms``: every boom's, each with its ``boom``."""
         from jumboctl.runtime._carrier import mount_dict
 
         cs = self.crig.status()
@@ -1343,6 +1343,15 @@ class RuntimeHost:
             b["round_state"] = rb["state"]
             b["hole"] = rb["hole"]
         out["booms"] = cs["booms"]
+        # every boom's alarms in the one list (each names its boom): an alarm of boom 1 is as
+        # visible as boom 0's; an acknowledge goes to every boom
+        alarms = []
+        for pg, b in zip(self.programs, self.carrier.booms, strict=True):
+            alarms += [{"code": a.code, "source": a.source, "state": a.state.value,
+                        "priority": a.priority.name, "text": a.text, "action": a.action,
+                        "t_active_s": a.t_active, "first_out": a.first_out, "boom": b.name}
+                       for a in pg.alarms.alarms()]  # fmt: skip
+        out["alarms"] = alarms
         out["carrier"] = {"name": cs["carrier"], "n": len(cs["booms"]),
                           "proximity": cs["proximity"], "min_seen": cs["min_seen"],
                           "stop_distance_m": self.carrier.proximity.stop_distance_m,

@@ -865,7 +865,7 @@ function renderAlarms(list) {
     ((PRIO_RANK[a.priority] || 9) - (PRIO_RANK[b.priority] || 9)) || ((a.t_active_s || 0) - (b.t_active_s || 0)));
   const ci = controlInfo();
   const why = whyDisabled("acknowledge", ci);
-  const sig = JSON.stringify(rows.map((a) => [a.code, a.source, a.state, a.priority, a.first_out, a.text, a.t_active_s])) + why;
+  const sig = JSON.stringify(rows.map((a) => [a.code, a.source, a.boom, a.state, a.priority, a.first_out, a.text, a.t_active_s])) + why;
   const cnt = $("alarm-count");
   const unack = rows.filter((a) => a.state === "UNACK" || a.state === "RTN_UNACK").length;
   setText(cnt, unack ? `${rows.length} · ${unack} unack` : String(rows.length));
@@ -896,7 +896,7 @@ function renderAlarms(list) {
     if (a.first_out) { const fo = document.createElement("span"); fo.className = "fo"; fo.textContent = "1ST OUT"; top.append(fo); }
     const src = document.createElement("span");
     src.className = "src";
-    src.textContent = a.source || "";
+    src.textContent = (a.boom && a.boom !== a.source ? a.boom + " · " : "") + (a.source || "");   // a carrier: the boom too
     top.append(src);
     const text = document.createElement("div");
     text.className = "text";
