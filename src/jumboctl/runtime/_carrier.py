@@ -182,8 +182,9 @@ class CarrierRound:
             "t_round_s": t_el, "t_rig_s": float(self.crig.t), "drilling_time_s": None,
             "pauses": 0, "failures_in_a_row": 0, "collar_error_m": errors, "done": done,
             "left": len(states) - done, "t_elapsed_s": t_el,
-            "eta_s": None if not running else max(0.0, self.allocation.makespan_s
-                                                  * self.drill_time_scale - t_el),
+            # the allocation's schedule end, at the model's drilling times (scaled: no estimate)
+            "eta_s": max(0.0, self.allocation.makespan_s - t_el)
+            if running and self.drill_time_scale == 1.0 else None,
             "next_hole": None,
             "carrier": True, "allocation": self.allocation.method,
             "booms": [self.boom_status(i) for i in range(len(rn.booms))],
