@@ -89,6 +89,14 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert wait(lambda: c.snapshot_data["booms"][1]["move"] is None, 5.0)
     b = c.snapshot_data["booms"]
     assert b[1]["last_move"]["state"] == "aborted" and b[0]["last_move"] is None, b  # no move
+    # a jog of boom 1 (manual mode): that boom's actuator only, ended by its jog stop
+    assert c.execute("operation", {"mode": "manual"}, OP)["accepted"]
+    assert c.execute("jog", {"actuator": "tilt", "lever": 0.3, "boom": 1}, OP)["accepted"]
+    assert wait(lambda: "tilt" in c.snapshot_data["booms"][1]["jog"], 5.0)
+    assert c.snapshot_data["booms"][0]["jog"] == {} and c.snapshot_data["jog"] == {}
+    assert c.execute("jog_stop", {"actuator": "tilt", "boom": 1}, OP)["accepted"]
+    assert wait(lambda: c.snapshot_data["booms"][1]["jog"] == {}, 5.0)
+    assert c.execute("operation", {"mode": "auto"}, OP)["accepted"]
     # the round: allocated among the booms, started, ticked by the host loop
     ack = c.execute("round_start", {}, OP)
     assert ack["accepted"] and "2 booms" in ack["reason"], ack

@@ -45,12 +45,15 @@ class Jog(_Cmd):
 
     actuator: str = Field(max_length=64)
     lever: float = Field(ge=-1.0, le=1.0)
+    boom: int = 0  # a carrier's boom index (0 first), checked by the runtime (0..n-1)
 
 
 class JogStop(_Cmd):
-    """End a remote jog (actuator null: all)."""
+    """End a remote jog (actuator null: all) of one boom of a carrier (boom null: every
+    boom's)."""
 
     actuator: str | None = Field(default=None, max_length=64)
+    boom: int | None = None
 
 
 class Stop(_Cmd):

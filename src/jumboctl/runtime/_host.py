@@ -622,7 +622,7 @@ class RuntimeHost:
                 self._estops.clear()
         else:
             rec[1] += 1
-        self.jog_stop(None)
+        self.jog_stop(None, None)  # every boom's
         rn = self.runner
         if self.crig is not None:  # every boom safe-stopped; the carrier round ends
             if rn is not None and rn.state == "running":
@@ -1031,11 +1031,13 @@ class RuntimeHost:
             self.sim.set_panel(enable=a.on)
             return self._ack("enable", True, "enabling device " + ("held" if a.on else "released"))
         if name == "jog":
+            i = self._boom(a.boom)
             self._actuator(a.actuator)
-            return self.jog(session, a.actuator, a.lever)
+            return self.jog(session, a.actuator, a.lever, i)
         if name == "jog_stop":
+            i = self._boom(a.boom, all_ok=True)
             self._actuator(a.actuator)
-            return self.jog_stop(a.actuator)
+            return self.jog_stop(a.actuator, 0 if self.crig is None else i)
         if name in ("move_to_hole", "move_joints") and round_busy:
             return self._ack(name, False, "a round is running; pause or abort it first")
         if name in ("move_to_hole", "move_joints"):
@@ -1133,8 +1135,7 @@ class RuntimeHost:
             if busy:
                 rn.abort(f"stop command ({who.name})")
                 why = "; the carrier round is aborted (it has no pause)"
-            if i in (None, 0):
-                self.jog_stop(None)
+            self.jog_stop(None, i)
             crig.stop(i)
             what = "every boom" if i is None else f"boom {i} ({crig.carrier.booms[i].name})"
             return self._ack("stop", True, f"{what} stopped{why}")
@@ -1203,14 +1204,16 @@ class RuntimeHost:
         return Ack(name, ack.accepted, ack.reason, ack.move_id)
 
     # ---- dead-man --------------------------------------------------------------------------
-    def jog(self, session: str, actuator: str, lever: float) -> Any:
-        """A remote jog from ``session``: the program's jog + the wall dead-man."""
+    def jog(self, session: str, actuator: str, lever: float, boom: int = 0) -> Any:
+        """A remote jog from ``session``: the program's jog + the wall dead-man (a carrier:
+        boom ``boom``'s actuator; its dead-man key `_jkey`)."""
         hold = min(60.0, max(2.0 * self.cfg.deadman * self.cfg.speed, 2 * self.program.ts))
-        ack = self.program.jog(actuator, lever, hold=hold)
+        ack = self.programs[boom].jog(actuator, lever, hold=hold)
+        key = _jkey(boom, actuator)
         if ack.accepted and lever != 0.0:
-            self._jogs[actuator] = (session, time.monotonic())
+            self._jogs[key] = (session, time.monotonic())
         else:
-            self._jogs.pop(actuator, None)
+            self._jogs.pop(key, None)
         return ack
 
     def heartbeat(self, session: str, who: Any = None) -> None:
@@ -1220,40 +1223,45 @@ class RuntimeHost:
         if isinstance(who, dict):
             with contextlib.suppress(CommandError):
                 self._seen[Who(who).key] = now
-        live = self.program.jogging()
-        for act, (s, _) in list(self._jogs.items()):
-            if s == session and act in live:
-                self.jog(session, act, live[act])
-                self._jogs[act] = (session, now)
+        lives = [pg.jogging() for pg in self.programs]
+        for key, (s, _) in list(self._jogs.items()):
+            b, act = _jsplit(key)
+            if s == session and act in lives[b]:
+                self.jog(session, act, lives[b][act], b)
+                self._jogs[key] = (session, now)
 
-    def jog_stop(self, actuator: str | None) -> Any:
-        """End a remote jog (None: all)."""
-        if actuator is None:
-            self._jogs.clear()
-        else:
-            self._jogs.pop(actuator, None)
-        return self.program.jog_stop(actuator)
+    def jog_stop(self, actuator: str | None, boom: int | None = 0) -> Any:
+        """End a remote jog (actuator None: all) of boom ``boom`` (None: of every boom)."""
+        booms = range(len(self.programs)) if boom is None else (boom,)
+        for key in list(self._jogs):
+            b, act = _jsplit(key)
+            if b in booms and (actuator is None or act == actuator):
+                del self._jogs[key]
+        acks = [self.programs[b].jog_stop(actuator) for b in booms]
+        return acks[0] if len(acks) == 1 else self._merge("jog_stop", acks)
 
     def _deadman(self, now: float) -> None:
         if not self._jogs:
             return
-        live = self.program.jogging()
-        for act, (sess, t_last) in list(self._jogs.items()):
-            if act not in live:
-                del self._jogs[act]
+        lives = [pg.jogging() for pg in self.programs]
+        for key, (sess, t_last) in list(self._jogs.items()):
+            b, act = _jsplit(key)
+            if act not in lives[b]:
+                del self._jogs[key]
             elif now - t_last > self.cfg.deadman:
-                self._stop_jog(act, f"runtime:dead-man({sess})",
+                self._stop_jog(key, f"runtime:dead-man({sess})",
                                f"no refresh for {self.cfg.deadman:.2f} s (dead-man)")  # fmt: skip
 
-    def _stop_jog(self, act: str, source: str, why: str) -> None:
-        self._jogs.pop(act, None)
-        pg = self.program
+    def _stop_jog(self, key: str, source: str, why: str) -> None:
+        self._jogs.pop(key, None)
+        b, act = _jsplit(key)
+        pg = self.programs[b]
         old, pg.command_source = pg.command_source, source
         try:
             pg.jog_stop(act)
         finally:
             pg.command_source = old
-        self.log_event("safety", source, f"jog of {act} stopped: {why}")
+        self.log_event("safety", source, f"jog of {key} stopped: {why}")
 
     def drop_client(self, session: str) -> None:
         """A client's session ended: stop every jog it holds."""
@@ -1338,6 +1346,7 @@ class RuntimeHost:
         for i, b in enumerate(cs["booms"]):
             b["index"] = i
             b["stopped_by_proximity"] = bool(b["stopped_by_proximity"])
+            b["jog"] = self.programs[i].jogging()
             b["mount"] = mount_dict(self.carrier, i)
             rb = rn.boom_status(i) if rn is not None else {"state": None, "hole": None}
             b["round_state"] = rb["state"]
@@ -1365,6 +1374,17 @@ _CARRIER = frozenset({"reset", "acknowledge", "pump_start", "pump_stop", "operat
                       "round_pause", "round_resume", "round_abort"})  # fmt: skip
 #: commands after which the same connection's next frame need not wait for a tick
 _NO_TURN = frozenset({"jog", "jog_stop", "estop", "select_hole"})
+
+
+def _jkey(boom: int, actuator: str) -> str:
+    """The dead-man key of a jog: the actuator's name (boom 0), else 'boom:actuator'."""
+    return actuator if boom == 0 else f"{boom}:{actuator}"
+
+
+def _jsplit(key: str) -> tuple[int, str]:
+    """(boom, actuator) of a dead-man key (`_jkey`)."""
+    b, sep, act = key.partition(":")
+    return (int(b), act) if sep else (0, key)
 
 
 def _st(key: tuple[str, str] | None) -> str:
