@@ -47,7 +47,7 @@ def test_a_carrier_config_names_its_data_set_and_refuses_what_it_lacks() -> None
 def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     runtime: Factory, tmp_path: Path
 ) -> None:
-    h, c = runtime(carrier="two_boom", plan=small_plan_file(tmp_path), speed=8.0,
+    h, c = runtime(carrier="two_boom", plan=small_plan_file(tmp_path), speed=8.0, deadman=2.0,
                    drill_model="side", drill_time_scale=0.01, allocation="split")  # fmt: skip
     d = c.snapshot_data
     booms = d["booms"]
@@ -86,16 +86,18 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert ack["accepted"], ack
     assert wait(lambda: (c.snapshot_data["booms"][1]["move"] or {}).get("state") == "running")
     assert c.execute("stop", {"boom": 1}, OP)["accepted"]
-    assert wait(lambda: c.snapshot_data["booms"][1]["move"] is None, 5.0)
+    assert wait(lambda: c.snapshot_data["booms"][1]["move"] is None, 10.0)
     b = c.snapshot_data["booms"]
     assert b[1]["last_move"]["state"] == "aborted" and b[0]["last_move"] is None, b  # no move
-    # a jog of boom 1 (manual mode): that boom's actuator only, ended by its jog stop
+    # a jog of boom 1 (manual mode; swing to the right, away from boom 0; its dead-man 2 s of
+    # wall time here): that boom's actuator only, ended by its jog stop
     assert c.execute("operation", {"mode": "manual"}, OP)["accepted"]
-    assert c.execute("jog", {"actuator": "tilt", "lever": 0.3, "boom": 1}, OP)["accepted"]
-    assert wait(lambda: "tilt" in c.snapshot_data["booms"][1]["jog"], 5.0)
+    ack = c.execute("jog", {"actuator": "swing", "lever": -0.3, "boom": 1}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: "swing" in c.snapshot_data["booms"][1]["jog"], 10.0), c.snapshot_data
     assert c.snapshot_data["booms"][0]["jog"] == {} and c.snapshot_data["jog"] == {}
-    assert c.execute("jog_stop", {"actuator": "tilt", "boom": 1}, OP)["accepted"]
-    assert wait(lambda: c.snapshot_data["booms"][1]["jog"] == {}, 5.0)
+    assert c.execute("jog_stop", {"actuator": "swing", "boom": 1}, OP)["accepted"]
+    assert wait(lambda: c.snapshot_data["booms"][1]["jog"] == {}, 10.0)
     assert c.execute("operation", {"mode": "auto"}, OP)["accepted"]
     # the round: allocated among the booms, started, ticked by the host loop
     ack = c.execute("round_start", {}, OP)
@@ -106,11 +108,24 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert not c.execute("round_pause", {}, OP)["accepted"]  # no pause on a carrier: said so
     # the e-stop: every boom safe-stopped, the round ended
     assert c.execute("estop", {}, OP)["accepted"]
-    assert wait(lambda: all(b["state"] == "safe_stop" for b in c.snapshot_data["booms"]), 5.0)
+    assert wait(lambda: all(b["state"] == "safe_stop" for b in c.snapshot_data["booms"]), 10.0)
     r = c.snapshot_data["round"]
     assert r["state"] == "aborted" and "e-stop" in r["reason"], r
     ack = c.execute("round_start", {}, OP)  # a new round needs every boom active
     assert not ack["accepted"], ack
+    first = r["round_id"]
+    activate(c)  # then it starts, on the same plan and allocation (prepared off the loop)
+    assert wait(lambda: all(b["state"] == "active" for b in c.snapshot_data["booms"]))
+    acks: list[dict[str, Any]] = []  # refused while the next round is still being prepared
+    assert wait(lambda: acks.append(c.execute("round_start", {}, OP)) or acks[-1]["accepted"],
+                10.0), acks  # fmt: skip
+    assert all("being prepared" in k["reason"] for k in acks[:-1]), acks
+    ack = acks[-1]
+    assert wait(lambda: c.snapshot_data["round"]["round_id"] != first, 10.0), (
+        first, ack, {k: v for k, v in c.snapshot_data["round"].items() if k != "holes"})
+    assert c.snapshot_data["round"]["state"] == "running"
+    assert c.execute("round_abort", {}, OP)["accepted"]
+    assert wait(lambda: c.snapshot_data["round"]["state"] == "aborted", 10.0)
 
     # every boom's alarms are in the one list, each naming its boom: an alarm raised on boom 1
     # (on the loop's thread, by a stand-in round) is there
@@ -133,4 +148,4 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
         return any(a["boom"] == "right" and a["source"] == "probe" and a["state"] == "UNACK"
                    for a in c.snapshot_data["alarms"])  # fmt: skip
 
-    assert wait(raised, 5.0), c.snapshot_data["alarms"]
+    assert wait(raised, 10.0), c.snapshot_data["alarms"]

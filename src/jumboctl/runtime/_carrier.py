@@ -18,6 +18,7 @@ drill_time_scale, holds the boom).
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,7 @@ class CarrierRound:
     time scaled)."""
 
     def __init__(self, plan: Any, crig: Any, *, seed: int, memory: Any, allocation: Any,
-                 drill_time_scale: float) -> None:  # fmt: skip
+                 drill_time_scale: float, seq: int = 0) -> None:  # fmt: skip
         from jumboctl.plan import RoundSettings
         from jumboctl.plan._carrier_round import CarrierRoundRunner
 
@@ -46,6 +47,7 @@ class CarrierRound:
         self.memory = memory
         self.seed = seed
         self.drill_time_scale = drill_time_scale
+        self.seq = seq  # the rounds on this plan before this one
         settings = RoundSettings(seed=seed)
         self.runner = CarrierRoundRunner(
             plan, settings, crig, memory=memory, allocation=allocation,
@@ -78,8 +80,8 @@ class CarrierRound:
         """A new round on the same plan and allocation (no search; ~0.2 s: the IK of every
         boom to every hole and the split estimate; the host builds it off the loop)."""
         return CarrierRound(self.plan, self.crig, seed=self.seed, memory=self.memory,
-                            allocation=self.allocation,
-                            drill_time_scale=self.drill_time_scale)  # fmt: skip
+                            allocation=self.allocation, drill_time_scale=self.drill_time_scale,
+                            seq=self.seq + 1)  # fmt: skip
 
     # ---- commands --------------------------------------------------------------------------
     def start(self) -> tuple[bool, str]:
@@ -90,6 +92,9 @@ class CarrierRound:
                for i, pg in enumerate(self.crig.programs) if pg.state != "active"]  # fmt: skip
         if bad:
             return False, "every boom must be active (" + ", ".join(bad) + ")"
+        # the round's id from its start (a round prepared ahead would share its predecessor's)
+        rid = f"{self.plan.plan_id}-{int(time.time())}" + (f"-{self.seq}" if self.seq else "")
+        self.runner.round_id = rid
         self.runner.start()
         self.state = "running"
         n = [len(r) for r in self.allocation.per_boom]
