@@ -90,7 +90,24 @@ _LUT_POINTS = 61
 
 
 #: the gain schedule (Drive.mass_ref) is evaluated every that many supervision ticks
-SCHED_EVERY = 5
+SCHED_EVERY = 10
+@njit(cache=True)
+def gain_factors_nb(
+    q: NDArray[np.float64], travel: float, geo: NDArray[np.float64],
+    body_frame: NDArray[np.int64], body_mass: NDArray[np.float64],
+    body_com: NDArray[np.float64], drill: NDArray[np.float64], cyl: NDArray[np.float64],
+    sched: NDArray[np.int64], mass_ref: NDArray[np.float64], out: NDArray[np.float64],
+) -> None:  # fmt: skip
+    """Gain scheduling (Drive.mass_ref), compiled: out[k] = min(1, mass_ref / m_eff) of
+    actuator sched[k] at joints q, m_eff the mass it moves with the others held
+    (jumboctl.boom._loads.actuator_loads_nb, point masses)."""
+    _f, m_eff = actuator_loads_nb(q, geo, body_frame, body_mass, body_com, drill, travel,
+                                  GRAVITY, cyl)  # fmt: skip
+    for k in range(sched.size):
+        m = m_eff[sched[k]]
+        out[k] = min(1.0, mass_ref[sched[k]] / m) if m > 0.0 else 1.0
+
+
 #: fine positioning: a move whose joints are all in their tolerances while the collar or the
 #: direction is not holds its joints to this share of their tolerances until it is done
 FINE_TOL = 0.5
@@ -255,6 +272,7 @@ class RigProgram:
         if self._sched.size:
             bp = lay.boom.params
             self._loads_args = (bp.geo, bp.body_frame, bp.body_mass, bp.body_com, bp.drill)
+        self._g_buf = np.empty(self._sched.size)
         m = self.iomap
         self.pos_idx = m.indices("ai", [f"pos.{a}" for a in self.names])
         self.valve_idx = m.indices("ao", [f"valve.{a}" for a in self.names])
@@ -881,19 +899,20 @@ class RigProgram:
 
     # ---- supervision task ----------------------------------------------------------------------
     def _gains_at(self, q: NDArray[np.float64], travel: float) -> NDArray[np.float64]:
-        """The scheduled actuators' gain factors g = min(1, mass_ref / m_eff) at joints q,
-        m_eff the mass each moves with the others held (jumboctl.boom._loads.actuator_loads_nb,
-        point masses)."""
-        _f, m_eff = actuator_loads_nb(np.asarray(q, dtype=float), *self._loads_args,
-                                      float(travel), GRAVITY, self.layout.cyl)  # fmt: skip
-        k = self._sched
-        m = m_eff[k]
-        return np.where(m > 0.0, np.minimum(1.0, self._mass_ref[k] / np.maximum(m, 1e-9)), 1.0)
+        """The scheduled actuators' gain factors g = min(1, mass_ref / m_eff) at joints q
+        (`gain_factors_nb`)."""
+        out = np.empty(self._sched.size)
+        gain_factors_nb(np.asarray(q, dtype=float), float(travel), *self._loads_args,
+                        self.layout.cyl, self._sched, self._mass_ref, out)  # fmt: skip
+        return out
 
     def _schedule_gains(self) -> None:
         """Gain scheduling (Drive.mass_ref): the gain factors at the measured pose into
         CS_GRED = 1 - g."""
-        self.cs[self._sched, mo.CS_GRED] = 1.0 - self._gains_at(self.q_meas, self.travel_meas)
+        g = self._g_buf
+        gain_factors_nb(self.q_meas, float(self.travel_meas), *self._loads_args, self.layout.cyl,
+                        self._sched, self._mass_ref, g)  # fmt: skip
+        self.cs[self._sched, mo.CS_GRED] = 1.0 - g
 
     def supervise(self, t: float, inputs: InputImage, outputs: OutputImage) -> None:
         """One supervision tick at time t (s): reads the inputs, writes the slow outputs."""
@@ -930,7 +949,9 @@ class RigProgram:
             self.q_meas = self._q_guess.copy()
         if self._i_travel >= 0:
             self.travel_meas = v[SC_TRAVEL]
-        if self._sched.size and self._ticks % SCHED_EVERY == 1:
+        if self._sched.size and self._ticks % SCHED_EVERY == 1 and (
+            self.move is not None or self.cs[self._sched, mo.CS_PARK].min() == 0.0
+        ):  # a feedback acts (a parked valve is closed: its factor can wait)
             self._schedule_gains()
         upd_h = self.alarms.update_instance
         for k, (_j, _sc, _ch, guards, _e) in enumerate(self.encoders):
