@@ -91,6 +91,8 @@ _LUT_POINTS = 61
 
 #: the gain schedule (Drive.mass_ref) is evaluated every that many supervision ticks
 SCHED_EVERY = 10
+
+
 @njit(cache=True)
 def gain_factors_nb(
     q: NDArray[np.float64], travel: float, geo: NDArray[np.float64],
