@@ -46,13 +46,13 @@ move leaves such a hole through its approach pose and arrives through the new ho
 long moves (the roll unwinding across the roof, wall to wall) start and end 0.3 m off the wall
 and the face, where the tracking error of a synchronised move has room, and only the short
 legs in and out run inside the tunnel slow zone (each leg checked and replanned by the
-carrier rig). It is off by default, and the carrier rig runs without the tunnel
-profile by default (``tunnel_check=False``): the direct moves between perimeter holes whose
-rolls differ much (across the roof, where the roll unwinds from about +150 to -150 deg, or
-from a wall to the floor) sweep the feed and the boom head through the wall, and the long roll
-moves fault the packaged rotation motor ('joint(s) in fault: rotation_motor'; the round has no
-fault recovery), so holes are skipped and the round is slower. The boom-tunnel distance is
-measured and reported either way; ``tunnel_check=True`` turns the rig's tunnel zones on.
+carrier rig). The roll is off by default, and the carrier rig runs without the tunnel profile
+by default (``tunnel_check=False``); without the zones the direct moves between perimeter holes
+whose rolls differ much (across the roof, where the roll unwinds from about +150 to -150 deg)
+sweep the feed and the boom head through the wall. With both on (README: two booms drill every
+hole of the example plan, the closest approach 0.7 mm inside the 5 cm tunnel stop distance;
+three booms skip two) the round is slower than without. The boom-tunnel distance is measured
+and reported either way; ``tunnel_check=True`` turns the rig's tunnel zones on.
 
 Holds (``fast_holds``, default on): while no boom moves (every boom drilling, waiting or done)
 the rig is not ticked: the round clock jumps to the next event (a drilling end, a wait's
