@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
+from typing import Annotated
 
 import typer
 
@@ -35,3 +36,20 @@ def check_seed(seed: int | None, flag: str = "--seed") -> int | None:
     if seed is not None and not 0 <= seed <= MAX_SEED:
         raise ParameterError(flag, seed, f"an integer in 0 .. 2**63 - 1 ({MAX_SEED})")
     return seed
+
+
+# options of the runtime's launchers (`jumboctl runtime run`, `jumboctl serve`), declared once
+DrillModelOpt = Annotated[
+    str | None,
+    typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
+                 "side: the side model (with --drill-time-scale < 1). Default: rig, "
+                 "side with --carrier."),
+]  # fmt: skip
+CarrierOpt = Annotated[
+    str | None,
+    typer.Option("--carrier", help="N booms on one carrier: a carrier data set "
+                 "(two_boom, three_boom, ... or a TOML path)."),
+]  # fmt: skip
+AllocationOpt = Annotated[
+    str, typer.Option("--allocation", help="With --carrier: ortools | split (holes to booms).")
+]

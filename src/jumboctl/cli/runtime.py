@@ -19,7 +19,7 @@ from typing import Annotated
 
 import typer
 
-from jumboctl.cli._common import clean_errors
+from jumboctl.cli._common import AllocationOpt, CarrierOpt, DrillModelOpt, clean_errors
 
 app = typer.Typer(
     name="runtime",
@@ -65,20 +65,9 @@ def run_cmd(
         typer.Option("--drill-time-scale",
                      help="With --drill-model side: shorten drilling in the round (0-1]."),
     ] = 1.0,
-    drill_model: Annotated[
-        str | None,
-        typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
-                     "side: the side model (with --drill-time-scale < 1). Default: rig, "
-                     "side with --carrier."),
-    ] = None,
-    carrier: Annotated[
-        str | None,
-        typer.Option("--carrier", help="N booms on one carrier: a carrier data set "
-                     "(two_boom, three_boom, ... or a TOML path)."),
-    ] = None,
-    allocation: Annotated[
-        str, typer.Option("--allocation", help="With --carrier: ortools | split (holes to booms).")
-    ] = "ortools",
+    drill_model: DrillModelOpt = None,
+    carrier: CarrierOpt = None,
+    allocation: AllocationOpt = "ortools",
 ) -> None:
     """Run the control runtime in the foreground until Ctrl-C or `jumboctl runtime stop`."""
     with clean_errors():

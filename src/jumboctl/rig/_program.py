@@ -274,7 +274,6 @@ class RigProgram:
         if self._sched.size:
             bp = lay.boom.params
             self._loads_args = (bp.geo, bp.body_frame, bp.body_mass, bp.body_com, bp.drill)
-        self._g_buf = np.empty(self._sched.size)
         m = self.iomap
         self.pos_idx = m.indices("ai", [f"pos.{a}" for a in self.names])
         self.valve_idx = m.indices("ao", [f"valve.{a}" for a in self.names])
@@ -911,10 +910,7 @@ class RigProgram:
     def _schedule_gains(self) -> None:
         """Gain scheduling (Drive.mass_ref): the gain factors at the measured pose into
         CS_GRED = 1 - g."""
-        g = self._g_buf
-        gain_factors_nb(self.q_meas, float(self.travel_meas), *self._loads_args, self.layout.cyl,
-                        self._sched, self._mass_ref, g)  # fmt: skip
-        self.cs[self._sched, mo.CS_GRED] = 1.0 - g
+        self.cs[self._sched, mo.CS_GRED] = 1.0 - self._gains_at(self.q_meas, self.travel_meas)
 
     def supervise(self, t: float, inputs: InputImage, outputs: OutputImage) -> None:
         """One supervision tick at time t (s): reads the inputs, writes the slow outputs."""
