@@ -30,12 +30,14 @@ def test_bundled_carriers(name: str, n: int) -> None:
         assert c.boom_model(i).pivot_height == pytest.approx(1.8)
 
 
-def test_one_boom_is_todays_rig() -> None:
+def test_one_boom_is_todays_rig_with_straight_synchronised_moves() -> None:
     c, _ = load_carrier("one_boom")
     base, _ = load_rig("default")
     cfg = c.rig_config(0)
     assert cfg.pump == base.pump
-    assert cfg.motion == base.motion and cfg.actuators == base.actuators
+    assert base.motion.sync_path == "time_scaled" and cfg.motion.sync_path == "straight"
+    assert cfg.motion == base.motion.model_copy(update={"sync_path": "straight"})
+    assert cfg.actuators == base.actuators
     assert cfg.timing == base.timing
     m = c.booms[0].mount
     assert m == BoomMount.for_boom(c.boom_model(0))

@@ -105,6 +105,67 @@ def test_sync_move_profiles_end_together(make_rig, q_short) -> None:
     assert max(ends) - min(ends) <= 2 * rig.pg.ts  # all profiles end in the same tick or two
 
 
+def _progress(profs, x0, t) -> np.ndarray:
+    """Each actuator's progress (x - x0) / d along its move at times t: rows per actuator."""
+    return np.array([(p.sample(t)[0] - x0[i]) / p.distance for i, p in profs.items()])
+
+
+def test_straight_sync_profiles_keep_one_progress_and_the_time_scaled_do_not(cfg, q_short):
+    from jumboctl.boom import joints_to_actuators
+    from jumboctl.rig import RigProgram
+
+    straight = cfg.model_copy(
+        update={"motion": cfg.motion.model_copy(update={"sync_path": "straight"})}
+    )
+    lay = RigProgram(cfg).layout
+    nb = lay.n_boom
+    s0, ratio = lay.s0[:nb], lay.ratio[:nb]
+    x0 = (joints_to_actuators(lay.boom, np.asarray(cfg.motion.q_park)) - s0) / ratio
+    x1 = (joints_to_actuators(lay.boom, q_short) - s0) / ratio
+    idx = list(range(nb))
+    t_ts, p_ts, _q = RigProgram(cfg)._phase_profiles(idx, x0, x1)
+    t_st, p_st, q_st = RigProgram(straight)._phase_profiles(idx, x0, x1)
+    assert len(p_st) == len(p_ts) == nb
+    t = np.linspace(0.0, t_st, 400)
+    g = _progress(p_st, x0, t)
+    assert np.ptp(g, axis=0).max() < 1e-9  # one progress s(t) for all: a straight line
+    assert np.allclose(g[:, -1], 1.0) and np.allclose(g[:, 0], 0.0)
+    # each actuator within its own speed limit, the planned flow within the budget
+    for i, p in p_st.items():
+        assert p.peak_speed <= cfg.actuators[i].drive.v_max * (1 + 1e-12)
+    budget = RigProgram(straight).q_budget
+    assert q_st <= budget * (1 + 1e-12)
+    # the time-scaled profiles end together but keep their own shapes: not straight
+    assert max(abs(p.duration - t_ts) for p in p_ts.values()) < 1e-9
+    assert np.ptp(_progress(p_ts, x0, np.linspace(0.0, t_ts, 400)), axis=0).max() > 0.02
+    # no actuator runs faster than its own profile allows
+    pg = RigProgram(straight)
+    own = max(pg._profile(i, float(x1[i] - x0[i]), 1.0).duration for i in idx)
+    assert t_st >= own - 1e-9
+
+
+def test_a_straight_sync_move_runs_on_its_line_and_arrives(cfg, q_short) -> None:
+    from .conftest import Rig
+
+    straight = cfg.model_copy(
+        update={"motion": cfg.motion.model_copy(update={"sync_path": "straight"})}
+    )
+    rig = Rig(straight).start()
+    nb = rig.pg.layout.n_boom
+    assert rig.pg.move_joints(q_short, mode="sync").accepted
+    mv = rig.pg.move
+    r0 = rig.pg.cs[:nb, mo.CS_R].copy()
+    d = rig.pg.cs[:nb, mo.CS_TARGET] - r0
+    off = 0.0
+    while rig.pg.move is not None:
+        rig.rt.tick()
+        r = rig.pg.cs[:nb, mo.CS_R] - r0
+        s = float(r @ d / (d @ d))
+        off = max(off, float(np.abs(r - s * d).max()))
+    assert off < 1e-6  # the fast task's reference stays on the line in actuator space
+    assert mv.state == "done" and _collar_error_true(rig, mv) <= cfg.motion.collar_tolerance
+
+
 def test_sequenced_move_retracts_the_feed_before_the_boom_moves(make_rig, q_short) -> None:
     rig = make_rig()
     i_feed = rig.pg.names.index("feed_extension")

@@ -122,6 +122,25 @@ def test_flow_demand_feedforward_from_the_valve_openings() -> None:
     assert c.f_cmd == pytest.approx(min(1.5e-3 * c._f_per_q + c.integral, 50.0), rel=1e-6)
 
 
+def test_a_planned_move_spins_the_pump_up_even_with_the_relief_holding_the_supply_high():
+    c = _running()
+    for k in range(50):  # idle, the relief valve holding the supply 2 MPa above p_set
+        c.tick(1.0 + k * TS, TS, _r(p=c.ctl.p_set + 2e6, f=c.pump.inverter.f_min), np.zeros(2))
+    assert c.f_cmd == c.pump.inverter.f_min  # the P term alone keeps it at f_min
+    c.anticipate(1.2e-3)
+    c.tick(2.0, TS, _r(p=c.ctl.p_set + 2e6, f=c.pump.inverter.f_min), np.zeros(2))
+    f_plan = 1.2e-3 * c._f_per_q
+    assert c.f_cmd == pytest.approx(f_plan, rel=1e-9) and f_plan > c.pump.inverter.f_min + 10
+    # the program waits for the inverter's ramp: (f_plan - f_now) / ramp
+    inv = c.pump.inverter
+    assert c.spin_up_time(1.2e-3, inv.f_min) == pytest.approx((f_plan - inv.f_min) / inv.ramp)
+    assert c.spin_up_time(1.2e-3, f_plan + 1.0) == 0.0
+    assert c.spin_up_time(1.0, inv.f_min) == pytest.approx((inv.f_max - inv.f_min) / inv.ramp)
+    c.anticipate(0.0)  # the move ends: back to the speed law
+    c.tick(2.0 + TS, TS, _r(p=c.ctl.p_set + 2e6, f=f_plan), np.zeros(2))
+    assert c.f_cmd == c.pump.inverter.f_min
+
+
 def test_stop_unloads_and_ends_off_when_the_inverter_stops() -> None:
     c = _running()
     c.stop()

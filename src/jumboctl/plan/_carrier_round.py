@@ -19,7 +19,9 @@
      by the carrier rig; a refused move (no clear path now) waits `retry_s` and tries again,
      up to `max_wait_s`, then the hole goes to the end of the boom's queue once (then it is
      skipped); a move that fails (timeout, stopped short, fault) is re-issued up to
-     twice; a hole that still fails is skipped with the reason;
+     twice; a move that fails with a joint in fault gets the simulated operator's recovery
+     (as the single-boom round: pause_time, acknowledge, reset, the pump restarted if it
+     stopped, the hole retried once); a hole that still fails is skipped with the reason;
    - drilling holds the boom for the coarse-step drilling model's time (jumboctl.plan._drilling)
      of rig time, times ``drill_time_scale`` (0..1, a shorter wait for tests; the records keep
      the model's times), while the other booms go on moving and drilling;
@@ -65,8 +67,8 @@ The round time is the carrier's: from the start until the last boom has retracte
 last hole. Per boom: holes drilled, positioning, drilling, waiting (per reason: plan order,
 keep-apart, path blocked, i.e. a move the carrier rig refused) and idle time (waiting + done
 early), utilisation = (positioning + drilling) / round time, the moves the rig replanned and
-refused. Not here (single-boom round only): the simulated operator's fault recovery, e-stop and
-fault injection, resume, the CANopen bus.
+refused, the operator's recoveries. Not here (single-boom round only): e-stop and fault
+injection, resume, the CANopen bus.
 """
 
 from __future__ import annotations
@@ -87,8 +89,10 @@ from jumboctl.plan._drilling import DrillParams, drill_hole
 from jumboctl.plan._model import DrillPlan
 from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, RoundResult, RoundSettings, alarm_activations
+from jumboctl.rig import _motion as mo
 
-BOOM_STATES = ("next", "waiting", "moving", "drilling", "done")
+BOOM_STATES = ("next", "waiting", "moving", "drilling", "recovering", "done")
+_MODE, _FAULT = mo.CS_MODE, mo.MODE_FAULT
 APPROACH_M = 0.3  #: m, the contour holes' approach offset, inward and back (module docstring) [E]
 APPROACH_GAIN_M = 0.05  #: m an approach pose must be clearer of the wall than its hole's pose
 
@@ -109,6 +113,7 @@ class BoomStats:
     waits: dict[str, float] = field(default_factory=dict)  # s waited per reason
     replanned_moves: int = 0
     refused_moves: int = 0
+    recoveries: int = 0  #: the simulated operator's fault recoveries
 
     def to_dict(self, round_time: float) -> dict[str, Any]:
         """JSON-able, with idle time and utilisation against the round time."""
@@ -122,7 +127,7 @@ class BoomStats:
             "utilisation": round(busy / round_time, 4) if round_time > 0 else 0.0,
             "waits_s": {k: round(v, 3) for k, v in sorted(self.waits.items())},
             "replanned_moves": self.replanned_moves, "refused_moves": self.refused_moves,
-            "order": list(self.order),
+            "recoveries": self.recoveries, "order": list(self.order),
         }  # fmt: skip
 
 
@@ -149,6 +154,10 @@ class _Boom:
         self.t_why = math.nan
         self.legs: list[np.ndarray] = []  # the move's joint targets still to go (approach legs)
         self.at: str | None = None  # the hole it last drilled (its pose, until it moves)
+        self.recovered = False  # the operator recovered a fault at this hole already
+        self.rec_phase = 0
+        self.t_rec_end = 0.0
+        self.why_failed = ""
 
 
 class CarrierRoundRunner:
@@ -454,6 +463,7 @@ class CarrierRoundRunner:
             bm.log = HoleLog(bm.hole, h.hole_type, "skipped", planned_collar=h.collar.tolist(),
                              planned_toe=h.toe.tolist())  # fmt: skip
             bm.tries = 0
+            bm.recovered = False
             bm.t_wait0 = t
             bm.t_retry = t
             bm.state = "waiting"
@@ -514,17 +524,63 @@ class CarrierRoundRunner:
                 return self._drill_start(bm)
             why = (plan.failed if plan is not None and plan.failed else
                    (last.reason or last.state) if last is not None else "no move")  # fmt: skip
-            if bm.tries < 3 and pg.state == "active":
+            faulted = pg.state != "active" or bool(np.any(pg.cs[:, _MODE] == _FAULT))
+            if bm.tries < 3 and not faulted:
                 bm.t_wait0 = t
                 bm.t_retry = t
                 bm.state = "waiting"
                 return True
+            if faulted and not bm.recovered:
+                return self._recover(bm, t, why)
             bm.log.reason = f"move failed: {why}"
             return self._record(bm)
+        if bm.state == "recovering":
+            return self._step_recovery(bm, t)
         if bm.state == "drilling":
             if t < bm.t_end - 1e-9:
                 return False
             return self._drill_end(bm)
+        return False
+
+    def _recover(self, bm: _Boom, t: float, why: str) -> bool:
+        """The simulated operator (as `RoundRunner`): after pause_time, acknowledge, reset,
+        start the pump if it stopped, then retry the hole once."""
+        bm.state = "recovering"
+        bm.rec_phase = 0
+        bm.t_retry = t + self.settings.pause_time
+        bm.why_failed = why
+        bm.stats.recoveries += 1
+        pg = self.rig.programs[bm.i]
+        pg._log("round", "operator", f"{bm.stats.name}: recovering at {bm.hole}: {why}",
+                {"boom": bm.stats.name, "hole": bm.hole, "reason": why})  # fmt: skip
+        return False
+
+    def _step_recovery(self, bm: _Boom, t: float) -> bool:
+        pg = self.rig.programs[bm.i]
+        if t < bm.t_retry - 1e-9:
+            return False
+        if bm.rec_phase == 0:  # acknowledge and reset (the faults clear at the next tick)
+            pg.acknowledge()
+            pg.reset()
+            bm.rec_phase = 1
+            bm.t_retry = t + self.rig.ts
+            bm.t_rec_end = t + 20.0
+            return False
+        if bm.rec_phase == 1:
+            if pg.pump.state != "running":
+                pg.pump_start()
+            bm.rec_phase = 2
+            return False
+        if pg.state == "active" and not np.any(pg.cs[:, _MODE] == _FAULT):
+            bm.recovered = True
+            bm.t_wait0 = t
+            bm.t_retry = t
+            bm.state = "waiting"
+            return True
+        if t >= bm.t_rec_end:
+            assert bm.log is not None
+            bm.log.reason = f"move failed: {bm.why_failed}; not recovered ({pg.state})"
+            return self._record(bm)
         return False
 
     def _note_wait(self, bm: _Boom, t: float, why: str = "") -> None:

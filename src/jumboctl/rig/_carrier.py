@@ -8,7 +8,9 @@ capsule radii of the boom parts and the proximity zones of the collision avoidan
 
 Each boom runs the per-boom rig data set of jumboctl/rig/data (``rig``: actuators, drives,
 timing) with its pump table replaced by its station's and its flow share divided among the
-booms on that station (`CarrierConfig.rig_config`). Flow sharing on a shared station: each
+booms on that station (`CarrierConfig.rig_config`), and its synchronised moves run straight
+in actuator space (motion.sync_path = 'straight': the path the collision check models,
+jumboctl.rig._carrier_rig). Flow sharing on a shared station: each
 boom's coordinated moves plan their peak flow into flow_share·Q_max/n (n booms on the station;
 the single-boom rig's budget, jumboctl.rig._program `_durations`), so that the booms together
 never plan more than the station's share of its maximum flow; the plant sums every boom's valve
@@ -235,7 +237,8 @@ class CarrierConfig(StrictModel):
 
     def rig_config(self, i: int) -> RigConfig:
         """Boom i's rig data set: the per-boom rig with its station's pump table, the boom
-        model of the carrier, and the flow share divided among the booms on the station."""
+        model of the carrier, the flow share divided among the booms on the station, and
+        straight synchronised moves (the path the carrier's collision check models)."""
         key = f"rig:{i}"
         if key in self._cache:
             return self._cache[key]  # type: ignore[no-any-return]
@@ -258,7 +261,9 @@ class CarrierConfig(StrictModel):
                 "name": f"{self.name}.{b.name}",
                 "boom": self.boom_name(i),
                 "pump": self.pump_of(i).as_pump(),
-                "motion": base.motion.model_copy(update={"flow_share": share}),
+                "motion": base.motion.model_copy(
+                    update={"flow_share": share, "sync_path": "straight"}
+                ),
             }
         )
         check_rig_semantics(cfg, self._source)

@@ -12,8 +12,9 @@ Schedule, per supervision period Ts (the booms' common period):
                              same step (jumboctl.rig._simrig E_Q_EXT / E_PUMP_EXT)
     loads, oil temperature   per boom (a shared station: one tank, the losses summed)
 
-A carrier of one boom is exactly today's rig: one Runtime ticked as before, the override never
-set (no other boom; the tunnel check acts only if a profile is given).
+A carrier of one boom is today's rig (its synchronised moves straight: jumboctl.rig._carrier):
+one Runtime ticked as before, the override never set (no other boom; the tunnel check acts
+only if a profile is given).
 
 Collision avoidance (per boom i, every supervision tick; distances d from the measured joints):
 
@@ -33,7 +34,10 @@ Collision avoidance (per boom i, every supervision tick; distances d from the me
   override of every boom closing that gap (two booms share the allowance); motion along the
   gap (not closing it) keeps its speed; the smaller of the boom and tunnel zones' factors;
   the program's fast task ramps to it (GS_OVR_SET = 1 - k*); below K_MIN = 0.05 k* = 0 (no
-  endless creep toward the stop distance), and a stopped boom stays stopped while it would
+  endless creep toward the stop distance); while the boom approaches, k* rises by at most
+  K_RISE = 0.5 per s (it falls at once): the distance of a lightly damped boom at full reach
+  swings by centimetres, and an override that followed it at once would drive that swing (a
+  loop through the boom's first mode); a stopped boom stays stopped while it would
   approach, until its distance exceeds stop + max(0.25 (slow - stop), 0.1 m) and the distance
   at the stop + 0.1 m (hysteresis: the boom's own bounce after the stop does not release it).
   k* = 0 stops the boom short: BOOM_PROXIMITY (value: d), a memory record ("safety"); the
@@ -90,6 +94,7 @@ from jumboctl.rig._simrig import (
 TAU_LAG = 0.15  #: s, the joints' lag behind their reference in the stopping prediction [E]
 WAIT_LIMIT = 3.0  #: s a move may be held stopped by the proximity check before it is aborted
 K_MIN = 0.05  #: the smallest override factor; below it the boom stops (no endless creep)
+K_RISE = 0.5  #: 1/s, the fastest rise of the override factor while a boom approaches
 _RELEASE = 0.25  #: a stopped boom is released beyond stop + max(0.25 (slow - stop), 0.1 m)
 _PROBE = 0.01  #: the probe step along a boom's commanded direction (m or rad, largest actuator)
 
@@ -394,6 +399,8 @@ class CarrierRig:
                 ):
                     k_set = 0.0
             k_set = 0.0 if k_set < K_MIN else min(k_set, 1.0)  # no creeping: below K_MIN, stop
+            if (app_b[i] or app_t[i]) and k_set > gd.k_set:  # approaching: speed up slowly
+                k_set = min(k_set, gd.k_set + K_RISE * self.ts)
             gd.k_set = k_set
             pg.gs[mo.GS_OVR_SET] = 1.0 - k_set
             if pg.move is not None and k_now < 1.0:  # held back: the move's time limit waits

@@ -197,7 +197,9 @@ class Motion(StrictModel):
     """Coordinated moves: collar tolerance (m), direction tolerance (rad), settle time (s),
     timeout factor and margin (s) over the planned duration, flow_share: the fraction of the
     pump's maximum flow one move may plan for (flow sharing), the park pose q_park (rad|m)
-    and drill travel (m)."""
+    and drill travel (m); sync_path: how a synchronised move's profiles end together
+    ('time_scaled': each actuator's own profile stretched to the common time; 'straight': one
+    normalised profile for all, a straight line in actuator space; jumboctl.rig._program)."""
 
     collar_tolerance: float = Field(default=0.02, gt=0.0, le=0.5)
     direction_tolerance: float = Field(default=0.0087, gt=0.0, le=0.5)
@@ -207,6 +209,7 @@ class Motion(StrictModel):
     flow_share: float = Field(default=0.8, gt=0.0, le=1.0)
     q_park: list[float] = Field(min_length=7, max_length=7)
     travel_park: float = Field(default=0.0, ge=0.0, le=10.0)
+    sync_path: Literal["time_scaled", "straight"] = "time_scaled"
 
 
 class RigConfig(StrictModel):

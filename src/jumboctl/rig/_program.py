@@ -36,12 +36,15 @@ FAULT (valve neutral), a move in progress is aborted and the other joints HOLD; 
 
 Coordinated moves (`move_joints`, `move_to_hole`): targets in joint space are mapped to actuator
 coordinates (jumboctl.boom.joints_to_actuators) and piston positions x = s - s0. Each actuator
-gets a three-phase profile (seed §2.2). 'sync': the profiles of all actuators are time-scaled
-to end together: a profile with v -> k v, a -> k^2 a, v_creep -> k v_creep (distances kept)
-runs in T/k exactly, so k_i = T_i / T_max. 'sequenced': phases retract (feed extension in,
-drill back), boom (rear arm and extension), wrist (rotation, tilt, swing), feed (feed extension
-out), each phase synchronised within itself, the next one started when the last is in position
-(jumbo_domain.md §4.4, §5: keep the feed clear of the face). A move is done when every actuator
+gets a three-phase profile (seed §2.2). 'sync': the profiles of all actuators end together,
+by motion.sync_path: 'time_scaled', each its own profile with v -> k v, a -> k^2 a, v_creep ->
+k v_creep (distances kept), which runs in T/k exactly, so k_i = T_i / T_max; 'straight', one
+normalised profile scaled by each actuator's distance, a straight line in actuator space (the
+fully synchronised point-to-point move of robot controllers; `_phase_profiles`).
+'sequenced': phases retract (feed extension in, drill back), boom (rear arm and extension),
+wrist (rotation, tilt, swing), feed (feed extension out), each phase synchronised within
+itself, the next one started when the last is in position (jumbo_domain.md §4.4, §5: keep the
+feed clear of the face). A move is done when every actuator
 has been within its tolerance for settle_time AND the collar point and the feed direction from
 forward kinematics of the MEASURED joints are within the collar and direction tolerances.
 """
@@ -63,7 +66,7 @@ from jumboctl.boom import joints_to_actuators as _j2a
 from jumboctl.boom._loads import GRAVITY, actuator_loads_nb
 from jumboctl.control import FuzzyPIDParams, PIDParams, ThreePhaseProfile
 from jumboctl.control._fuzzy_pid import fuzzy_pid_param_size
-from jumboctl.control.profile import profile_param_size
+from jumboctl.control.profile import PR_T0, profile_param_size
 from jumboctl.errors import ParameterError
 from jumboctl.fuzzy._lookup import to_lookup_table
 from jumboctl.fuzzy.paper import paper_fuzzy_pid
@@ -728,35 +731,76 @@ class RigProgram:
         return Ack(command, ok, reason, move_id)
 
     # ---- moves ---------------------------------------------------------------------------------
-    def _profile(self, i: int, distance: float, k: float) -> ThreePhaseProfile:
+    def _profile(self, i: int, distance: float, k: float, x0: float = 0.0) -> ThreePhaseProfile:
         d = self.cfg.actuators[i].drive
         v = d.v_max * k
         return ThreePhaseProfile(
             distance=distance, v_max=v, a_max=d.a_max * k * k, v_creep=d.v_creep * v,
             creep_distance=min(d.creep_distance, abs(distance)),
             tolerance=min(0.5 * d.tolerance, 0.5 * min(d.creep_distance, abs(distance))),
-            x0=float(self.cs[i, mo.CS_R]), t0=self.t,
+            x0=x0, t0=self.t,
         )  # fmt: skip
+
+    def _phase_profiles(
+        self, idx: list[int], x_from: NDArray[np.float64], x: NDArray[np.float64]
+    ) -> tuple[float, dict[int, ThreePhaseProfile], float]:
+        """A synchronised phase from x_from to x: its common duration T (s), the actuators'
+        profiles (starting now at x_from) and their planned peak flow (m^3/s).
+
+        'time_scaled': actuator i's own profile (v_max, a_max, creep) runs in T_i; with
+        v -> k v, a -> k^2 a, v_creep -> k v_creep it runs in T_i / k, so k_i = T_i / T ends
+        all at T, the slowest actuator's time, stretched so that the peak flows fit the pump's
+        flow budget: sum_i A_i v_max,i k_i <= Q_budget (A_i the area of the chamber filled, or
+        D/2pi for the motor) -- flow sharing, so that the supply does not collapse when several
+        joints move at once. Each actuator keeps its own shape, so the path between the ends
+        is not straight.
+
+        'straight': one profile s(t) in [0, 1] for all, x_i = x_from,i + d_i s(t): the
+        three-phase profile is homogeneous in length (distance, speeds, accelerations, creep
+        distance and stop ramp scaled by |d_i| give x scaled by |d_i| at the same times), so
+        every actuator runs the normalised profile scaled by |d_i| and the path is a straight
+        line in actuator space. Its speed and acceleration are the tightest over the actuators
+        (v_s = min v_max,i/|d_i|, a_s = min a_max,i/|d_i|); its creep and stop ramp are the
+        slowest actuator's (the largest T_i) relative to its distance; the flow budget scales
+        it in time as above (sum_i A_i |d_i| v_s k <= Q_budget)."""
+        dist = {i: float(x[i] - x_from[i]) for i in idx if abs(float(x[i] - x_from[i])) > 1e-6}
+        if not dist:
+            return 0.0, {}, 0.0
+        own = {i: self._profile(i, d, 1.0).duration for i, d in dist.items()}
+        acts = self.cfg.actuators
+        if self.cfg.motion.sync_path == "time_scaled":
+            t = max(own.values())
+            q_t = sum(self._area(i, d) * acts[i].drive.v_max * own[i] for i, d in dist.items())
+            if self.q_budget > 0.0:
+                t = max(t, q_t / self.q_budget)
+            profs = {i: self._profile(i, d, own[i] / t, float(x_from[i])) for i, d in dist.items()}
+            return t, profs, q_t / t
+        lead = max(own, key=lambda i: own[i])
+        dl = abs(dist[lead])
+        dv = acts[lead].drive
+        v_s = min(acts[i].drive.v_max / abs(d) for i, d in dist.items())
+        a_s = min(acts[i].drive.a_max / abs(d) for i, d in dist.items())
+        vc_s = dv.v_creep * v_s
+        cd_s = min(dv.creep_distance, dl) / dl if vc_s > 0.0 else 0.0
+        tol_s = min(0.5 * dv.tolerance, 0.5 * min(dv.creep_distance, dl)) / dl
+        q_full = sum(self._area(i, d) * abs(d) * v_s for i, d in dist.items())
+        k = min(1.0, self.q_budget / q_full) if self.q_budget > 0.0 else 1.0
+        profs = {}
+        for i, d in dist.items():
+            lam = abs(d)
+            profs[i] = ThreePhaseProfile(
+                distance=d, v_max=lam * v_s * k, a_max=lam * a_s * k * k,
+                v_creep=lam * vc_s * k, creep_distance=lam * cd_s,
+                tolerance=lam * tol_s if vc_s > 0.0 else None, x0=float(x_from[i]), t0=self.t,
+            )  # fmt: skip
+        t = max(p.duration for p in profs.values())
+        return t, profs, q_full * k
 
     def _durations(
         self, idx: list[int], x_from: NDArray[np.float64], x: NDArray[np.float64]
     ) -> float:
-        """Common duration T of a synchronised phase (s): the slowest actuator's profile time,
-        stretched so that the peak flows of all profiles fit the pump's flow budget:
-        sum_i A_i v_max,i T_i / T <= Q_budget (v_peak,i = k_i v_max,i, k_i = T_i / T; A_i the
-        area of the chamber filled, or D/2pi for the motor) -- flow sharing, so that the
-        supply does not collapse when several joints move at once."""
-        t = 0.0
-        q_peak_t = 0.0
-        for i in idx:
-            dist = float(x[i] - x_from[i])
-            if abs(dist) > 1e-6:
-                t_i = self._profile(i, dist, 1.0).duration
-                t = max(t, t_i)
-                q_peak_t += self._area(i, dist) * self.cfg.actuators[i].drive.v_max * t_i
-        if t > 0.0 and self.q_budget > 0.0:
-            t = max(t, q_peak_t / self.q_budget)
-        return t
+        """Common duration T of a synchronised phase (s) (`_phase_profiles`)."""
+        return self._phase_profiles(idx, x_from, x)[0]
 
     def _area(self, i: int, dist: float) -> float:
         """Flow per unit speed of actuator i moving by dist (m^3/m, or m^3/rad for a motor)."""
@@ -797,24 +841,26 @@ class RigProgram:
         pname, idx = mv.phases[mv.phase]
         x_from = self.cs[:, mo.CS_R].copy()
         tgt = self._phase_targets(mv, pname, idx, x_from)
-        T = self._durations(idx, x_from, tgt)
+        T, profs, q_plan = self._phase_profiles(idx, x_from, tgt)
+        # the pump spins up first: the profiles start once the inverter, ramping from its
+        # frequency now, delivers the planned peak flow by the end of their acceleration
+        t_d = 0.0
+        if profs and self.pump.state == "running":
+            t_acc = min(p.phase_times["accelerate"][1] for p in profs.values()) - self.t
+            t_d = max(0.0, self.pump.spin_up_time(q_plan, self.readings.frequency) - t_acc)
+            T += t_d
         mv.t_phase = self.t
-        q_plan = 0.0
         for i in idx:
             c = self.cs[i]
-            dist = float(tgt[i] - c[mo.CS_R])
             c[mo.CS_TARGET] = tgt[i]
             c[mo.CS_PEAK_E] = 0.0
-            if abs(dist) <= 1e-6 or T <= 0.0:
+            prof = profs.get(i)
+            if prof is None or T <= 0.0:
                 c[mo.CS_PROF_ON] = 0.0
                 self._set_joint_mode(i, mo.MODE_HOLD)
-                c[mo.CS_TARGET] = tgt[i]
                 continue
-            t_i = self._profile(i, dist, 1.0).duration
-            k = t_i / T
-            prof = self._profile(i, dist, k)
             self.pr[i] = prof.pack()
-            q_plan += self._area(i, dist) * self.cfg.actuators[i].drive.v_max * k
+            self.pr[i, PR_T0] += t_d
             c[mo.CS_MODE] = float(mo.MODE_AUTO)
             c[mo.CS_PROF_ON] = 1.0
         self.pump.anticipate(q_plan)

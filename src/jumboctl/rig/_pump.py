@@ -7,9 +7,11 @@ Speed law: flow-demand feedforward plus PI on the supply pressure,
     Q_ff  = max(Q_dem, Q_plan)     Q_plan: the peak flow of the move being planned, announced
                                    by the program when a move phase starts (`anticipate`)
     f_ff  = Q_ff / D_p · n_poles / (1 - slip)                    (pump flow = D_p · n, V/f drive)
-    f     = clip(f_ff + Kp (p_set - p) + I, f_min, f_max),  I += Ki Ts (p_set - p) unless the
-            output is clamped and the error pushes further (conditional integration,
-            Astrom & Hagglund §3.5)
+    f     = clip(max(f_ff + Kp (p_set - p) + I, f_plan), f_min, f_max),  I += Ki Ts (p_set - p)
+            unless the output is clamped and the error pushes further (conditional
+            integration, Astrom & Hagglund §3.5); f_plan = Q_plan / D_p · n_poles / (1 - slip)
+            is a floor while a move is planned: at idle the relief holds the supply above
+            p_set, and the P term would keep the inverter at f_min until the valves open
 
 Why both: the PI alone sees a supply sag only after it happened (the node's capacity is small,
 the inverter ramps at a finite rate, 25 Hz/s on the default power pack), while the move plan
@@ -117,6 +119,13 @@ class PumpController:
         """Announce the planned peak flow (m^3/s) of the move now starting (0 when it ends)."""
         self.q_plan = max(0.0, float(q_plan))
 
+    def spin_up_time(self, q: float, f_now: float) -> float:
+        """Time (s) the inverter needs from f_now (Hz) to the frequency that delivers q
+        (m^3/s; pump flow D_p n, capped at f_max), at its ramp rate."""
+        inv = self.pump.inverter
+        f = min(q * self._f_per_q, inv.f_max)
+        return max(0.0, (f - f_now) / inv.ramp)
+
     def reset(self) -> None:
         """Leave FAULT (the causes are checked again at the next start)."""
         if self.state == "fault":
@@ -215,9 +224,10 @@ class PumpController:
             err = ctl.p_set - r.p_supply
             inv = self.pump.inverter
             v = f_ff + ctl.kp * err + self.integral
-            f = min(max(v, inv.f_min), inv.f_max)
+            lo = max(inv.f_min, self.q_plan * self._f_per_q) if ctl.feedforward else inv.f_min
+            f = min(max(v, lo), inv.f_max)
             di = ctl.ki * ts * err
-            if not ((v > inv.f_max and di > 0.0) or (v < inv.f_min and di < 0.0)):
+            if not ((v > inv.f_max and di > 0.0) or (v < lo and di < 0.0)):
                 self.integral += di
             self.f_cmd = f
         if self.state in ("stopping", "fault"):
