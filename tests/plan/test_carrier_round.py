@@ -131,3 +131,45 @@ def test_contour_moves_through_approach_poses_keep_off_the_wall(tmp_path: Path) 
     assert res.round.summary()["holes_drilled"] == 3
     assert res.min_true["boom_tunnel_m"] >= carrier.proximity.tunnel_stop_distance_m
     assert res.tunnel_contact_samples == 0 and res.collision_samples == 0
+
+
+def test_a_faulted_boom_is_recovered_by_the_operator_and_the_booms_park() -> None:
+    """A sensor fault on the left boom's move: the simulated operator resets it after
+    pause_time and the hole is retried and drilled; the right boom goes on meanwhile; at the end
+    both booms stand at their park poses."""
+    from jumboctl.plan._carrier_round import CarrierRoundRunner
+    from jumboctl.rig import CarrierRig
+
+    p = example_plan()
+    plan = p.with_holes([p.hole(i) for i in ("STO06", "STO01")])
+    carrier = load_carrier("two_boom")[0]
+    s = RoundSettings(seed=4, round_id="c4", pause_time=2.0)
+    tp = true_pose(plan, s)[0]
+    alloc = given_allocation(plan, carrier, [["STO06"], ["STO01"]], tp)
+    rig = CarrierRig(carrier, rig_pose=tp)
+    run = CarrierRoundRunner(plan, s, rig, allocation=alloc, drill_time_scale=0.02)
+    assert rig.start_up()
+    run.prepare()
+    run.start()
+    injected = cleared = False
+    states = set()
+    while not run.ended and rig.t < 200.0:
+        if run.skip_holds() <= 0.0:
+            rig.step()
+        run.on_tick()
+        left = run.booms[0]
+        states.add(left.state)
+        if not injected and left.state == "moving" and rig.t > 1.0:
+            rig.rigs[0].inject_fault("extension", "open_wire", rig.t)
+            injected = True
+        if injected and not cleared and left.state == "recovering":
+            rig.rigs[0].inject_fault("extension", "none", 0.0)  # the wire repaired
+            cleared = True
+    assert run.ended and cleared and "recovering" in states
+    res = run.result()
+    st = {b["name"]: b for b in res.summary()["carrier"]["per_boom"]}
+    assert st["left"]["recoveries"] == 1 and st["left"]["holes_drilled"] == 1
+    assert st["right"]["recoveries"] == 0 and st["right"]["holes_drilled"] == 1
+    for k, sim in enumerate(rig.rigs):
+        q_park = np.asarray(rig.programs[k].cfg.motion.q_park)
+        assert np.max(np.abs(sim.truth().q - q_park)) < 0.02  # parked

@@ -6,7 +6,7 @@
 2. Allocation (`allocate_holes`, jumboctl.plan._allocation): who drills which hole, in which
    order, from IK inside each boom's software limits; 'ortools' or the simple 'split'.
 3. Per boom, a small state machine advanced after every carrier tick (`on_tick`):
-   next -> (keep-apart wait) -> moving -> drilling -> next ... -> done.
+   next -> (keep-apart wait) -> moving -> drilling -> next ... -> parking -> done.
    - the plan order (`Allocation.order`, jumboctl.plan._allocation.plan_order): a boom starts
      its move to a hole only when every boom that the schedule had moved away first (from a
      pose that clashes with this move's target or path) has arrived at its next hole, so
@@ -22,6 +22,8 @@
      twice; a move that fails with a joint in fault gets the simulated operator's recovery
      (as the single-boom round: pause_time, acknowledge, reset, the pump restarted if it
      stopped, the hole retried once); a hole that still fails is skipped with the reason;
+   - a boom whose holes are done goes to its park pose (`_step_parking`), out of the way of
+     the booms still drilling (a boom standing at its last hole can block another's hole);
    - drilling holds the boom for the coarse-step drilling model's time (jumboctl.plan._drilling)
      of rig time, times ``drill_time_scale`` (0..1, a shorter wait for tests; the records keep
      the model's times), while the other booms go on moving and drilling;
@@ -64,11 +66,11 @@ their holding is left out; as soon as any boom has a move to make, every boom is
 full fidelity again. ``fast_holds=False`` ticks through the holds too.
 
 The round time is the carrier's: from the start until the last boom has retracted from its
-last hole. Per boom: holes drilled, positioning, drilling, waiting (per reason: plan order,
-keep-apart, path blocked, i.e. a move the carrier rig refused) and idle time (waiting + done
-early), utilisation = (positioning + drilling) / round time, the moves the rig replanned and
-refused, the operator's recoveries. Not here (single-boom round only): e-stop and fault
-injection, resume, the CANopen bus.
+last hole and parked. Per boom: holes drilled, positioning (parking included), drilling,
+waiting (per reason: plan order, keep-apart, path blocked, i.e. a move the carrier rig refused)
+and idle time (waiting + done early), utilisation = (positioning + drilling) / round time,
+the moves the rig replanned and refused, the operator's recoveries. Not here (single-boom
+round only): e-stop and fault injection, resume, the CANopen bus.
 """
 
 from __future__ import annotations
@@ -91,7 +93,7 @@ from jumboctl.plan._positioning import LaserSetup, estimate_pose, measure
 from jumboctl.plan._round import HoleLog, RoundResult, RoundSettings, alarm_activations
 from jumboctl.rig import _motion as mo
 
-BOOM_STATES = ("next", "waiting", "moving", "drilling", "recovering", "done")
+BOOM_STATES = ("next", "waiting", "moving", "drilling", "recovering", "parking", "done")
 _MODE, _FAULT = mo.CS_MODE, mo.MODE_FAULT
 APPROACH_M = 0.3  #: m, the contour holes' approach offset, inward and back (module docstring) [E]
 APPROACH_GAIN_M = 0.05  #: m an approach pose must be clearer of the wall than its hole's pose
@@ -455,9 +457,12 @@ class CarrierRoundRunner:
         t = self.clock()
         if bm.state == "next":
             if not bm.queue:
-                bm.state = "done"
                 bm.stats.end_s = bm.t_end - self.t0 if bm.stats.order else 0.0
-                return False
+                bm.state = "parking"
+                bm.t_retry = t
+                bm.t_wait0 = t
+                bm.t_mark = math.nan
+                return True
             bm.hole = bm.queue.pop(0)
             h = self.plan.hole(bm.hole)
             bm.log = HoleLog(bm.hole, h.hole_type, "skipped", planned_collar=h.collar.tolist(),
@@ -536,10 +541,41 @@ class CarrierRoundRunner:
             return self._record(bm)
         if bm.state == "recovering":
             return self._step_recovery(bm, t)
+        if bm.state == "parking":
+            return self._step_parking(bm, t)
         if bm.state == "drilling":
             if t < bm.t_end - 1e-9:
                 return False
             return self._drill_end(bm)
+        return False
+
+    def _step_parking(self, bm: _Boom, t: float) -> bool:
+        """Its holes done, the boom goes to its park pose, out of the others' way (the move
+        checked and replanned by the rig; a refused one retried every retry_s up to
+        max_wait_s, then it stays where it is)."""
+        rig = self.rig
+        pg = rig.programs[bm.i]
+        if math.isfinite(bm.t_mark):  # the park move is running
+            if not rig.idle(bm.i):
+                return False
+            bm.stats.positioning_s += t - bm.t_mark
+            bm.state = "done"
+            return False
+        if t < bm.t_retry - 1e-9:
+            return False
+        mo_ = pg.cfg.motion
+        q = np.asarray(mo_.q_park, dtype=float)
+        at_park = float(np.max(np.abs(pg.q_meas - q))) < 0.02
+        if at_park or t - bm.t_wait0 > self.max_wait_s or pg.state != "active":
+            bm.state = "done"
+            return False
+        ack = rig.move_joints(bm.i, q, mode="sync", travel=mo_.travel_park)
+        if not ack.accepted:
+            bm.stats.refused_moves += 1
+            bm.t_retry = t + self.retry_s
+            return False
+        bm.stats.replanned_moves += ack.reason.startswith("replanned")
+        bm.t_mark = t
         return False
 
     def _recover(self, bm: _Boom, t: float, why: str) -> bool:
