@@ -149,3 +149,32 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
                    for a in c.snapshot_data["alarms"])  # fmt: skip
 
     assert wait(raised, 10.0), c.snapshot_data["alarms"]
+
+
+def test_a_fault_is_injected_into_one_boom_of_a_carrier(runtime: Factory) -> None:
+    """inject_fault / clear_fault take a boom index on a carrier: the fault is on that boom's
+    plant (its alarm names the boom, its joint reads the fault), not on boom 0; each boom's
+    joints are in full in ``booms`` and its actuators in info's carrier block."""
+    _h, c = runtime(carrier="two_boom", speed=8.0, drill_model="side")
+    info = c.info()["carrier"]["booms"]
+    assert [a["name"] for a in info[1]["actuators"]] == [a["name"] for a in c.info()["actuators"]]
+    j1 = {j["name"]: j for j in c.snapshot_data["booms"][1]["joints"]}
+    assert {"p_a_Pa", "target_m", "fault", "sensor_status"} <= set(j1["extension"])
+    with pytest.raises(CommandError) as ei:
+        c.execute("inject_fault", {"actuator": "extension", "kind": "open_wire", "boom": 2}, OP)
+    assert ei.value.status == 422 and "allowed 0..1" in ei.value.detail, ei.value.detail
+    activate(c)
+    ack = c.execute("inject_fault", {"actuator": "extension", "kind": "open_wire", "boom": 1}, OP)
+    assert ack["accepted"] and "boom 1 (right)" in ack["reason"], ack
+
+    def faulted() -> bool:
+        return any(a["code"] == "SENSOR_FAULT" and a["source"] == "extension"
+                   and a["boom"] == "right" for a in c.snapshot_data["alarms"])  # fmt: skip
+
+    assert wait(faulted, 10.0), c.snapshot_data["alarms"]
+    d = c.snapshot_data
+    assert {j["name"]: j for j in d["booms"][1]["joints"]}["extension"]["sensor_status"] != "OK"
+    assert not any(a["boom"] == "left" and a["source"] == "extension" for a in d["alarms"])
+    assert {j["name"]: j for j in d["booms"][0]["joints"]}["extension"]["sensor_status"] == "OK"
+    ack = c.execute("clear_fault", {"actuator": "extension", "boom": 1}, OP)
+    assert ack["accepted"] and "on boom 1 (right): pos.extension" in ack["reason"], ack

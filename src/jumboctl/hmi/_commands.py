@@ -88,18 +88,21 @@ class SelectHole(_Cmd):
 
 class InjectFault(_Cmd):
     """Simulated rig only (training, tests): a sensor fault on an actuator's position sensor
-    (or 'enc.<joint>'), from delay_s after now."""
+    (or 'enc.<joint>') of boom ``boom`` (a carrier's; 0 on one boom), from delay_s after now."""
 
     actuator: str = Field(max_length=64)
     kind: Literal["open_wire", "stuck", "drift", "spikes"]
     delay_s: float = Field(default=0.0, ge=0.0, le=3600.0)
+    boom: int = 0  # a carrier's boom index (0 first), checked by the runtime (0..n-1)
 
 
 class ClearFault(_Cmd):
     """Simulated rig only: repair the injected faults of an actuator (its sensor and valve),
-    an encoder 'enc.<joint>', or, with null, every one; a reset then clears the joint."""
+    an encoder 'enc.<joint>', or, with null, every one, of boom ``boom`` (a carrier's); a
+    reset then clears the joint."""
 
     actuator: str | None = Field(default=None, max_length=64)
+    boom: int = 0  # a carrier's boom index (0 first), checked by the runtime (0..n-1)
 
 
 #: command name -> (argument model, role needed: 'viewer' for any client, else 'operator')

@@ -324,26 +324,21 @@ class RuntimeHost:
         from jumboctl.boom import JOINT_NAMES
 
         pg = self.program
-        acts = []
-        for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
-                                strict=True):  # fmt: skip
-            ps = a.pressure_sensor or {}
-            acts.append({
-                "name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
-                "x_min_m": float(lo), "x_max_m": float(hi), "u_max_V": float(a.drive.u_max),
-                "p_min_Pa": float(ps.get("range_min", 0.0)),
-                "p_max_Pa": float(ps.get("range_max", 40e6)),
-            })  # fmt: skip
+        car = None
+        if self.carrier is not None:  # each boom's actuators (a boom may have its own rig)
+            car = carrier_info(self.carrier)
+            for b, p in zip(car["booms"], self.programs, strict=True):
+                b["actuators"] = _actuators(p)
         return {
             "version": __version__, "description": pg.cfg.description,
-            "rig": pg.cfg.name, "actuators": acts, "joints": list(JOINT_NAMES),
+            "rig": pg.cfg.name, "actuators": _actuators(pg), "joints": list(JOINT_NAMES),
             "speed": self.cfg.speed, "supervision_period_s": pg.ts,
             "deadman_s": self.cfg.deadman, "control_timeout_s": self.cfg.control_timeout,
             "pid": os.getpid(), "config": self.cfg.to_dict(),
             "encoders": [f"enc.{e.joint}" for e in self.rig_cfg.encoders],
             "db": None if self.memory is None else str(Path(self.cfg.db).resolve()),
             "run_id": None if self.memory is None else self.memory.run_id,
-            **({} if self.carrier is None else {"carrier": carrier_info(self.carrier)}),
+            **({} if car is None else {"carrier": car}),
         }  # fmt: skip
 
     # ---- the round ---------------------------------------------------------------------------
@@ -944,10 +939,11 @@ class RuntimeHost:
         if self.memory is not None:
             self.memory.event(self.runtime.t, kind, source, text)
 
-    def _actuator(self, name: str | None, allow_enc: bool = False) -> None:
-        names = list(self.program.names)
+    def _actuator(self, name: str | None, allow_enc: bool = False, boom: int = 0) -> None:
+        names = list(self.programs[boom].names)
         if allow_enc:
-            names += [f"enc.{e.joint}" for e in self.rig_cfg.encoders]
+            cfg = self.rig_cfg if self.carrier is None else self.carrier.rig_config(boom)
+            names += [f"enc.{e.joint}" for e in cfg.encoders]
         if name is not None and name not in names:
             raise CommandError(422, f"actuator: {name!r} is not one of {', '.join(names)}")
 
@@ -1074,16 +1070,20 @@ class RuntimeHost:
             else:
                 ok, why = rn.abort(f"operator ({who.name})")
             return self._ack(name, ok, why)
-        if name == "inject_fault":
-            self._actuator(a.actuator, allow_enc=True)
-            self.sim.inject_fault(a.actuator, a.kind, self.runtime.t + a.delay_s)
-            return self._ack("inject_fault", True, f"{a.kind} on {a.actuator} "
-                             f"at t = {self.runtime.t + a.delay_s:.2f} s")  # fmt: skip
-        if name == "clear_fault":
-            self._actuator(a.actuator, allow_enc=True)
-            done = self.sim.clear_faults(a.actuator)
+        if name in ("inject_fault", "clear_fault"):  # a carrier: boom a.boom's plant
+            i = self._boom(a.boom)
+            sim, rt = (self.sim, self.runtime) if self.crig is None else (
+                self.crig.rigs[i], self.runtimes[i])  # fmt: skip
+            self._actuator(a.actuator, allow_enc=True, boom=i)
+            on = "" if self.crig is None else f" of boom {i} ({self.carrier.booms[i].name})"
+            if name == "inject_fault":
+                sim.inject_fault(a.actuator, a.kind, rt.t + a.delay_s)
+                return self._ack("inject_fault", True, f"{a.kind} on {a.actuator}{on} "
+                                 f"at t = {rt.t + a.delay_s:.2f} s")  # fmt: skip
+            done = sim.clear_faults(a.actuator)
             what = ", ".join(done) if done else "no injected fault"
-            return self._ack("clear_fault", True, f"repaired: {what}; reset to clear the joint")
+            return self._ack("clear_fault", True, f"repaired{on.replace(' of ', ' on ')}: "
+                             f"{what}; reset to clear the joint")  # fmt: skip
         raise CommandError(404, f"unknown command {name!r}")
 
     def _boom(self, i: int | None, *, all_ok: bool = False) -> int | None:
@@ -1345,6 +1345,9 @@ class RuntimeHost:
         rn = self.runner
         for i, b in enumerate(cs["booms"]):
             b["index"] = i
+            # each boom's joints in full (pressures, target, fault, ...; the carrier rig's
+            # brief status has position, reference and valve only): boom 0's are the top's
+            b["joints"] = out["joints"] if i == 0 else self.programs[i].status()["joints"]
             b["stopped_by_proximity"] = bool(b["stopped_by_proximity"])
             b["jog"] = self.programs[i].jogging()
             b["mount"] = mount_dict(self.carrier, i)
@@ -1374,6 +1377,21 @@ _CARRIER = frozenset({"reset", "acknowledge", "pump_start", "pump_stop", "operat
                       "round_pause", "round_resume", "round_abort"})  # fmt: skip
 #: commands after which the same connection's next frame need not wait for a tick
 _NO_TURN = frozenset({"jog", "jog_stop", "estop", "select_hole"})
+
+
+def _actuators(pg: Any) -> list[dict[str, Any]]:
+    """A program's actuators as info() lists them (name, group, unit, ranges; SI)."""
+    acts = []
+    for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
+                            strict=True):  # fmt: skip
+        ps = a.pressure_sensor or {}
+        acts.append({
+            "name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
+            "x_min_m": float(lo), "x_max_m": float(hi), "u_max_V": float(a.drive.u_max),
+            "p_min_Pa": float(ps.get("range_min", 0.0)),
+            "p_max_Pa": float(ps.get("range_max", 40e6)),
+        })  # fmt: skip
+    return acts
 
 
 def _jkey(boom: int, actuator: str) -> str:
