@@ -15,6 +15,8 @@ from jumboctl.cli.main import run
     (["--user-cert", "alice:root:x.pem"], "NAME:viewer|operator"),
     (["--update-hz", "500"], "update_hz"),
     ([], "no session can log in"),
+    (["--anonymous", "--carrier", "four_wheels"], "two_boom"),
+    (["--anonymous", "--carrier", "two_boom", "--drill-model", "rig"], "drill_model"),
 ])  # fmt: skip
 def test_bad_options_are_one_line_and_exit_2(
     args: list[str], words: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from jumboctl.cli._common import clean_errors
+from jumboctl.cli._common import AllocationOpt, CarrierOpt, DrillModelOpt, clean_errors
 from jumboctl.errors import ParameterError
 
 if TYPE_CHECKING:
@@ -79,11 +79,9 @@ def opcua_cmd(
         typer.Option("--drill-time-scale",
                      help="With --drill-model side: shorten drilling in the round (0-1]."),
     ] = 1.0,
-    drill_model: Annotated[
-        str,
-        typer.Option("--drill-model", help="rig: drill each hole on the rig (1 ms fast task); "
-                     "side: the side model (with --drill-time-scale < 1)."),
-    ] = "rig",
+    drill_model: DrillModelOpt = None,
+    carrier: CarrierOpt = None,
+    allocation: AllocationOpt = "ortools",
     rt_priority: Annotated[
         int, typer.Option("--rt-priority", help="Rig thread under SCHED_FIFO at this priority.")
     ] = 0,
@@ -116,8 +114,9 @@ def opcua_cmd(
             raise ParameterError("--tokens", None, "a token file, --user-cert or --anonymous: "
                                  "otherwise no session can log in")
         rcfg = HMIConfig(speed=speed, plan=plan, rig=rig, db=str(db),
-                         drill_time_scale=drill_time_scale, drill_model=drill_model,
-                         rt_priority=rt_priority,
+                         drill_time_scale=drill_time_scale,
+                         drill_model=drill_model or ("side" if carrier else "rig"),
+                         rt_priority=rt_priority, carrier=carrier, allocation=allocation,
                          runtime_dir=None if runtime_dir is None else str(runtime_dir))  # fmt: skip
         if export_nodeset is not None:
             _export(rcfg, cfg, export_nodeset, as_json)
@@ -126,13 +125,15 @@ def opcua_cmd(
         def ready(srv: object) -> None:
             if as_json:
                 print(json.dumps({"endpoint": cfg.endpoint, "speed": speed, "rig": rig,
+                                  "carrier": carrier,
                                   "policies": ["Basic256Sha256 SignAndEncrypt"]
                                   + (["None"] if insecure_loopback else []),
                                   "tokens": len(store) if store else 0,
                                   "user_certs": len(certs), "anonymous": anonymous,
                                   "pki": str(pki)}), flush=True)  # fmt: skip
             else:
-                print(f"jumboctl OPC UA server on {cfg.endpoint} (rig {rig}, speed {speed:g}x, "
+                what = f"carrier {carrier}" if carrier else f"rig {rig}"
+                print(f"jumboctl OPC UA server on {cfg.endpoint} ({what}, speed {speed:g}x, "
                       f"certificate in {pki}); Ctrl-C stops", file=sys.stderr, flush=True)
 
         serve_opcua(rcfg, cfg, store, certs, on_ready=ready)

@@ -22,10 +22,12 @@ class Empty(_Cmd):
 
 
 class Acknowledge(_Cmd):
-    """Acknowledge one alarm (code and source) or, with both null, every alarm."""
+    """Acknowledge one alarm (code and source) or, with both null, every alarm (boom: of one
+    boom of a carrier, its index; null: of every boom)."""
 
     code: str | None = Field(default=None, max_length=64)
     source: str | None = Field(default=None, max_length=64)
+    boom: int | None = None  # checked by the runtime against its booms (0..n-1)
 
 
 class Operation(_Cmd):

@@ -20,6 +20,30 @@ Address space (node ids in the rig's namespace `RIG_NS`, string ids that name th
         Alarms                              counts; one AlarmConditionType node per alarm
         Commands                            one method per command (jumboctl.hmi._commands)
         Diagnostics                         the runtime's lateness, scan time, overruns
+        Carrier                             (a carrier runtime only) name, boom count, the
+                                            proximity now (boom-boom, boom-tunnel, boom-body
+                                            distances, closest pair) and its minima since start,
+                                            the slow-down and stop distances
+        Booms/<boom name>                   (a carrier runtime only) one object per boom:
+                                            Index, BoomModel and mount properties;
+          Status                            state, mode, move, round state and hole, jog
+          Proximity                         distance to the nearest other boom, to the tunnel
+                                            and the carrier body; speed override (0..1) and
+                                            StoppedShort (the proximity guard stopped it)
+          Joints/<actuator>                 as the machine's Joints
+          Commands                          MoveToHole(HoleId, Mode), Stop(): this boom's
+
+On a carrier the machine-level nodes stay (a single-boom client reads them unchanged) and are
+boom 0's, as the runtime's top-level status is; its Stop stops every boom, its MoveToHole takes
+an optional third argument Boom (Int32 index; omitted or -1: boom 0), refused with
+BadInvalidArgument outside 0..n-1. The per-boom methods are the ones to use: the object is the
+boom (the OPC UA way: a client browses Booms and calls a boom's method with the same arguments
+on any boom, never a bare index); the index form serves scripts that address booms by number.
+A refused argument's reason (the runtime's message: key, value, allowed range) is in the
+method result's InputArgumentDiagnosticInfos (AdditionalInfo) of that argument.
+
+An alarm of a carrier's boom is a condition of its own per boom (Alarms/<boom>.<code>.<source>,
+its SourceNode that boom's actuator or the boom); Acknowledge acknowledges it on that boom only.
 
 Every analogue value is an AnalogItemType variable with EngineeringUnits (UNECE Rec. 20
 codes, OPC 10000-8, EUInformation) and EURange. The OPC Foundation's DI and Machinery NodeSet2 files
@@ -182,6 +206,7 @@ class _Condition:
     state: str = "NORMAL"
     priority: str = "MEDIUM"
     event_ids: list[bytes] = field(default_factory=list)
+    boom: int | None = None  # a carrier's boom index (None: one boom)
 
 
 def _share_monitored_values() -> None:
@@ -226,6 +251,11 @@ class RigOpcServer:
         self._conds: dict[tuple[str, str], _Condition] = {}
         self._joint_nodes: dict[str, ua.NodeId] = {}
         self._last_x: dict[str, tuple[float, float]] = {}
+        #: a carrier's booms (info's carrier block; empty: one boom) and their nodes
+        self.booms: list[dict[str, Any]] = list((self.info.get("carrier") or {}).get("booms")
+                                                or [])  # fmt: skip
+        self._boom_nodes: list[ua.NodeId] = []
+        self._boom_joint_nodes: list[dict[str, ua.NodeId]] = []
         self._seq = -1
         self._task: asyncio.Task[None] | None = None
         self._events: EventGenerator | None = None
@@ -477,36 +507,7 @@ class RigOpcServer:
         # -- joints
         jf = await self._obj(m, "Jumbo.Joints", "Joints", tdef=ua.ObjectIds.FolderType,
                              desc="The boom's actuators")  # fmt: skip
-        for a in info["actuators"]:
-            n, u = a["name"], a["unit"]
-            p = f"Jumbo.Joints.{n}"
-            j = await self._obj(jf, p, n, desc=f"Actuator {n} ({a['group']})")
-            self._joint_nodes[n] = j
-            xr = (a["x_min_m"], a["x_max_m"])
-            span = xr[1] - xr[0]
-            pr = (a.get("p_min_Pa", 0.0), a.get("p_max_Pa", 40e6))
-            um = a.get("u_max_V", 10.0)
-            await self._var(j, f"{p}.Group", "Group", a["group"], _S, "Boom group", prop=True)
-            for name, key, unit, rng, desc in [
-                ("Position", "x_m", u, xr, "Measured position"),
-                ("Target", "target_m", u, xr, "Target of the running move"),
-                ("Reference", "ref_m", u, xr, "Position reference of the controller"),
-                ("Velocity", "v", u + "/s", (-span, span), "Measured velocity (from "
-                 "successive status snapshots)"),
-                ("FollowingError", "following_error_m", u, (-span, span),
-                 "Reference minus position"),
-                ("ValveCommand", "valve_V", "V", (-um, um), "Proportional valve command"),
-                ("PressureA", "p_a_Pa", "Pa", pr, "Chamber A (piston side) pressure"),
-                ("PressureB", "p_b_Pa", "Pa", pr, "Chamber B (rod side) pressure"),
-            ]:  # fmt: skip
-                await self._var(j, f"{p}.{name}", name, 0.0, _D, desc, unit=unit, rng=rng,
-                                key=f"j.{n}.{key}")  # fmt: skip
-            for name, key, desc in [
-                ("Mode", "mode", "Joint mode: off | hold | auto | jog | fault"),
-                ("Fault", "fault", "Joint fault (none if healthy)"),
-                ("SensorStatus", "sensor_status", "Position sensor status"),
-            ]:
-                await self._var(j, f"{p}.{name}", name, "", _S, desc, key=f"j.{n}.{key}")
+        self._joint_nodes = await self._joints(jf, "Jumbo.Joints", "j", info["actuators"])
         # -- pump station
         ps = await self._obj(m, "Jumbo.PumpStation", "PumpStation", desc="Power pack")
         await self._var(ps, "Jumbo.PumpStation.State", "State", "", _S, "Pump state",
@@ -567,6 +568,8 @@ class RigOpcServer:
             ("Sessions", "OPC UA sessions open", "diag.sessions"),
         ]:
             await self._var(dg, f"Jumbo.Diagnostics.{name}", name, 0, _U, desc, key=key)
+        if self.booms:  # a carrier runtime
+            await self._build_carrier(m)
         # -- commands
         await self._build_methods(m)
         # -- events: the Server object and the machine notify
@@ -582,6 +585,147 @@ class RigOpcServer:
             self._acknowledge,
         )
 
+    async def _joints(
+        self, folder: ua.NodeId, path: str, key: str, actuators: list[dict[str, Any]]
+    ) -> dict[str, ua.NodeId]:
+        """One object per actuator under ``folder`` (nodes ``path.<name>``, keys
+        ``key.<name>.<value>``); returns name -> node."""
+        nodes: dict[str, ua.NodeId] = {}
+        for a in actuators:
+            n, u = a["name"], a["unit"]
+            p = f"{path}.{n}"
+            j = await self._obj(folder, p, n, desc=f"Actuator {n} ({a['group']})")
+            nodes[n] = j
+            xr = (a["x_min_m"], a["x_max_m"])
+            span = xr[1] - xr[0]
+            pr = (a.get("p_min_Pa", 0.0), a.get("p_max_Pa", 40e6))
+            um = a.get("u_max_V", 10.0)
+            await self._var(j, f"{p}.Group", "Group", a["group"], _S, "Boom group", prop=True)
+            for name, k, unit, rng, desc in [
+                ("Position", "x_m", u, xr, "Measured position"),
+                ("Target", "target_m", u, xr, "Target of the running move"),
+                ("Reference", "ref_m", u, xr, "Position reference of the controller"),
+                ("Velocity", "v", u + "/s", (-span, span), "Measured velocity (from "
+                 "successive status snapshots)"),
+                ("FollowingError", "following_error_m", u, (-span, span),
+                 "Reference minus position"),
+                ("ValveCommand", "valve_V", "V", (-um, um), "Proportional valve command"),
+                ("PressureA", "p_a_Pa", "Pa", pr, "Chamber A (piston side) pressure"),
+                ("PressureB", "p_b_Pa", "Pa", pr, "Chamber B (rod side) pressure"),
+            ]:  # fmt: skip
+                await self._var(j, f"{p}.{name}", name, 0.0, _D, desc, unit=unit, rng=rng,
+                                key=f"{key}.{n}.{k}")  # fmt: skip
+            for name, k, desc in [
+                ("Mode", "mode", "Joint mode: off | hold | auto | jog | fault"),
+                ("Fault", "fault", "Joint fault (none if healthy)"),
+                ("SensorStatus", "sensor_status", "Position sensor status"),
+            ]:
+                await self._var(j, f"{p}.{name}", name, "", _S, desc, key=f"{key}.{n}.{k}")
+        return nodes
+
+    async def _build_carrier(self, m: ua.NodeId) -> None:
+        """A carrier runtime's Carrier object and one object per boom (module docstring)."""
+        car = self.info["carrier"]
+        cn = await self._obj(m, "Jumbo.Carrier", "Carrier",
+                             desc=f"The carrier '{car['name']}' and its booms' proximity")
+        await self._var(cn, "Jumbo.Carrier.Name", "Name", str(car["name"]), _S,
+                        "Carrier data set", prop=True)  # fmt: skip
+        await self._var(cn, "Jumbo.Carrier.BoomCount", "BoomCount", len(self.booms), _U,
+                        "Booms on the carrier", prop=True)  # fmt: skip
+        prox = car.get("proximity") or {}
+        for name, k, desc in [
+            ("StopDistance", "stop_distance_m", "A boom stops short before this distance"),
+            ("SlowDistance", "slow_distance_m", "Speeds scale down inside this distance"),
+        ]:
+            await self._var(cn, f"Jumbo.Carrier.{name}", name, _num(prox.get(k)), _D, desc,
+                            unit="m", rng=(0.0, 10.0), key=f"carrier.{k}")  # fmt: skip
+        for name, k, desc in [
+            ("BoomBoomDistance", "prox.boom_boom_m", "Minimum distance between two booms now"),
+            ("BoomTunnelDistance", "prox.boom_tunnel_m", "Minimum boom-tunnel distance now"),
+            ("BoomBodyDistance", "prox.boom_body_m", "Minimum boom-carrier body distance now"),
+            ("MinBoomBoomDistance", "min.boom_boom_m",
+             "Minimum boom-boom distance since start"),
+            ("MinBoomTunnelDistance", "min.boom_tunnel_m",
+             "Minimum boom-tunnel distance since start"),
+            ("MinBoomBodyDistance", "min.boom_body_m",
+             "Minimum boom-carrier body distance since start"),
+        ]:  # fmt: skip
+            await self._var(cn, f"Jumbo.Carrier.{name}", name, math.nan, _D,
+                            desc + " (NaN: nothing to measure)", unit="m", rng=(0.0, 100.0),
+                            key=f"carrier.{k}")  # fmt: skip
+        await self._var(cn, "Jumbo.Carrier.ClosestPair", "ClosestPair", "", _S,
+                        "The two booms (and their parts) nearest each other now",
+                        key="carrier.pair")  # fmt: skip
+        bf = await self._obj(m, "Jumbo.Booms", "Booms", tdef=ua.ObjectIds.FolderType,
+                             desc="The booms of the carrier, one object each")  # fmt: skip
+        for i, b in enumerate(self.booms):
+            bn = b["name"]
+            p = f"Jumbo.Booms.{bn}"
+            bo = await self._obj(bf, p, bn, desc=f"Boom {i} ({bn}) of the carrier")
+            self._boom_nodes.append(bo)
+            mount = b.get("mount") or {}
+            await self._var(bo, f"{p}.Index", "Index", i, _U,
+                            "The boom's index (the HTTP API's and MoveToHole's Boom)",
+                            prop=True)  # fmt: skip
+            await self._var(bo, f"{p}.BoomModel", "BoomModel", str(b.get("boom") or ""), _S,
+                            "Boom-model data set", prop=True)  # fmt: skip
+            for name, k, desc in [("MountX", "x", "Mount x in the rig frame (forward), m"),
+                                  ("MountY", "y", "Mount y in the rig frame (left), m"),
+                                  ("MountZ", "z", "Mount z in the rig frame (up), m"),
+                                  ("MountYaw", "yaw", "Mount yaw about z, rad")]:  # fmt: skip
+                await self._var(bo, f"{p}.{name}", name, float(mount.get(k, 0.0)), _D, desc,
+                                prop=True)  # fmt: skip
+            st = await self._obj(bo, f"{p}.Status", "Status", desc=f"Boom {bn}'s state")
+            for name, vt, v0, desc, k in [
+                ("State", _S, "", "Supervisor state: safe_stop | ready | active", "state"),
+                ("StateReason", _S, "", "Why the boom is in its state", "state_reason"),
+                ("OperationMode", _S, "", "Operator mode: auto | manual", "operation"),
+                ("MoveState", _S, "", "The boom's move: running (empty: none)", "move"),
+                ("LastMoveState", _S, "", "The newest move's state: done | aborted | ...",
+                 "last_move"),
+                ("RoundState", _S, "", "The boom in the carrier round (waiting | moving | "
+                 "drilling | ...)", "round_state"),
+                ("CurrentHole", _S, "", "The boom's hole in the round", "hole"),
+                ("Jogging", _B, False, "A jog of one of its actuators runs", "jogging"),
+            ]:  # fmt: skip
+                await self._var(st, f"{p}.Status.{name}", name, v0, vt, desc, key=f"b{i}.{k}")
+            await self._var(st, f"{p}.Status.DrillTravel", "DrillTravel", 0.0, _D,
+                            "Measured drill travel on the feed", unit="m", rng=(0.0, 10.0),
+                            key=f"b{i}.travel")  # fmt: skip
+            pr = await self._obj(bo, f"{p}.Proximity", "Proximity",
+                                 desc=f"Boom {bn}'s distances and proximity guard")  # fmt: skip
+            for name, k, desc in [
+                ("DistanceToBooms", "per_boom_m", "Distance to the nearest other boom"),
+                ("DistanceToTunnel", "per_boom_tunnel_m", "Distance to the tunnel wall"),
+                ("DistanceToBody", "per_boom_body_m", "Distance to the carrier body"),
+            ]:
+                await self._var(pr, f"{p}.Proximity.{name}", name, math.nan, _D,
+                                desc + " (NaN: nothing to measure)", unit="m",
+                                rng=(0.0, 100.0), key=f"b{i}.{k}")  # fmt: skip
+            await self._var(pr, f"{p}.Proximity.SpeedOverride", "SpeedOverride", 1.0, _D,
+                            "Speed scale of the proximity guard (1: full speed, 0: held)",
+                            key=f"b{i}.speed_override")  # fmt: skip
+            await self._var(pr, f"{p}.Proximity.StoppedShort", "StoppedShort", False, _B,
+                            "The proximity guard stopped the boom short of the stop distance",
+                            key=f"b{i}.stopped")  # fmt: skip
+            jf = await self._obj(bo, f"{p}.Joints", "Joints", tdef=ua.ObjectIds.FolderType,
+                                 desc=f"Boom {bn}'s actuators")  # fmt: skip
+            acts = b.get("actuators") or self.info["actuators"]
+            self._boom_joint_nodes.append(await self._joints(jf, f"{p}.Joints", f"b{i}.j", acts))
+            c = await self._obj(bo, f"{p}.Commands", "Commands",
+                                desc=f"Boom {bn}'s commands")  # fmt: skip
+            out = _outputs()
+            hole = [_arg("HoleId", _S, "A hole of the loaded plan"),
+                    _arg("Mode", _S, "sequenced | sync (empty: sequenced)")]  # fmt: skip
+            for bname, cmd, inputs, desc in [
+                ("MoveToHole", "move_to_hole", hole,
+                 f"Move boom {bn} to a hole of the plan (checked against the other booms)"),
+                ("Stop", "stop", [], f"Stop boom {bn} (controlled stop)"),
+            ]:  # fmt: skip
+                role = COMMANDS[cmd][1]
+                await self._method(c, f"{p}.Commands.{bname}", bname, f"{desc} (role: {role})",
+                                   self._handler(cmd, inputs, boom=i), inputs, out)  # fmt: skip
+
     async def _generator(self, node: ua.NodeId) -> EventGenerator:
         gen = EventGenerator(self.server.iserver.isession)
         await gen.init(event_objects.AlarmCondition(), node)
@@ -592,23 +736,22 @@ class RigOpcServer:
         c = await self._obj(m, "Jumbo.Commands", "Commands",
                             desc="The rig's commands (validated as the HTTP API does)")  # fmt: skip
         self.commands_node = c
-        out = [
-            _arg("Accepted", _B, "The rig took the command"),
-            _arg("Reason", _S, "Why it was refused, or what it does"),
-            _arg("MoveId", _I, "The coordinated move started (-1: none)"),
-        ]
+        out = _outputs()
         hole = _arg("HoleId", _S, "A hole of the loaded plan")
+        move = [hole, _arg("Mode", _S, "sequenced | sync (empty: sequenced)")]
+        if self.booms:  # a carrier: the boom by index, optional (module docstring)
+            n = len(self.booms)
+            move.append(_arg("Boom", _I, f"The boom's index 0..{n - 1} (optional; omitted or "
+                             "-1: boom 0); or call Booms/<boom>/Commands/MoveToHole"))
         spec: list[tuple[str, str, list[ua.Argument], str]] = [
-            ("MoveToHole", "move_to_hole",
-             [hole, _arg("Mode", _S, "sequenced | sync (empty: sequenced)")],
-             "Coordinated move to a hole of the plan"),
+            ("MoveToHole", "move_to_hole", move, "Coordinated move to a hole of the plan"),
             ("SelectHole", "select_hole", [_arg("HoleId", _S, "A hole (empty: none)")],
              "Select a hole of the plan"),
             ("RoundStart", "round_start", [], "Start the drilling round"),
             ("RoundPause", "round_pause", [], "Pause the round"),
             ("RoundResume", "round_resume", [], "Resume the round"),
             ("RoundAbort", "round_abort", [], "Abort the round"),
-            ("Stop", "stop", [], "Stop every motion (controlled stop)"),
+            ("Stop", "stop", [], "Stop every motion of every boom (controlled stop)"),
             ("Reset", "reset", [], "Reset after a safe stop"),
             ("EStop", "estop", [], "E-stop: the program's safe stop (any role)"),
             ("PumpStart", "pump_start", [], "Start the power pack"),
@@ -632,28 +775,43 @@ class RigOpcServer:
                                f"{desc} (role: {role})", self._handler(cmd, inputs),
                                inputs, out)  # fmt: skip
 
-    def _handler(self, cmd: str, inputs: list[ua.Argument]) -> Callable[..., Awaitable[Any]]:
+    def _handler(
+        self, cmd: str, inputs: list[ua.Argument], boom: int | None = None
+    ) -> Callable[..., Awaitable[Any]]:
         names = [a.Name for a in inputs]
 
         async def call(parent: ua.NodeId, *args: ua.Variant) -> Any:
-            return await self._command(cmd, names, args)
+            return await self._command(cmd, names, args, boom)
 
         return call
 
-    async def _command(self, cmd: str, names: list[str], args: tuple[ua.Variant, ...]) -> Any:
+    async def _command(
+        self, cmd: str, names: list[str], args: tuple[ua.Variant, ...], boom: int | None = None
+    ) -> Any:
+        """Run ``cmd`` with the method's arguments (``boom``: a boom object's method)."""
         user = CALLER.get()
         model, role = COMMANDS[cmd]
         if not may_call(user, role):
             return ua.StatusCode(ua.StatusCodes.BadUserAccessDenied)
         assert user is not None and user.identity is not None
+        if names and names[-1] == "Boom" and len(args) == len(names) - 1:
+            names = names[:-1]  # the optional boom index omitted
         if len(args) < len(names):
             return ua.StatusCode(ua.StatusCodes.BadArgumentsMissing)
         if len(args) > len(names):
             return ua.StatusCode(ua.StatusCodes.BadTooManyArguments)
-        kw: dict[str, Any] = {}
-        fields = {"HoleId": "hole_id", "Mode": "mode", "Code": "code", "Source": "source"}
+        kw: dict[str, Any] = {} if boom is None else {"boom": boom}
+        fields = {"HoleId": "hole_id", "Mode": "mode", "Code": "code", "Source": "source",
+                  "Boom": "boom"}  # fmt: skip
         for name, v in zip(names, args, strict=True):
             val = v.Value if isinstance(v, ua.Variant) else v
+            if name == "Boom":
+                if not isinstance(val, int) or isinstance(val, bool):
+                    return _bad_args(len(names), names.index(name),
+                                     ua.StatusCodes.BadTypeMismatch)  # fmt: skip
+                if val != -1:
+                    kw["boom"] = int(val)
+                continue
             if not isinstance(val, str):
                 return _bad_args(len(names), names.index(name), ua.StatusCodes.BadTypeMismatch)
             if val != "" or (name == "HoleId" and cmd == "move_to_hole"):
@@ -677,7 +835,7 @@ class RigOpcServer:
             if cmd == "estop":
                 why = "e-stop requested; the rig takes it before its next tick"
                 return [ua.Variant(True, _B), ua.Variant(why, _S), ua.Variant(-1, _I)]
-            return ua.StatusCode(_STATUS.get(exc.status, ua.StatusCodes.BadInternalError))
+            return _refused(exc, names, fields)
         mid = ack.get("move_id")
         return [
             ua.Variant(bool(ack["accepted"]), _B),
@@ -706,8 +864,10 @@ class RigOpcServer:
         model = COMMANDS["acknowledge"][0]
         who = user.identity
         try:
-            ack = await self.svc.aexecute("acknowledge", model(code=cond.code, source=cond.source),
-                                          who, f"opcua:{who.name}")  # fmt: skip
+            ack = await self.svc.aexecute(
+                "acknowledge", model(code=cond.code, source=cond.source, boom=cond.boom), who,
+                f"opcua:{who.name}",
+            )  # fmt: skip
         except CommandError as exc:
             return ua.StatusCode(_STATUS.get(exc.status, ua.StatusCodes.BadInternalError))
         if not ack["accepted"]:
@@ -790,20 +950,7 @@ class RigOpcServer:
             {"auto": "Processing", "manual": "Setup"}.get(str(d.get("operation")), "None")
         )
         t = float(d.get("t_s") or 0.0)
-        for j in d.get("joints") or []:
-            n = j["name"]
-            for key in ("x_m", "target_m", "ref_m", "following_error_m", "valve_V", "p_a_Pa",
-                        "p_b_Pa"):  # fmt: skip
-                out[f"j.{n}.{key}"] = _num(j.get(key))
-            for key in ("mode", "fault", "sensor_status"):
-                out[f"j.{n}.{key}"] = str(j.get(key) or "")
-            x = _num(j.get("x_m"))
-            prev = self._last_x.get(n)
-            if prev is not None and t > prev[0]:
-                out[f"j.{n}.v"] = (x - prev[1]) / (t - prev[0])
-                self._last_x[n] = (t, x)
-            elif prev is None:
-                self._last_x[n] = (t, x)
+        self._joint_values(d.get("joints") or [], "j", "", t, out)
         pump = d.get("pump") or {}
         out["pump.state"] = str(pump.get("state") or "")
         out["pump.reason"] = str(pump.get("reason") or "")
@@ -824,10 +971,63 @@ class RigOpcServer:
         speed = float(d.get("speed") or 1.0)
         out["round.end"] = (dt.datetime(1601, 1, 1, tzinfo=dt.UTC) if eta is None
                             else dt.datetime.fromtimestamp(t_wall + float(eta) / speed, dt.UTC))
+        if self.booms:
+            self._carrier_values(d, out, t)
         alarms = d.get("alarms") or []
         out["alarms.active"] = sum(a.get("state") in ("UNACK", "ACKED") for a in alarms)
         out["alarms.unacked"] = sum(a.get("state") in ("UNACK", "RTN_UNACK") for a in alarms)
         return out
+
+    def _joint_values(self, joints: list[dict[str, Any]], key: str, vkey: str, t: float,
+                      out: dict[str, Any]) -> None:  # fmt: skip
+        """The values of one boom's joints (keys ``key.<name>.<value>``; the velocity from the
+        previous snapshot's position, kept under ``vkey + name``)."""
+        for j in joints:
+            n = j["name"]
+            for k in ("x_m", "target_m", "ref_m", "following_error_m", "valve_V", "p_a_Pa",
+                      "p_b_Pa"):  # fmt: skip
+                out[f"{key}.{n}.{k}"] = _num(j.get(k))
+            for k in ("mode", "fault", "sensor_status"):
+                out[f"{key}.{n}.{k}"] = str(j.get(k) or "")
+            x = _num(j.get("x_m"))
+            prev = self._last_x.get(vkey + n)
+            if prev is not None and t > prev[0]:
+                out[f"{key}.{n}.v"] = (x - prev[1]) / (t - prev[0])
+                self._last_x[vkey + n] = (t, x)
+            elif prev is None:
+                self._last_x[vkey + n] = (t, x)
+
+    def _carrier_values(self, d: dict[str, Any], out: dict[str, Any], t: float) -> None:
+        """A carrier's values: the Carrier object's and every boom's."""
+        car = d.get("carrier") or {}
+        prox = car.get("proximity") or {}
+        ms = car.get("min_seen") or {}
+        for k in ("stop_distance_m", "slow_distance_m"):
+            out[f"carrier.{k}"] = _num(car.get(k))
+        for k in ("boom_boom_m", "boom_tunnel_m", "boom_body_m"):
+            out[f"carrier.prox.{k}"] = _num(prox.get(k))
+            out[f"carrier.min.{k}"] = _num(ms.get(k))
+        pair = prox.get("pair")
+        names = [b["name"] for b in self.booms]
+        if pair and len(pair) == 4 and all(0 <= int(x) < len(names) for x in pair[:2]):
+            out["carrier.pair"] = (f"{names[int(pair[0])]}.{pair[2]} - "
+                                   f"{names[int(pair[1])]}.{pair[3]}")  # fmt: skip
+        else:
+            out["carrier.pair"] = ""
+        for i, b in enumerate((d.get("booms") or [])[: len(self.booms)]):
+            p = f"b{i}"
+            for k in ("state", "state_reason", "operation", "round_state", "hole"):
+                out[f"{p}.{k}"] = str(b.get(k) or "")
+            out[f"{p}.move"] = str((b.get("move") or {}).get("state") or "")
+            out[f"{p}.last_move"] = str((b.get("last_move") or {}).get("state") or "")
+            out[f"{p}.jogging"] = bool(b.get("jog"))
+            out[f"{p}.travel"] = _num(b.get("travel_measured_m"))
+            out[f"{p}.speed_override"] = _num(b.get("speed_override"))
+            out[f"{p}.stopped"] = bool(b.get("stopped_by_proximity"))
+            for k in ("per_boom_m", "per_boom_tunnel_m", "per_boom_body_m"):
+                v = prox.get(k) or []
+                out[f"{p}.{k}"] = _num(v[i]) if i < len(v) else math.nan
+            self._joint_values(b.get("joints") or [], f"{p}.j", f"{i}:", t, out)
 
     async def _diagnostics(self) -> None:
         diag = await asyncio.to_thread(self.svc.diagnostics, self._diag_last)
@@ -853,10 +1053,13 @@ class RigOpcServer:
     # ---- alarms ---------------------------------------------------------------------------
     async def _alarms(self, alarms: list[dict[str, Any]], ts: dt.datetime) -> None:
         seen: set[tuple[str, str]] = set()
+        names = [b["name"] for b in self.booms]
         for a in alarms:
-            key = (str(a["code"]), str(a["source"]))
+            boom = names.index(a["boom"]) if a.get("boom") in names else None
+            src = str(a["source"]) if boom is None else f"{names[boom]}.{a['source']}"
+            key = (str(a["code"]), src)
             seen.add(key)
-            cond = self._conds.get(key) or await self._condition(*key)
+            cond = self._conds.get(key) or await self._condition(*key, boom, str(a["source"]))
             if a.get("state") != cond.state:
                 cond.state = str(a.get("state"))
                 cond.priority = str(a.get("priority") or cond.priority)
@@ -866,17 +1069,23 @@ class RigOpcServer:
                 cond.state = "NORMAL"
                 await self._emit(cond, {"priority": cond.priority, "text": "normal"}, ts)
 
-    async def _condition(self, code: str, source: str) -> _Condition:
-        path = f"Jumbo.Alarms.{code}.{source}"
-        node = await self._obj(self.alarms_node, path, f"{code}.{source}",
+    async def _condition(
+        self, code: str, key: str, boom: int | None = None, source: str | None = None
+    ) -> _Condition:
+        """The condition node of alarm (code, source); ``key``: the source, or on a carrier
+        '<boom>.<source>' (each boom's alarm a condition of its own)."""
+        source = key if source is None else source
+        name = f"{code}.{source}" if boom is None else f"{self.booms[boom]['name']}.{code}.{source}"
+        path = f"Jumbo.Alarms.{name}"
+        node = await self._obj(self.alarms_node, path, name,
                                tdef=ua.ObjectIds.AlarmConditionType,
-                               desc=f"Alarm {code} of {source}")  # fmt: skip
+                               desc=f"Alarm {code} of {key}")  # fmt: skip
         await self.server.get_node(node).add_reference(
             ua.NodeId(ua.ObjectIds.AcknowledgeableConditionType_Acknowledge),
             ua.ObjectIds.HasComponent,
         )
-        cond = _Condition(node, code, source)
-        self._conds[(code, source)] = cond
+        cond = _Condition(node, code, source, boom=boom)
+        self._conds[(code, key)] = cond
         return cond
 
     async def _emit(self, cond: _Condition, a: dict[str, Any], ts: dt.datetime) -> None:
@@ -884,7 +1093,11 @@ class RigOpcServer:
         active = state in ("UNACK", "ACKED")
         acked = state not in ("UNACK", "RTN_UNACK")
         sev = SEVERITY.get(str(a.get("priority")), 500)
-        src = self._joint_nodes.get(cond.source, self.machine)
+        if cond.boom is None:
+            src = self._joint_nodes.get(cond.source, self.machine)
+        else:
+            src = self._boom_joint_nodes[cond.boom].get(cond.source,
+                                                        self._boom_nodes[cond.boom])  # fmt: skip
         ids: list[bytes] = []
         # the Server object last: asyncua keeps the last event of a condition for
         # ConditionRefresh, and the Server object is where a SCADA client subscribes
@@ -893,7 +1106,8 @@ class RigOpcServer:
             ev = event_objects.AlarmCondition(sourcenode=src, severity=sev)
             ev.add_property("NodeId", cond.node, ua.VariantType.NodeId)
             ev.emitting_node = gen.event.emitting_node
-            ev.SourceName = cond.source
+            ev.SourceName = (cond.source if cond.boom is None
+                             else f"{self.booms[cond.boom]['name']}.{cond.source}")  # fmt: skip
             ev.ConditionName = cond.code
             ev.ConditionClassId = ua.NodeId(ua.ObjectIds.ProcessConditionClassType)
             ev.ConditionClassName = ua.LocalizedText("Process")
@@ -922,6 +1136,36 @@ def _arg(name: str, vt: ua.VariantType, desc: str) -> ua.Argument:
     a.ArrayDimensions = []
     a.Description = ua.LocalizedText(desc)
     return a
+
+
+def _outputs() -> list[ua.Argument]:
+    """The output arguments of every command method."""
+    return [
+        _arg("Accepted", _B, "The rig took the command"),
+        _arg("Reason", _S, "Why it was refused, or what it does"),
+        _arg("MoveId", _I, "The coordinated move started (-1: none)"),
+    ]
+
+
+def _refused(exc: CommandError, names: list[str], fields: dict[str, str]) -> Any:
+    """The Bad status of a command the runtime refused; when its message names an argument
+    ('boom: 5 is not ...', 'hole_id: ...'), that argument's InputArgumentResults entry is Bad
+    too and its InputArgumentDiagnosticInfos carry the message (AdditionalInfo)."""
+    code = _STATUS.get(exc.status, ua.StatusCodes.BadInternalError)
+    key = exc.detail.split(":", 1)[0].strip()
+    arg = next((n for n in names if fields.get(n) == key), None)
+    if arg is None:
+        return ua.StatusCode(code)
+    k = names.index(arg)
+    res = ua.CallMethodResult()
+    res.StatusCode = ua.StatusCode(code)
+    bad = ua.StatusCodes.BadOutOfRange if arg == "Boom" else ua.StatusCodes.BadInvalidArgument
+    res.InputArgumentResults = [ua.StatusCode(bad if i == k else ua.StatusCodes.Good)
+                                for i in range(len(names))]  # fmt: skip
+    diag = [ua.DiagnosticInfo() for _ in names]
+    diag[k].AdditionalInfo = exc.detail
+    res.InputArgumentDiagnosticInfos = diag
+    return res
 
 
 def _bad_args(n: int, k: int, code: int) -> ua.CallMethodResult:
@@ -953,6 +1197,8 @@ def _machinery_state(d: dict[str, Any], mv: dict[str, Any], rn: dict[str, Any]) 
     state = d.get("state")
     if state == "safe_stop":
         return "OutOfService"
-    if state == "active" and (mv.get("state") == "running" or rn.get("state") == "running"):
+    moving = mv.get("state") == "running" or any(
+        (b.get("move") or {}).get("state") == "running" for b in d.get("booms") or [])
+    if state == "active" and (moving or rn.get("state") == "running"):
         return "Executing"
     return "NotExecuting"

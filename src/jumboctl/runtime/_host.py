@@ -1005,6 +1005,7 @@ class RuntimeHost:
         if name == "reset":
             return pg.reset()
         if name == "acknowledge":
+            self._boom(a.boom)
             return pg.acknowledge(a.code, a.source)
         if name == "pump_start":
             return pg.pump_start()
@@ -1099,13 +1100,14 @@ class RuntimeHost:
         return i
 
     def _merge(self, command: str, acks: list[Any]) -> Any:
-        """One Ack of a command every boom got: accepted if every boom accepted; each boom's
-        reason named."""
+        """One Ack of a command the booms got (None: a boom it was not for): accepted if every
+        boom accepted; each boom's reason named."""
         from jumboctl.rig import Ack
 
         names = [b.name for b in self.carrier.booms]
-        why = "; ".join(f"{names[i]}: {k.reason}" for i, k in enumerate(acks) if k.reason)
-        return Ack(command, all(k.accepted for k in acks), why)
+        why = "; ".join(f"{names[i]}: {k.reason}" for i, k in enumerate(acks)
+                        if k is not None and k.reason)  # fmt: skip
+        return Ack(command, all(k.accepted for k in acks if k is not None), why)
 
     def _dispatch_carrier(self, name: str, a: Any, who: Who) -> Any:
         """Carrier mode: the commands that address the booms (`_CARRIER`; the others are the
@@ -1120,7 +1122,9 @@ class RuntimeHost:
         if name == "reset":
             return self._merge(name, [pg.reset() for pg in pgs])
         if name == "acknowledge":
-            return self._merge(name, [pg.acknowledge(a.code, a.source) for pg in pgs])
+            i = self._boom(a.boom, all_ok=True)
+            return self._merge(name, [pg.acknowledge(a.code, a.source) if i in (None, k)
+                                      else None for k, pg in enumerate(pgs)])  # fmt: skip
         if name == "pump_start":
             return self._merge(name, [pg.pump_start() for pg in pgs])
         if name == "pump_stop":
