@@ -1021,3 +1021,72 @@ def test_the_3d_view_draws_every_boom_of_a_carrier(
         page.wait_for_timeout(500)
         page.screenshot(path=shot)
     assert not errors, errors
+
+
+def _points(s: str | None) -> list[tuple[float, float]]:
+    """An SVG polyline's points ("x,y x,y ...")."""
+    return [(float(a), float(b)) for a, b in (p.split(",") for p in (s or "").split())]
+
+
+def _same_line(page_pts: list[tuple[float, float]], pts: list[list[float]], ax: int) -> bool:
+    """The page's polyline (x, -coordinate ax) is the boom's points (1 cm: a newer snapshot)."""
+    want = [(p[0], -p[ax]) for p in pts]
+    return len(page_pts) == len(want) and all(
+        math.dist(a, b) < 0.01 for a, b in zip(page_pts, want, strict=True))
+
+
+def test_the_joint_panel_and_the_2d_views_follow_the_boom_selector(
+    live_server: Any, browser: Browser
+) -> None:
+    """A carrier runtime (two booms, issue 23): the joint panel shows the selected boom's
+    joints (a sensor fault injected into boom 1 over HTTP shows on its row only with boom 1
+    selected); the 2D views draw the selected boom in full and the other as a grey line, each at
+    its points in the snapshot's booms[i].boom (boom 0's base frame, the plan view's)."""
+    server = live_server(speed=2.0, plan=None, carrier="two_boom", drill_model="side")
+    page, errors = open_page(browser, server.url)
+    page.wait_for_selector("#boom-select:not([hidden])", timeout=WAIT_MS)
+    code, ack = post(server.url, "inject_fault", {"actuator": "extension", "kind": "open_wire",
+                                                  "boom": 7})  # fmt: skip
+    assert code == 422 and "allowed 0..1" in ack["detail"], ack
+    code, ack = post(server.url, "inject_fault", {"actuator": "extension", "kind": "open_wire",
+                                                  "boom": 1})  # fmt: skip
+    assert code == 200 and ack["accepted"] and "boom 1 (right)" in ack["reason"], ack
+
+    def ext(i: int) -> dict[str, Any]:
+        return joint(snapshot(server.url)["booms"][i], "extension")
+
+    wait_for(lambda: ext(1)["mode"] == "fault", "boom 1's extension in fault")
+    assert ext(0)["mode"] != "fault"
+    row = '#joints .joint[data-name="extension"]'
+    assert page.text_content("#joints-boom") == "boom 0: left"
+    assert page.get_attribute(row, "data-mode") != "fault"
+    booms = snapshot(server.url)["booms"]  # the booms stand still (no motion command)
+    assert _same_line(_points(page.get_attribute("#boom-side", "points")),
+                      booms[0]["boom"]["points_base_m"], 2)  # fmt: skip
+    assert page.locator("#top-others polyline").count() == 1
+    assert _same_line(_points(page.get_attribute('#top-others polyline[data-boom="1"]', "points")),
+                      booms[1]["boom"]["points_base_m"], 1)  # fmt: skip
+    page.select_option("#boom-select", "1")
+    page.wait_for_selector(row + '[data-mode="fault"]', timeout=WAIT_MS)
+    assert page.text_content("#joints-boom") == "boom 1: right"
+    assert "sensor" in (page.text_content(row + " .fault") or "")
+    top = _points(page.get_attribute("#boom-top", "points"))
+    assert _same_line(top, booms[1]["boom"]["points_base_m"], 1)
+    assert min(y for _, y in top) > 1.0  # boom 1 stands 1.6 m to the right (y < 0: -y > 0)
+    assert _same_line(_points(page.get_attribute('#side-others polyline[data-boom="0"]', "points")),
+                      booms[0]["boom"]["points_base_m"], 2)  # fmt: skip
+    # the panel's jog button jogs the selected boom's actuator (swing of boom 1, to the right,
+    # away from boom 0), and its release ends that jog
+    post(server.url, "clear_fault", {"actuator": "extension", "boom": 1})
+    start_rig(server, operation="manual")
+
+    def swing(i: int) -> float:
+        return float(joint(snapshot(server.url)["booms"][i], "swing")["ref_m"])
+
+    x0 = [swing(0), swing(1)]
+    hold(page, jog_button("swing", -1))
+    wait_for(lambda: x0[1] - swing(1) > 0.01, "boom 1's swing jogged from the page")
+    page.mouse.up()
+    wait_for(lambda: snapshot(server.url)["booms"][1]["jog"] == {}, "the jog of boom 1 ended")
+    assert abs(swing(0) - x0[0]) < 1e-6  # boom 0 was not jogged
+    assert not errors, errors

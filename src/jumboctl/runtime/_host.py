@@ -289,6 +289,10 @@ class RuntimeHost:
         self.sim = self.crig.rigs[0]
         self.runtime = self.runtimes[0]
         self._spare: concurrent.futures.Future[Any] | None = None
+        # T_B0<-Bi = T_B0<-R · T_R<-Bi of every boom: the 2D views' frame (boom 0's base)
+        inv0 = np.linalg.inv(np.asarray(self.carrier.base_T(0), float))
+        self._to_b0 = [inv0 @ np.asarray(self.carrier.base_T(i), float)
+                       for i in range(self.carrier.n)]  # fmt: skip
 
     def _warm_carrier(self) -> None:
         """Prepare (and drop) a carrier round of two holes of the example plan: the IK, the
@@ -1291,22 +1295,9 @@ class RuntimeHost:
     def status(self) -> dict[str, Any]:
         """The program's status with the boom's frame origins, the round, the panel, control
         and the runtime's real-time block."""
-        from jumboctl.boom import frames_nb
-
         pg = self.program
         out = pg.status()
-        geo = pg.layout.boom.params.geo
-        # compiled frames, unchecked: a measured pose may sit a hair outside the joint limits
-        R, o = frames_nb(np.asarray(pg.q_meas, float), geo)
-        cradle = o[6] - geo[1] * R[6][:, 2]  # the feed cradle, a_f below the wrist
-        collar, u = o[7], R[7][:, 0]
-        pts = np.stack([o[0], o[1], o[3], cradle, collar])
-        out["boom"] = {
-            "points_base_m": _finite(pts).tolist(),
-            "collar_base_m": _finite(collar).tolist(),
-            "direction": _finite(u).tolist(),
-            "bit_base_m": _finite(collar + max(0.0, pg.travel_meas) * u).tolist(),
-        }
+        out["boom"] = _boom_points(pg)
         out["round"] = None if self.runner is None else self.runner.status()
         # measure while drilling: the hole being drilled now (MWD_FIELDS, SI) and the number of
         # holes whose MWD is on file (GET /api/v1/mwd re-reads the list when it changes)
@@ -1352,6 +1343,8 @@ class RuntimeHost:
             # each boom's joints in full (pressures, target, fault, ...; the carrier rig's
             # brief status has position, reference and valve only): boom 0's are the top's
             b["joints"] = out["joints"] if i == 0 else self.programs[i].status()["joints"]
+            # the 2D views' points, in boom 0's base frame (the plan view's frame)
+            b["boom"] = out["boom"] if i == 0 else _boom_points(self.programs[i], self._to_b0[i])
             b["stopped_by_proximity"] = bool(b["stopped_by_proximity"])
             b["jog"] = self.programs[i].jogging()
             b["mount"] = mount_dict(self.carrier, i)
@@ -1381,6 +1374,30 @@ _CARRIER = frozenset({"reset", "acknowledge", "pump_start", "pump_stop", "operat
                       "round_pause", "round_resume", "round_abort"})  # fmt: skip
 #: commands after which the same connection's next frame need not wait for a tick
 _NO_TURN = frozenset({"jog", "jog_stop", "estop", "select_hole"})
+
+
+def _boom_points(pg: Any, T: np.ndarray | None = None) -> dict[str, Any]:
+    """The 2D views' points of a program's boom at its measured joints (m): base, joints,
+    feed cradle, collar; the feed direction and the bit; in its base frame, or mapped by
+    ``T`` (4x4, a carrier's boom into boom 0's base frame)."""
+    from jumboctl.boom import frames_nb
+
+    geo = pg.layout.boom.params.geo
+    # compiled frames, unchecked: a measured pose may sit a hair outside the joint limits
+    R, o = frames_nb(np.asarray(pg.q_meas, float), geo)
+    cradle = o[6] - geo[1] * R[6][:, 2]  # the feed cradle, a_f below the wrist
+    collar, u = o[7], R[7][:, 0]
+    pts = np.stack([o[0], o[1], o[3], cradle, collar])
+    bit = collar + max(0.0, pg.travel_meas) * u
+    if T is not None:
+        Rt, t = T[:3, :3], T[:3, 3]
+        pts, collar, bit, u = pts @ Rt.T + t, Rt @ collar + t, Rt @ bit + t, Rt @ u
+    return {
+        "points_base_m": _finite(pts).tolist(),
+        "collar_base_m": _finite(collar).tolist(),
+        "direction": _finite(u).tolist(),
+        "bit_base_m": _finite(bit).tolist(),
+    }
 
 
 def _actuators(pg: Any) -> list[dict[str, Any]]:

@@ -329,12 +329,14 @@ function startJog(actuator, dir, btn) {
   if (S.jog) stopJog();
   const lever = dir * S.jogScale;
   S.lastQuietAck = "";
-  S.jog = { actuator, lever, btn, timer: 0 };
+  const boom = selIndex(S.status);   // a carrier: the selected boom's actuator
+  S.jog = { actuator, lever, btn, timer: 0, boom };
   btn.classList.add("pressed");
+  const args = boom === null ? { actuator, lever } : { actuator, lever, boom };
   const tick = () => {
     if (!S.jog) return;
     wsSend({ type: "heartbeat" });
-    command("jog", { actuator, lever }, { quiet: true, wsOnly: true });
+    command("jog", args, { quiet: true, wsOnly: true });
   };
   tick();
   S.jog.timer = setInterval(tick, JOG_PERIOD_MS);
@@ -346,7 +348,8 @@ function stopJog(send = true) {
   clearInterval(j.timer);
   j.btn.classList.remove("pressed");
   S.jog = null;
-  if (send) command("jog_stop", { actuator: j.actuator }, { quiet: true });
+  const args = j.boom === null ? { actuator: j.actuator } : { actuator: j.actuator, boom: j.boom };
+  if (send) command("jog_stop", args, { quiet: true });
 }
 
 // ---------------------------------------------------------------- the enabling device (hold)
@@ -500,9 +503,10 @@ function refreshControls() {
   }
   // jog: manual mode, an active rig, a live link, and control (the server refuses it otherwise)
   let jogWhy = whyDisabled("jog", ci);
+  const sb = st ? boomOf(st) : null;   // the selected boom of a carrier, else the rig
   if (!jogWhy && st) {
-    if (st.operation !== "manual") jogWhy = "jog: switch to MANUAL";
-    else if (st.state !== "active") jogWhy = "jog: the rig is not active (reset, pump start)";
+    if (sb.operation !== "manual") jogWhy = "jog: switch to MANUAL";
+    else if (sb.state !== "active") jogWhy = "jog: the rig is not active (reset, pump start)";
   } else if (!jogWhy) jogWhy = "no status yet";
   const note = $("jog-note");
   setText(note, jogWhy ? (jogWhy.startsWith("jog:") ? jogWhy : "jog off: " + jogWhy) : "jog: press and hold");
@@ -586,6 +590,11 @@ function bindControls() {
   en.addEventListener("keyup", (ev) => { if (ev.key === " " || ev.key === "Enter") cancelHold(true); });
   en.addEventListener("contextmenu", (ev) => ev.preventDefault());
   $("btn-ack-all").addEventListener("click", () => command("acknowledge", { code: null, source: null }));
+  $("boom-select").addEventListener("change", () => {   // the panel and the 2D views follow
+    stopJog();
+    S.trend = [];   // the trend is of one boom's joints
+    if (S.status) render(S.status);
+  });
   $("btn-move-hole").addEventListener("click", () => {
     const h = S.status && S.status.selected_hole;
     const bs = $("boom-select");
@@ -725,14 +734,14 @@ function render(d) {
   en.dataset.on = on ? "true" : "false";
   en.setAttribute("aria-label", `enabling device ${on ? "on" : "off"}; press and hold ${HOLD_MS / 1000} s to switch it ${on ? "off" : "on"}`);
   renderControl();
+  renderBoomSelect(d);   // first: the joint panel and the 2D views follow the selected boom
   renderJoints(d);
   renderPump(d.pump || {});
   renderAlarms(d.alarms || []);
-  renderBoom(d.boom);
+  renderBoom(d);
   if (window.jumboctl3D) window.jumboctl3D.update(d);
   renderHoles(d);
   renderMoveRound(d);
-  renderBoomSelect(d);
   if (S.tab === "holes") renderHolesTable(d);
   mwdLive(d);
   const sel = d.selected_hole || null;
@@ -745,7 +754,23 @@ function render(d) {
   refreshControls();
 }
 
-// A carrier runtime (status.booms): the boom that "Move to hole" moves, one option per boom.
+// A carrier runtime (status.booms, 2 or more): the index of the boom selected (the boom the
+// joint panel shows and jogs, "Move to hole" moves, the 2D views draw in full); null: one boom.
+function selIndex(d) {
+  const n = d && Array.isArray(d.booms) ? d.booms.length : 0;
+  if (n < 2) return null;
+  const i = parseInt($("boom-select").value, 10);
+  return Number.isInteger(i) && i >= 0 && i < n ? i : 0;
+}
+
+// The selected boom's block of a status (joints, jog, boom points, state, operation): on a
+// carrier status.booms[i], else the status itself (its top level is the one boom's).
+function boomOf(d) {
+  const i = selIndex(d);
+  return i === null ? d : d.booms[i];
+}
+
+// A carrier runtime (status.booms): the boom selector, one option per boom.
 function renderBoomSelect(d) {
   const el = $("boom-select");
   const booms = Array.isArray(d.booms) ? d.booms : [];
@@ -770,10 +795,16 @@ function holeInfo(d, hid) {
 }
 
 function renderJoints(d) {
-  const jog = d.jog || {};
-  for (const j of d.joints || []) {
+  const i = selIndex(d);
+  const b = boomOf(d);
+  const jb = $("joints-boom");
+  jb.hidden = i === null;
+  setText(jb, i === null ? "" : `boom ${i}: ${b.name}`);
+  $("joints").dataset.boom = i === null ? "" : String(i);
+  const jog = b.jog || {};
+  for (const j of b.joints || []) {
     let row = $("joints").querySelector(`.joint[data-name="${CSS.escape(j.name)}"]`);
-    if (!row) { buildJoints((d.joints || []).map((x) => x.name)); row = $("joints").querySelector(`.joint[data-name="${CSS.escape(j.name)}"]`); }
+    if (!row) { buildJoints((b.joints || []).map((x) => x.name)); row = $("joints").querySelector(`.joint[data-name="${CSS.escape(j.name)}"]`); }
     if (!row) continue;
     const unit = j.unit || S.units[j.name] || "m";
     setText(row.querySelector(".pos"), num(j.x_m) ? fmt.pos(j.x_m, unit) : "–");
@@ -812,7 +843,7 @@ function addTrend(tWall, d) {
   const tr = S.trend;
   if (tr.length && tWall - tr[tr.length - 1].t < TREND_DT_S) return;
   const x = {};
-  for (const j of d.joints || []) if (num(j.x_m)) x[j.name] = j.x_m;
+  for (const j of boomOf(d).joints || []) if (num(j.x_m)) x[j.name] = j.x_m;
   tr.push({ t: tWall, p: d.pump && num(d.pump.p_supply_Pa) ? d.pump.p_supply_Pa : null, x });
   while (tr.length && tr[0].t < tWall - TREND_S - 5) tr.shift();
 }
@@ -1335,14 +1366,35 @@ function fitView(key, svg, pts, faceX, holeAxis) {
   return b;
 }
 
-function renderBoom(boom) {
+// The 2D views: the selected boom (one boom: the boom) in full, with its feed line and bit; on a
+// carrier every other boom as a grey line (its neighbours are what the operator keeps clear of),
+// all in boom 0's base frame (the plan view's).
+function renderBoom(d) {
+  const boom = boomOf(d).boom;
   if (!boom || !Array.isArray(boom.points_base_m)) return;
   const P = boom.points_base_m;
+  const sel = selIndex(d);
+  const others = sel === null ? [] : d.booms.map((b, i) => [i, b]).filter(([i, b]) => i !== sel && b.boom && Array.isArray(b.boom.points_base_m));
   const faceX = S.plan ? S.plan.face_x_base_m : undefined;
   for (const [key, ax] of [["side", 2], ["top", 1]]) {
     const svg = $(key + "-view");
     const pts = P.map((p) => [p[0], p[ax]]);
-    const b = fitView(key, svg, pts, faceX, ax);
+    const opts = others.map(([i, b]) => [i, b.boom.points_base_m.map((p) => [p[0], p[ax]])]);
+    const b = fitView(key, svg, pts.concat(...opts.map(([, q]) => q)), faceX, ax);
+    const g = $(key + "-others");
+    const sig = opts.map(([i]) => i).join(",");
+    if (g.dataset.sig !== sig) {
+      g.dataset.sig = sig;
+      g.textContent = "";
+      for (const [i] of opts) {
+        const pl = document.createElementNS("http://www.w3.org/2000/svg", "polyline");
+        pl.setAttribute("class", "boom other");
+        pl.dataset.boom = String(i);
+        g.appendChild(pl);
+      }
+    }
+    opts.forEach(([, q], k) => setAttr(g.children[k], "points", q.map(([x, y]) => `${x.toFixed(4)},${(-y).toFixed(4)}`).join(" ")));
+    $("boom-" + key).dataset.boom = sel === null ? "" : String(sel);
     setAttr($("boom-" + key), "points", pts.map(([x, y]) => `${x.toFixed(4)},${(-y).toFixed(4)}`).join(" "));
     const tip = pts[pts.length - 1];
     if (tip) { setAttr($(key + "-tip"), "cx", tip[0].toFixed(4)); setAttr($(key + "-tip"), "cy", (-tip[1]).toFixed(4)); }
@@ -1379,7 +1431,8 @@ function renderHoles(d) {
   const states = (d.round && d.round.holes) || {};
   const errs = (d.round && d.round.collar_error_m) || {};
   const sel = d.selected_hole || null;
-  const collar = d.boom && d.boom.collar_base_m;
+  const bb = boomOf(d).boom;   // the selected boom's collar (a carrier) or the boom's
+  const collar = bb && bb.collar_base_m;
   for (const el of $("face-holes").children) {
     const id = el.dataset.hole;
     const h = S.holeIndex.get(id);
@@ -1399,7 +1452,7 @@ function renderHoles(d) {
   for (const gid of ["side-holes", "top-holes"]) {
     for (const c of $(gid).children) c.classList.toggle("sel", c.dataset.hole === sel);
   }
-  const aim = aimOnFace(d.boom);
+  const aim = aimOnFace(boomOf(d).boom);
   const a = $("face-aim");
   if (aim) { setAttr(a, "transform", `translate(${aim[0].toFixed(3)},${(-aim[1]).toFixed(3)})`); setAttr(a, "visibility", "visible"); }
   else setAttr(a, "visibility", "hidden");
