@@ -1040,8 +1040,9 @@ def test_the_joint_panel_and_the_2d_views_follow_the_boom_selector(
 ) -> None:
     """A carrier runtime (two booms, issue 23): the joint panel shows the selected boom's
     joints (a sensor fault injected into boom 1 over HTTP shows on its row only with boom 1
-    selected); the 2D views draw the selected boom in full and the other as a grey line, each at
-    its points in the snapshot's booms[i].boom (boom 0's base frame, the plan view's)."""
+    selected; its alarm's Ack acknowledges it on boom 1); the 2D views draw the selected boom in
+    full and the other as a grey line, each at its points in the snapshot's booms[i].boom (boom
+    0's base frame, the plan view's); the panel's jog button jogs the selected boom."""
     server = live_server(speed=2.0, plan=None, carrier="two_boom", drill_model="side")
     page, errors = open_page(browser, server.url)
     page.wait_for_selector("#boom-select:not([hidden])", timeout=WAIT_MS)
@@ -1066,6 +1067,12 @@ def test_the_joint_panel_and_the_2d_views_follow_the_boom_selector(
     assert page.locator("#top-others polyline").count() == 1
     assert _same_line(_points(page.get_attribute('#top-others polyline[data-boom="1"]', "points")),
                       booms[1]["boom"]["points_base_m"], 1)  # fmt: skip
+    # the alarm names its boom; its Ack acknowledges it on that boom
+    ack_btn = '#alarms button.ack[data-code="SENSOR_FAULT"][data-source="extension"]'
+    page.wait_for_selector(ack_btn + '[data-boom="1"]:enabled', timeout=WAIT_MS)
+    page.locator(ack_btn).click()
+    wait_for(lambda: [(a["boom"], a["state"]) for a in snapshot(server.url)["alarms"]
+                      if a["code"] == "SENSOR_FAULT"] == [("right", "ACKED")], "the alarm acked")
     page.select_option("#boom-select", "1")
     page.wait_for_selector(row + '[data-mode="fault"]', timeout=WAIT_MS)
     assert page.text_content("#joints-boom") == "boom 1: right"

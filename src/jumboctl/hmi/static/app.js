@@ -611,7 +611,10 @@ function bindControls() {
   for (const b of document.querySelectorAll(".tab")) b.addEventListener("click", () => showTab(b.dataset.tab));
   $("alarms").addEventListener("click", (ev) => {
     const b = ev.target.closest("button[data-code]");
-    if (b && !b.disabled) command("acknowledge", { code: b.dataset.code, source: b.dataset.source || null });
+    if (!b || b.disabled) return;
+    const args = { code: b.dataset.code, source: b.dataset.source || null };
+    if (b.dataset.boom) args.boom = parseInt(b.dataset.boom, 10);
+    command("acknowledge", args);
   });
   const select = (hid) => { if (hid && !whyDisabled("select_hole", controlInfo())) command("select_hole", { hole_id: hid }); };
   $("face-holes").addEventListener("click", (ev) => { const g = ev.target.closest(".hole"); if (g) select(g.dataset.hole); });
@@ -939,6 +942,9 @@ function renderAlarms(list) {
     b.textContent = "Ack";
     b.dataset.code = a.code;
     b.dataset.source = a.source || "";
+    // a carrier's alarm names its boom: the Ack acknowledges it on that boom only
+    const bi = a.boom && S.status && Array.isArray(S.status.booms) ? S.status.booms.findIndex((x) => x.name === a.boom) : -1;
+    b.dataset.boom = bi >= 0 ? String(bi) : "";
     b.disabled = !!why || !(a.state === "UNACK" || a.state === "RTN_UNACK");
     b.title = why;
     b.setAttribute("aria-label", `acknowledge ${a.code} ${a.source}`);
