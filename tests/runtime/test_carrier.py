@@ -151,19 +151,44 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert wait(raised, 10.0), c.snapshot_data["alarms"]
 
 
-def test_a_fault_is_injected_into_one_boom_of_a_carrier(runtime: Factory) -> None:
-    """inject_fault / clear_fault take a boom index on a carrier: the fault is on that boom's
-    plant (its alarm names the boom, its joint reads the fault), not on boom 0; each boom's
-    joints are in full in ``booms`` and its actuators in info's carrier block."""
-    _h, c = runtime(carrier="two_boom", speed=8.0, drill_model="side")
+def test_each_booms_mwd_is_on_file_and_a_fault_goes_to_one_boom(
+    runtime: Factory, tmp_path: Path
+) -> None:
+    """The holes each boom drills in a carrier round have their MWD log on file (one Parquet
+    file a hole, listed in the index with the boom that drilled it), with the side model's
+    samples and the as-drilled end point. inject_fault / clear_fault take a boom index: the
+    fault is on that boom's plant (its alarm names the boom, its joint reads the fault), not on
+    boom 0; each boom's joints are in full in ``booms`` and its actuators in info's carrier
+    block."""
+    _h, c = runtime(carrier="two_boom", plan=small_plan_file(tmp_path), speed=10.0,
+                    drill_model="side", drill_time_scale=0.01, allocation="split")  # fmt: skip
     info = c.info()["carrier"]["booms"]
     assert [a["name"] for a in info[1]["actuators"]] == [a["name"] for a in c.info()["actuators"]]
     j1 = {j["name"]: j for j in c.snapshot_data["booms"][1]["joints"]}
     assert {"p_a_Pa", "target_m", "fault", "sensor_status"} <= set(j1["extension"])
+    activate(c)
+    assert wait(lambda: all(b["state"] == "active" for b in c.snapshot_data["booms"]))
+    ack = c.execute("round_start", {}, OP)
+    assert ack["accepted"], ack
+
+    def booms_on_file() -> set[str]:
+        return {h.get("boom") for h in c.mwd_index()["holes"]}
+
+    assert wait(lambda: booms_on_file() >= {"left", "right"}, 60.0), (
+        c.mwd_index(), c.snapshot_data["round"]["booms"])
+    c.execute("round_abort", {}, OP)
+    idx = c.mwd_index()
+    assert idx["round_id"] == c.snapshot_data["round"]["round_id"]
+    for row in idx["holes"]:
+        hm = c.mwd_hole(row["hole_id"])
+        assert hm is not None and hm.status == "drilled" and hm.n > 10, row
+        assert row["depth_max_m"] == pytest.approx(float(np.nanmax(hm.columns["depth_m"])))
+        assert row["depth_max_m"] > 1.0 and row["end_point_m"] is not None
+        assert np.all(np.diff(hm.columns["t_s"]) > 0)
+    # a fault injected into boom 1 (the round aborted: the booms stand)
     with pytest.raises(CommandError) as ei:
         c.execute("inject_fault", {"actuator": "extension", "kind": "open_wire", "boom": 2}, OP)
     assert ei.value.status == 422 and "allowed 0..1" in ei.value.detail, ei.value.detail
-    activate(c)
     ack = c.execute("inject_fault", {"actuator": "extension", "kind": "open_wire", "boom": 1}, OP)
     assert ack["accepted"] and "boom 1 (right)" in ack["reason"], ack
 

@@ -9,6 +9,11 @@ advances the single-boom `RoundRunner`), and aborted by a stop or an e-stop. It 
 single-boom round's status keys (`jumboctl.plan.RoundRunner.status`: state, counts, the
 per-hole state, ...) so that the page and OPC UA read it alike, plus a block per boom.
 
+Measure while drilling: each hole a boom drills gives its MWD log (`jumboctl.plan.mwd.HoleMwd`,
+the side model's samples on the 20 Hz grid, t_s on the round clock from the start of
+collaring, its meta naming the boom) to ``on_mwd`` when the hole is recorded, as the
+single-boom round does (the host writes it into run_dir/mwd, one file per hole).
+
 Not here (the carrier round has none; `jumboctl.plan._carrier_round`): pause and resume (a
 stop aborts the round; a new round starts on the same plan and allocation), the operator's
 fault recovery, drilling on the rig's 1 ms task (the side model's drilling time, times
@@ -19,9 +24,13 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+#: the MWD logs' sample rate (Hz), the single-boom round's
+MWD_RATE_HZ = 20.0
 
 #: OR-Tools' search holds the interpreter lock for up to ~0.3 s at a time (measured on the
 #: example plan): it runs before the loop starts; plans installed while the loop runs are
@@ -66,6 +75,11 @@ class CarrierRound:
         self.order = order + [h for hs in al.per_boom for h in hs if h not in seen]
         self.state = "prepared"
         self.reason = ""
+        #: called with each drilled hole's MWD log (module docstring); the logs kept in `mwd`
+        self.on_mwd: Callable[[Any], None] | None = None
+        self.mwd: list[Any] = []
+        self._drilling: dict[str, tuple[int, Any, float]] = {}  # hole -> (boom, result, t0)
+        self._logged = 0  # the runner's hole logs seen
 
     @property
     def round_id(self) -> str:
@@ -79,9 +93,11 @@ class CarrierRound:
     def again(self) -> CarrierRound:
         """A new round on the same plan and allocation (no search; ~0.2 s: the IK of every
         boom to every hole and the split estimate; the host builds it off the loop)."""
-        return CarrierRound(self.plan, self.crig, seed=self.seed, memory=self.memory,
-                            allocation=self.allocation, drill_time_scale=self.drill_time_scale,
-                            seq=self.seq + 1)  # fmt: skip
+        nxt = CarrierRound(self.plan, self.crig, seed=self.seed, memory=self.memory,
+                           allocation=self.allocation, drill_time_scale=self.drill_time_scale,
+                           seq=self.seq + 1)  # fmt: skip
+        nxt.on_mwd = self.on_mwd
+        return nxt
 
     # ---- commands --------------------------------------------------------------------------
     def start(self) -> tuple[bool, str]:
@@ -119,11 +135,42 @@ class CarrierRound:
         if self.state != "running":
             return
         self.runner.on_tick()
+        self._follow_mwd()
         if self.runner.ended:
             self.state = "done"
             st = self._counts()
             self.reason = (f"{st['drilled']} drilled, {st['skipped']} skipped in "
                            f"{self.runner.t_end - self.runner.t0:.0f} s")  # fmt: skip
+
+    def _follow_mwd(self) -> None:
+        """Note each boom's drilling as it starts (the side model's result, the round clock)
+        and hand a recorded drilled hole's MWD log to on_mwd (module docstring)."""
+        from jumboctl.plan.mwd import HoleMwd, side_model_columns
+
+        rn = self.runner
+        for bm in rn.booms:
+            if bm.state == "drilling" and bm.hole is not None and bm.pending is not None \
+                    and bm.hole not in self._drilling:  # fmt: skip
+                # started on this tick (the runner's drilling lasts many ticks): t0 = now
+                self._drilling[bm.hole] = (bm.i, bm.pending[2], rn.clock())
+        logs = rn.logs
+        while self._logged < len(logs):
+            g = logs[self._logged]
+            self._logged += 1
+            d = self._drilling.pop(g.hole_id, None)
+            if d is None or g.status != "drilled":
+                continue
+            i, res, t0 = d
+            p = rn.drill
+            cols = side_model_columns(res.mwd, res.t_retract, rate_hz=MWD_RATE_HZ,
+                                      feed_area=p.feed_area, collar_depth=p.collar_depth,
+                                      v_retract=p.v_retract, t0=t0)  # fmt: skip
+            toe = None if g.actual_toe is None else np.asarray(g.actual_toe, float)
+            hm = HoleMwd(g.hole_id, cols, toe, "drilled", g.reason or None, MWD_RATE_HZ,
+                         meta={"boom": self.crig.carrier.booms[i].name, "boom_index": i})
+            self.mwd.append(hm)
+            if self.on_mwd is not None:
+                self.on_mwd(hm)
 
     # ---- views -----------------------------------------------------------------------------
     def targets_q(self, boom: int, hole_id: str) -> np.ndarray | None:

@@ -380,6 +380,7 @@ class RuntimeHost:
                           allocation=alloc, drill_time_scale=self.cfg.drill_time_scale)  # fmt: skip
         if not rn.order:
             raise ParameterError("plan", plan.plan_id, "a plan some boom of the carrier reaches")
+        rn.on_mwd = self._mwd_finished  # each boom's drilled holes (its meta names the boom)
         return rn
 
     # ---- measure while drilling ----------------------------------------------------------
@@ -408,7 +409,9 @@ class RuntimeHost:
                                       round_id=round_id)  # fmt: skip
             rel = str(paths[hole.hole_id].relative_to(self.run_dir))
             holes = [h for h in idx["holes"] if h["hole_id"] != hole.hole_id]
-            holes.append({**hole.summary(), "file": rel})
+            boom = (hole.meta or {}).get("boom")  # a carrier round's: the boom that drilled it
+            holes.append({**hole.summary(), "file": rel,
+                          **({} if boom is None else {"boom": boom})})  # fmt: skip
             idx = {**idx, "holes": holes, "seq": self._mwd_seq + 1}
             _atomic_json(self.run_dir / "mwd" / "index.json", idx)
             self._mwd_index = idx
