@@ -105,17 +105,34 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert wait(lambda: any(b["state"] == "moving" for b in c.snapshot_data["round"]["booms"]),
                 20.0), c.snapshot_data["round"]  # fmt: skip
     assert c.snapshot_data["round"]["state"] == "running"
-    assert not c.execute("round_pause", {}, OP)["accepted"]  # no pause on a carrier: said so
-    # the e-stop: every boom safe-stopped, the round ended
+    # a pause: every boom's move stopped, the round clock stands still, no move is taken
+    ack = c.execute("round_pause", {}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: all(b["move"] is None for b in c.snapshot_data["booms"]), 10.0)
+    t_el = c.snapshot_data["round"]["t_elapsed_s"]
+    ack = c.execute("move_joints", {"q": booms[0]["q_measured"], "boom": 0}, OP)
+    assert not ack["accepted"] and "paused" in ack["reason"], ack
+    assert wait(lambda: c.snapshot_data["t_s"] > d["t_s"] + 1.0)  # rig time goes on
+    assert c.snapshot_data["round"]["t_elapsed_s"] == t_el  # the round's clock does not
+    assert c.snapshot_data["round"]["state"] == "paused"
+    ack = c.execute("round_resume", {}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: c.snapshot_data["round"]["t_elapsed_s"] > t_el), c.snapshot_data["round"]
+    # the e-stop: every boom safe-stopped, the round paused
     assert c.execute("estop", {}, OP)["accepted"]
     assert wait(lambda: all(b["state"] == "safe_stop" for b in c.snapshot_data["booms"]), 10.0)
     r = c.snapshot_data["round"]
-    assert r["state"] == "aborted" and "e-stop" in r["reason"], r
-    ack = c.execute("round_start", {}, OP)  # a new round needs every boom active
-    assert not ack["accepted"], ack
+    assert r["state"] == "paused" and "e-stop" in r["reason"] and r["pauses"] == 2, r
+    ack = c.execute("round_resume", {}, OP)  # a resume needs every boom active
+    assert not ack["accepted"] and "every boom must be active" in ack["reason"], ack
+    assert not c.execute("round_start", {}, OP)["accepted"]  # the round is paused
     first = r["round_id"]
-    activate(c)  # then it starts, on the same plan and allocation (prepared off the loop)
+    activate(c)  # then it resumes; aborted, a new round starts on the same plan and allocation
     assert wait(lambda: all(b["state"] == "active" for b in c.snapshot_data["booms"]))
+    assert c.execute("round_resume", {}, OP)["accepted"]
+    assert c.snapshot_data["round"]["round_id"] == first
+    assert c.execute("round_abort", {}, OP)["accepted"]
+    assert wait(lambda: c.snapshot_data["round"]["state"] == "aborted", 10.0)
     acks: list[dict[str, Any]] = []  # refused while the next round is still being prepared
     assert wait(lambda: acks.append(c.execute("round_start", {}, OP)) or acks[-1]["accepted"],
                 10.0), acks  # fmt: skip
@@ -170,12 +187,18 @@ def test_each_booms_mwd_is_on_file_and_a_fault_goes_to_one_boom(
     assert wait(lambda: all(b["state"] == "active" for b in c.snapshot_data["booms"]))
     ack = c.execute("round_start", {}, OP)
     assert ack["accepted"], ack
+    assert wait(lambda: any(b["state"] == "moving" for b in c.snapshot_data["round"]["booms"]),
+                20.0)  # fmt: skip
+    assert c.execute("round_pause", {}, OP)["accepted"]  # a move stopped mid-way ...
+    assert c.execute("round_resume", {}, OP)["accepted"]  # ... is taken up again
 
     def booms_on_file() -> set[str]:
         return {h.get("boom") for h in c.mwd_index()["holes"]}
 
     assert wait(lambda: booms_on_file() >= {"left", "right"}, 60.0), (
         c.mwd_index(), c.snapshot_data["round"]["booms"])
+    r = c.snapshot_data["round"]
+    assert r["pauses"] == 1 and r["counts"]["skipped"] == 0, r  # no hole lost to the pause
     c.execute("round_abort", {}, OP)
     idx = c.mwd_index()
     assert idx["round_id"] == c.snapshot_data["round"]["round_id"]

@@ -14,10 +14,15 @@ the side model's samples on the 20 Hz grid, t_s on the round clock from the star
 collaring, its meta naming the boom) to ``on_mwd`` when the hole is recorded, as the
 single-boom round does (the host writes it into run_dir/mwd, one file per hole).
 
-Not here (the carrier round has none; `jumboctl.plan._carrier_round`): pause and resume (a
-stop aborts the round; a new round starts on the same plan and allocation), the operator's
-fault recovery, drilling on the rig's 1 ms task (the side model's drilling time, times
-drill_time_scale, holds the boom).
+Pause and resume (here: the carrier round runner has neither): a pause stops every boom's
+move and stops advancing the runner; the round clock stands still while paused (the runner's
+clock offset takes the pause out), so a boom drilling when paused drills the rest of its time
+after the resume and a wait resumes where it was. A boom whose move the pause stopped goes back
+to its hole's wait and moves again from where it stands (the stopped move is not counted as one
+of its three tries). Resuming needs every boom active (after an e-stop: reset, pump start).
+
+Not here (`jumboctl.plan._carrier_round` has none): the operator's fault recovery, drilling on
+the rig's 1 ms task (the side model's drilling time, times drill_time_scale, holds the boom).
 """
 
 from __future__ import annotations
@@ -80,6 +85,8 @@ class CarrierRound:
         self.mwd: list[Any] = []
         self._drilling: dict[str, tuple[int, Any, float]] = {}  # hole -> (boom, result, t0)
         self._logged = 0  # the runner's hole logs seen
+        self.pauses = 0
+        self._t_pause = math.nan  # the round clock when paused
 
     @property
     def round_id(self) -> str:
@@ -117,9 +124,46 @@ class CarrierRound:
         return True, (f"round {self.round_id} started: {sum(n)} holes on {len(n)} booms "
                       f"({', '.join(map(str, n))}; allocation {self.allocation.method})")
 
-    def abort(self, reason: str) -> tuple[bool, str]:
-        """End the running round (every boom stopped); the 'abort' record."""
+    def pause(self, reason: str) -> tuple[bool, str]:
+        """Pause the running round (module docstring): every boom's move stopped; the 'pause'
+        record."""
         if self.state != "running":
+            return False, "no running round"
+        self.crig.stop()
+        self.state = "paused"
+        self.reason = reason
+        self.pauses += 1
+        self._t_pause = self.runner.clock()
+        if self.memory is not None:
+            self.memory.event(self.crig.t, "round", "round", f"paused: {reason}")
+            self.memory.commit()
+        return True, f"round paused: {reason}"
+
+    def resume(self) -> tuple[bool, str]:
+        """Resume the paused round (every boom active; module docstring)."""
+        if self.state != "paused":
+            return False, f"the round is {self.state}, not paused"
+        bad = [f"{self.crig.carrier.booms[i].name} {pg.state}"
+               for i, pg in enumerate(self.crig.programs) if pg.state != "active"]  # fmt: skip
+        bad += [f"{self.crig.carrier.booms[i].name} {pg.operation}"
+                for i, pg in enumerate(self.crig.programs) if pg.operation != "auto"]  # fmt: skip
+        if bad:
+            return False, "every boom must be active in auto (" + ", ".join(bad) + ")"
+        rn = self.runner
+        rn.skipped -= rn.clock() - self._t_pause  # the round clock stood still while paused
+        for bm in rn.booms:
+            if bm.state == "moving":  # its move was stopped: wait, then move again (no try lost)
+                bm.tries = max(0, bm.tries - 1)
+        self.state = "running"
+        self.reason = ""
+        if self.memory is not None:
+            self.memory.event(self.crig.t, "round", "round", "resumed")
+            self.memory.commit()
+        return True, f"round {self.round_id} resumed"
+
+    def abort(self, reason: str) -> tuple[bool, str]:
+        """End the running or paused round (every boom stopped); the 'abort' record."""
+        if self.state not in ("running", "paused"):
             return False, "no running round"
         self.crig.stop()
         self.state = "aborted"
@@ -221,8 +265,9 @@ class CarrierRound:
         counts = self._counts(states)
         done = counts["drilled"] + counts["skipped"]
         running = self.state == "running"
-        t_el = (rn.clock() if running else (rn.t_end if math.isfinite(rn.t_end)
-                                              else rn.clock())) - rn.t0  # fmt: skip
+        now = self._t_pause if self.state == "paused" else rn.clock()
+        t_el = (now if running or self.state == "paused" else (
+            rn.t_end if math.isfinite(rn.t_end) else rn.clock())) - rn.t0  # fmt: skip
         t_el = t_el if math.isfinite(t_el) else 0.0
         cur = [bm.hole for bm in rn.booms if bm.hole is not None] if running else []
         errors = {g.hole_id: g.collar_error for g in rn.logs if g.status == "drilled"}
@@ -232,7 +277,7 @@ class CarrierRound:
             "current": cur[0] if cur else None, "current_per_boom": cur, "selected": None,
             "counts": counts, "holes": states, "order": list(self.order),
             "t_round_s": t_el, "t_rig_s": float(self.crig.t), "drilling_time_s": None,
-            "pauses": 0, "failures_in_a_row": 0, "collar_error_m": errors, "done": done,
+            "pauses": self.pauses, "failures_in_a_row": 0, "collar_error_m": errors, "done": done,
             "left": len(states) - done, "t_elapsed_s": t_el,
             # the allocation's schedule end, at the model's drilling times (scaled: no estimate)
             "eta_s": max(0.0, self.allocation.makespan_s - t_el)

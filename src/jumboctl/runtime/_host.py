@@ -626,9 +626,9 @@ class RuntimeHost:
             rec[1] += 1
         self.jog_stop(None, None)  # every boom's
         rn = self.runner
-        if self.crig is not None:  # every boom safe-stopped; the carrier round ends
+        if self.crig is not None:  # every boom safe-stopped; the carrier round paused
             if rn is not None and rn.state == "running":
-                rn.abort(reason)
+                rn.pause(reason)
             acks = [pg.request_safe_stop(reason) for pg in self.programs]
             return self._merge("estop", acks)
         if rn is not None and rn.state == "running":
@@ -1120,11 +1120,12 @@ class RuntimeHost:
         """Carrier mode: the commands that address the booms (`_CARRIER`; the others are the
         single-boom path's, on boom 0: jog, injected faults). A command without a boom index
         goes to every boom; moves go through the CarrierRig (checked against the other booms,
-        replanned around them); a stop or an e-stop ends the carrier round (it has no pause)."""
+        replanned around them); a stop or an e-stop pauses the carrier round (`CarrierRound`:
+        no move or manual mode while it is paused; resume it or abort it)."""
 
         crig = self.crig
         rn = self.runner
-        busy = rn is not None and rn.state == "running"
+        busy = rn is not None and rn.state in ("running", "paused")
         pgs = self.programs
         if name == "reset":
             return self._merge(name, [pg.reset() for pg in pgs])
@@ -1138,14 +1139,14 @@ class RuntimeHost:
             return self._merge(name, [pg.pump_stop() for pg in pgs])
         if name == "operation":
             if busy and a.mode == "manual":
-                return self._ack("operation", False, "a round is running; abort it first")
+                return self._ack("operation", False, f"a round is {rn.state}; abort it first")
             return self._merge(name, [pg.set_operation(a.mode) for pg in pgs])
         if name == "stop":
             i = self._boom(a.boom, all_ok=True)
             why = ""
-            if busy:
-                rn.abort(f"stop command ({who.name})")
-                why = "; the carrier round is aborted (it has no pause)"
+            if rn is not None and rn.state == "running":
+                rn.pause(f"stop command ({who.name})")
+                why = "; the carrier round is paused"
             self.jog_stop(None, i)
             crig.stop(i)
             what = "every boom" if i is None else f"boom {i} ({crig.carrier.booms[i].name})"
@@ -1160,7 +1161,7 @@ class RuntimeHost:
                 return self._ack(name, True, "enabling device " + ("held" if a.on else "released"))
             return self._ack(name, True, "cab e-stop released; reset to restart")
         if name in ("move_to_hole", "move_joints") and busy:
-            return self._ack(name, False, "a round is running; abort it first")
+            return self._ack(name, False, f"a round is {rn.state}; resume or abort it first")
         if name == "move_to_hole":
             i = self._boom(a.boom)
             self._hole(a.hole_id)
@@ -1199,9 +1200,10 @@ class RuntimeHost:
             if ok:  # the round after this one: prepared while this one runs
                 self._spare = self._intake.submit(rn.again)
             return self._ack(name, ok, why)
-        if name in ("round_pause", "round_resume"):
-            return self._ack(name, False, "the carrier round has no pause or resume: stop or "
-                             "abort it, then start a new round")  # fmt: skip
+        if name == "round_pause":
+            return self._ack(name, *rn.pause(f"operator ({who.name})"))
+        if name == "round_resume":
+            return self._ack(name, *rn.resume())
         ok, why = rn.abort(f"operator ({who.name})") if name == "round_abort" else (False, "?")
         return self._ack(name, ok, why)
 
