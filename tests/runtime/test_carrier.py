@@ -1,5 +1,7 @@
 """The runtime host in carrier mode: N booms on one carrier (jumboctl.rig.CarrierRig) through
-the client: the per-boom snapshot, boom-indexed moves and stops, the e-stop, the carrier round."""
+the client: the per-boom snapshot, boom-indexed moves, stops and injected faults, the e-stop,
+the carrier round (its pause and resume, each boom's MWD on file). One runtime does it all (a
+carrier runtime takes seconds to start)."""
 
 from __future__ import annotations
 
@@ -59,6 +61,11 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert d["q_measured"] == booms[0]["q_measured"]  # the top level: boom 0's
     assert d["carrier"]["name"] == "two_boom" and d["carrier"]["proximity"]["boom_boom_m"] > 0.3
     assert [b["name"] for b in c.info()["carrier"]["booms"]] == ["left", "right"]
+    # each boom's actuators in info's carrier block, its joints in full in booms[i]
+    info = c.info()["carrier"]["booms"]
+    assert [a["name"] for a in info[1]["actuators"]] == [a["name"] for a in c.info()["actuators"]]
+    ext1 = next(j for j in booms[1]["joints"] if j["name"] == "extension")
+    assert {"p_a_Pa", "target_m", "fault", "sensor_status"} <= set(ext1)
     assert d["round"]["state"] == "prepared" and d["round"]["counts"]["planned"] > 0
     # a boom index outside the carrier: named, with the allowed range
     for name, args in (("move_joints", {"q": booms[1]["q_measured"], "boom": 2}),
@@ -141,8 +148,31 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert wait(lambda: c.snapshot_data["round"]["round_id"] != first, 10.0), (
         first, ack, {k: v for k, v in c.snapshot_data["round"].items() if k != "holes"})
     assert c.snapshot_data["round"]["state"] == "running"
+    # measure while drilling: each boom's drilled holes have their MWD log on file (one Parquet
+    # file a hole, listed with the boom that drilled it); a pause and resume at the start of the
+    # round (a move stopped mid-way is taken up again) loses no hole
+    assert wait(lambda: any(b["state"] == "moving" for b in c.snapshot_data["round"]["booms"]),
+                20.0)  # fmt: skip
+    assert c.execute("round_pause", {}, OP)["accepted"]
+    assert c.execute("round_resume", {}, OP)["accepted"]
+
+    def booms_on_file() -> set[str]:
+        return {h.get("boom") for h in c.mwd_index()["holes"]}
+
+    assert wait(lambda: booms_on_file() >= {"left", "right"}, 60.0), (
+        c.mwd_index(), c.snapshot_data["round"]["booms"])
+    r = c.snapshot_data["round"]
+    assert r["pauses"] == 1 and r["counts"]["skipped"] == 0, r
     assert c.execute("round_abort", {}, OP)["accepted"]
     assert wait(lambda: c.snapshot_data["round"]["state"] == "aborted", 10.0)
+    idx = c.mwd_index()
+    assert idx["round_id"] == c.snapshot_data["round"]["round_id"]
+    for row in idx["holes"]:
+        hm = c.mwd_hole(row["hole_id"])
+        assert hm is not None and hm.status == "drilled" and hm.n > 10, row
+        assert row["depth_max_m"] == pytest.approx(float(np.nanmax(hm.columns["depth_m"])))
+        assert row["depth_max_m"] > 1.0 and row["end_point_m"] is not None
+        assert np.all(np.diff(hm.columns["t_s"]) > 0)
 
     # every boom's alarms are in the one list, each naming its boom: an alarm raised on boom 1
     # (on the loop's thread, by a stand-in round) is there
@@ -166,49 +196,8 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
                    for a in c.snapshot_data["alarms"])  # fmt: skip
 
     assert wait(raised, 10.0), c.snapshot_data["alarms"]
-
-
-def test_each_booms_mwd_is_on_file_and_a_fault_goes_to_one_boom(
-    runtime: Factory, tmp_path: Path
-) -> None:
-    """The holes each boom drills in a carrier round have their MWD log on file (one Parquet
-    file a hole, listed in the index with the boom that drilled it), with the side model's
-    samples and the as-drilled end point. inject_fault / clear_fault take a boom index: the
-    fault is on that boom's plant (its alarm names the boom, its joint reads the fault), not on
-    boom 0; each boom's joints are in full in ``booms`` and its actuators in info's carrier
-    block."""
-    _h, c = runtime(carrier="two_boom", plan=small_plan_file(tmp_path), speed=10.0,
-                    drill_model="side", drill_time_scale=0.01, allocation="split")  # fmt: skip
-    info = c.info()["carrier"]["booms"]
-    assert [a["name"] for a in info[1]["actuators"]] == [a["name"] for a in c.info()["actuators"]]
-    j1 = {j["name"]: j for j in c.snapshot_data["booms"][1]["joints"]}
-    assert {"p_a_Pa", "target_m", "fault", "sensor_status"} <= set(j1["extension"])
-    activate(c)
-    assert wait(lambda: all(b["state"] == "active" for b in c.snapshot_data["booms"]))
-    ack = c.execute("round_start", {}, OP)
-    assert ack["accepted"], ack
-    assert wait(lambda: any(b["state"] == "moving" for b in c.snapshot_data["round"]["booms"]),
-                20.0)  # fmt: skip
-    assert c.execute("round_pause", {}, OP)["accepted"]  # a move stopped mid-way ...
-    assert c.execute("round_resume", {}, OP)["accepted"]  # ... is taken up again
-
-    def booms_on_file() -> set[str]:
-        return {h.get("boom") for h in c.mwd_index()["holes"]}
-
-    assert wait(lambda: booms_on_file() >= {"left", "right"}, 60.0), (
-        c.mwd_index(), c.snapshot_data["round"]["booms"])
-    r = c.snapshot_data["round"]
-    assert r["pauses"] == 1 and r["counts"]["skipped"] == 0, r  # no hole lost to the pause
-    c.execute("round_abort", {}, OP)
-    idx = c.mwd_index()
-    assert idx["round_id"] == c.snapshot_data["round"]["round_id"]
-    for row in idx["holes"]:
-        hm = c.mwd_hole(row["hole_id"])
-        assert hm is not None and hm.status == "drilled" and hm.n > 10, row
-        assert row["depth_max_m"] == pytest.approx(float(np.nanmax(hm.columns["depth_m"])))
-        assert row["depth_max_m"] > 1.0 and row["end_point_m"] is not None
-        assert np.all(np.diff(hm.columns["t_s"]) > 0)
-    # a fault injected into boom 1 (the round aborted: the booms stand)
+    # inject_fault / clear_fault take a boom index: the fault is on that boom's plant (its
+    # alarm names the boom, its joint reads the fault), not on boom 0
     with pytest.raises(CommandError) as ei:
         c.execute("inject_fault", {"actuator": "extension", "kind": "open_wire", "boom": 2}, OP)
     assert ei.value.status == 422 and "allowed 0..1" in ei.value.detail, ei.value.detail
