@@ -152,6 +152,7 @@ def _export(rcfg: HMIConfig, cfg: OpcUaConfig, path: Path, as_json: bool) -> Non
         await srv.server.export_xml_by_ns(str(path), [RIG_NS])
 
     try:
+        svc.start()  # the address space is built from the runtime's info (its actuators, booms)
         asyncio.run(main())
     finally:
         svc.stop()
