@@ -1,5 +1,7 @@
 """The runtime host in carrier mode: N booms on one carrier (jumboctl.rig.CarrierRig) through
-the client: the per-boom snapshot, boom-indexed moves and stops, the e-stop, the carrier round."""
+the client: the per-boom snapshot, boom-indexed moves, stops and injected faults, the e-stop,
+the carrier round (its pause and resume, each boom's MWD on file). One runtime does it all (a
+carrier runtime takes seconds to start)."""
 
 from __future__ import annotations
 
@@ -59,6 +61,11 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert d["q_measured"] == booms[0]["q_measured"]  # the top level: boom 0's
     assert d["carrier"]["name"] == "two_boom" and d["carrier"]["proximity"]["boom_boom_m"] > 0.3
     assert [b["name"] for b in c.info()["carrier"]["booms"]] == ["left", "right"]
+    # each boom's actuators in info's carrier block, its joints in full in booms[i]
+    info = c.info()["carrier"]["booms"]
+    assert [a["name"] for a in info[1]["actuators"]] == [a["name"] for a in c.info()["actuators"]]
+    ext1 = next(j for j in booms[1]["joints"] if j["name"] == "extension")
+    assert {"p_a_Pa", "target_m", "fault", "sensor_status"} <= set(ext1)
     assert d["round"]["state"] == "prepared" and d["round"]["counts"]["planned"] > 0
     # a boom index outside the carrier: named, with the allowed range
     for name, args in (("move_joints", {"q": booms[1]["q_measured"], "boom": 2}),
@@ -105,17 +112,34 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert wait(lambda: any(b["state"] == "moving" for b in c.snapshot_data["round"]["booms"]),
                 20.0), c.snapshot_data["round"]  # fmt: skip
     assert c.snapshot_data["round"]["state"] == "running"
-    assert not c.execute("round_pause", {}, OP)["accepted"]  # no pause on a carrier: said so
-    # the e-stop: every boom safe-stopped, the round ended
+    # a pause: every boom's move stopped, the round clock stands still, no move is taken
+    ack = c.execute("round_pause", {}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: all(b["move"] is None for b in c.snapshot_data["booms"]), 10.0)
+    t_el = c.snapshot_data["round"]["t_elapsed_s"]
+    ack = c.execute("move_joints", {"q": booms[0]["q_measured"], "boom": 0}, OP)
+    assert not ack["accepted"] and "paused" in ack["reason"], ack
+    assert wait(lambda: c.snapshot_data["t_s"] > d["t_s"] + 1.0)  # rig time goes on
+    assert c.snapshot_data["round"]["t_elapsed_s"] == t_el  # the round's clock does not
+    assert c.snapshot_data["round"]["state"] == "paused"
+    ack = c.execute("round_resume", {}, OP)
+    assert ack["accepted"], ack
+    assert wait(lambda: c.snapshot_data["round"]["t_elapsed_s"] > t_el), c.snapshot_data["round"]
+    # the e-stop: every boom safe-stopped, the round paused
     assert c.execute("estop", {}, OP)["accepted"]
     assert wait(lambda: all(b["state"] == "safe_stop" for b in c.snapshot_data["booms"]), 10.0)
     r = c.snapshot_data["round"]
-    assert r["state"] == "aborted" and "e-stop" in r["reason"], r
-    ack = c.execute("round_start", {}, OP)  # a new round needs every boom active
-    assert not ack["accepted"], ack
+    assert r["state"] == "paused" and "e-stop" in r["reason"] and r["pauses"] == 2, r
+    ack = c.execute("round_resume", {}, OP)  # a resume needs every boom active
+    assert not ack["accepted"] and "every boom must be active" in ack["reason"], ack
+    assert not c.execute("round_start", {}, OP)["accepted"]  # the round is paused
     first = r["round_id"]
-    activate(c)  # then it starts, on the same plan and allocation (prepared off the loop)
+    activate(c)  # then it resumes; aborted, a new round starts on the same plan and allocation
     assert wait(lambda: all(b["state"] == "active" for b in c.snapshot_data["booms"]))
+    assert c.execute("round_resume", {}, OP)["accepted"]
+    assert c.snapshot_data["round"]["round_id"] == first
+    assert c.execute("round_abort", {}, OP)["accepted"]
+    assert wait(lambda: c.snapshot_data["round"]["state"] == "aborted", 10.0)
     acks: list[dict[str, Any]] = []  # refused while the next round is still being prepared
     assert wait(lambda: acks.append(c.execute("round_start", {}, OP)) or acks[-1]["accepted"],
                 10.0), acks  # fmt: skip
@@ -124,8 +148,31 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
     assert wait(lambda: c.snapshot_data["round"]["round_id"] != first, 10.0), (
         first, ack, {k: v for k, v in c.snapshot_data["round"].items() if k != "holes"})
     assert c.snapshot_data["round"]["state"] == "running"
+    # measure while drilling: each boom's drilled holes have their MWD log on file (one Parquet
+    # file a hole, listed with the boom that drilled it); a pause and resume at the start of the
+    # round (a move stopped mid-way is taken up again) loses no hole
+    assert wait(lambda: any(b["state"] == "moving" for b in c.snapshot_data["round"]["booms"]),
+                20.0)  # fmt: skip
+    assert c.execute("round_pause", {}, OP)["accepted"]
+    assert c.execute("round_resume", {}, OP)["accepted"]
+
+    def booms_on_file() -> set[str]:
+        return {h.get("boom") for h in c.mwd_index()["holes"]}
+
+    assert wait(lambda: booms_on_file() >= {"left", "right"}, 60.0), (
+        c.mwd_index(), c.snapshot_data["round"]["booms"])
+    r = c.snapshot_data["round"]
+    assert r["pauses"] == 1 and r["counts"]["skipped"] == 0, r
     assert c.execute("round_abort", {}, OP)["accepted"]
     assert wait(lambda: c.snapshot_data["round"]["state"] == "aborted", 10.0)
+    idx = c.mwd_index()
+    assert idx["round_id"] == c.snapshot_data["round"]["round_id"]
+    for row in idx["holes"]:
+        hm = c.mwd_hole(row["hole_id"])
+        assert hm is not None and hm.status == "drilled" and hm.n > 10, row
+        assert row["depth_max_m"] == pytest.approx(float(np.nanmax(hm.columns["depth_m"])))
+        assert row["depth_max_m"] > 1.0 and row["end_point_m"] is not None
+        assert np.all(np.diff(hm.columns["t_s"]) > 0)
 
     # every boom's alarms are in the one list, each naming its boom: an alarm raised on boom 1
     # (on the loop's thread, by a stand-in round) is there
@@ -149,3 +196,22 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
                    for a in c.snapshot_data["alarms"])  # fmt: skip
 
     assert wait(raised, 10.0), c.snapshot_data["alarms"]
+    # inject_fault / clear_fault take a boom index: the fault is on that boom's plant (its
+    # alarm names the boom, its joint reads the fault), not on boom 0
+    with pytest.raises(CommandError) as ei:
+        c.execute("inject_fault", {"actuator": "extension", "kind": "open_wire", "boom": 2}, OP)
+    assert ei.value.status == 422 and "allowed 0..1" in ei.value.detail, ei.value.detail
+    ack = c.execute("inject_fault", {"actuator": "extension", "kind": "open_wire", "boom": 1}, OP)
+    assert ack["accepted"] and "boom 1 (right)" in ack["reason"], ack
+
+    def faulted() -> bool:
+        return any(a["code"] == "SENSOR_FAULT" and a["source"] == "extension"
+                   and a["boom"] == "right" for a in c.snapshot_data["alarms"])  # fmt: skip
+
+    assert wait(faulted, 10.0), c.snapshot_data["alarms"]
+    d = c.snapshot_data
+    assert {j["name"]: j for j in d["booms"][1]["joints"]}["extension"]["sensor_status"] != "OK"
+    assert not any(a["boom"] == "left" and a["source"] == "extension" for a in d["alarms"])
+    assert {j["name"]: j for j in d["booms"][0]["joints"]}["extension"]["sensor_status"] == "OK"
+    ack = c.execute("clear_fault", {"actuator": "extension", "boom": 1}, OP)
+    assert ack["accepted"] and "on boom 1 (right): pos.extension" in ack["reason"], ack

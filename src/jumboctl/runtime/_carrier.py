@@ -9,19 +9,33 @@ advances the single-boom `RoundRunner`), and aborted by a stop or an e-stop. It 
 single-boom round's status keys (`jumboctl.plan.RoundRunner.status`: state, counts, the
 per-hole state, ...) so that the page and OPC UA read it alike, plus a block per boom.
 
-Not here (the carrier round has none; `jumboctl.plan._carrier_round`): pause and resume (a
-stop aborts the round; a new round starts on the same plan and allocation), the operator's
-fault recovery, drilling on the rig's 1 ms task (the side model's drilling time, times
-drill_time_scale, holds the boom).
+Measure while drilling: each hole a boom drills gives its MWD log (`jumboctl.plan.mwd.HoleMwd`,
+the side model's samples on the 20 Hz grid, t_s on the round clock from the start of
+collaring, its meta naming the boom) to ``on_mwd`` when the hole is recorded, as the
+single-boom round does (the host writes it into run_dir/mwd, one file per hole).
+
+Pause and resume (here: the carrier round runner has neither): a pause stops every boom's
+move and stops advancing the runner; the round clock stands still while paused (the runner's
+clock offset takes the pause out), so a boom drilling when paused drills the rest of its time
+after the resume and a wait resumes where it was. A boom whose move the pause stopped goes back
+to its hole's wait and moves again from where it stands (the stopped move is not counted as one
+of its three tries). Resuming needs every boom active (after an e-stop: reset, pump start).
+
+Not here (`jumboctl.plan._carrier_round` has none): the operator's fault recovery, drilling on
+the rig's 1 ms task (the side model's drilling time, times drill_time_scale, holds the boom).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+#: the MWD logs' sample rate (Hz), the single-boom round's
+MWD_RATE_HZ = 20.0
 
 #: OR-Tools' search holds the interpreter lock for up to ~0.3 s at a time (measured on the
 #: example plan): it runs before the loop starts; plans installed while the loop runs are
@@ -66,6 +80,13 @@ class CarrierRound:
         self.order = order + [h for hs in al.per_boom for h in hs if h not in seen]
         self.state = "prepared"
         self.reason = ""
+        #: called with each drilled hole's MWD log (module docstring); the logs kept in `mwd`
+        self.on_mwd: Callable[[Any], None] | None = None
+        self.mwd: list[Any] = []
+        self._drilling: dict[str, tuple[int, Any, float]] = {}  # hole -> (boom, result, t0)
+        self._logged = 0  # the runner's hole logs seen
+        self.pauses = 0
+        self._t_pause = math.nan  # the round clock when paused
 
     @property
     def round_id(self) -> str:
@@ -79,9 +100,11 @@ class CarrierRound:
     def again(self) -> CarrierRound:
         """A new round on the same plan and allocation (no search; ~0.2 s: the IK of every
         boom to every hole and the split estimate; the host builds it off the loop)."""
-        return CarrierRound(self.plan, self.crig, seed=self.seed, memory=self.memory,
-                            allocation=self.allocation, drill_time_scale=self.drill_time_scale,
-                            seq=self.seq + 1)  # fmt: skip
+        nxt = CarrierRound(self.plan, self.crig, seed=self.seed, memory=self.memory,
+                           allocation=self.allocation, drill_time_scale=self.drill_time_scale,
+                           seq=self.seq + 1)  # fmt: skip
+        nxt.on_mwd = self.on_mwd
+        return nxt
 
     # ---- commands --------------------------------------------------------------------------
     def start(self) -> tuple[bool, str]:
@@ -101,9 +124,46 @@ class CarrierRound:
         return True, (f"round {self.round_id} started: {sum(n)} holes on {len(n)} booms "
                       f"({', '.join(map(str, n))}; allocation {self.allocation.method})")
 
-    def abort(self, reason: str) -> tuple[bool, str]:
-        """End the running round (every boom stopped); the 'abort' record."""
+    def pause(self, reason: str) -> tuple[bool, str]:
+        """Pause the running round (module docstring): every boom's move stopped; the 'pause'
+        record."""
         if self.state != "running":
+            return False, "no running round"
+        self.crig.stop()
+        self.state = "paused"
+        self.reason = reason
+        self.pauses += 1
+        self._t_pause = self.runner.clock()
+        if self.memory is not None:
+            self.memory.event(self.crig.t, "round", "round", f"paused: {reason}")
+            self.memory.commit()
+        return True, f"round paused: {reason}"
+
+    def resume(self) -> tuple[bool, str]:
+        """Resume the paused round (every boom active; module docstring)."""
+        if self.state != "paused":
+            return False, f"the round is {self.state}, not paused"
+        bad = [f"{self.crig.carrier.booms[i].name} {pg.state}"
+               for i, pg in enumerate(self.crig.programs) if pg.state != "active"]  # fmt: skip
+        bad += [f"{self.crig.carrier.booms[i].name} {pg.operation}"
+                for i, pg in enumerate(self.crig.programs) if pg.operation != "auto"]  # fmt: skip
+        if bad:
+            return False, "every boom must be active in auto (" + ", ".join(bad) + ")"
+        rn = self.runner
+        rn.skipped -= rn.clock() - self._t_pause  # the round clock stood still while paused
+        for bm in rn.booms:
+            if bm.state == "moving":  # its move was stopped: wait, then move again (no try lost)
+                bm.tries = max(0, bm.tries - 1)
+        self.state = "running"
+        self.reason = ""
+        if self.memory is not None:
+            self.memory.event(self.crig.t, "round", "round", "resumed")
+            self.memory.commit()
+        return True, f"round {self.round_id} resumed"
+
+    def abort(self, reason: str) -> tuple[bool, str]:
+        """End the running or paused round (every boom stopped); the 'abort' record."""
+        if self.state not in ("running", "paused"):
             return False, "no running round"
         self.crig.stop()
         self.state = "aborted"
@@ -119,11 +179,42 @@ class CarrierRound:
         if self.state != "running":
             return
         self.runner.on_tick()
+        self._follow_mwd()
         if self.runner.ended:
             self.state = "done"
             st = self._counts()
             self.reason = (f"{st['drilled']} drilled, {st['skipped']} skipped in "
                            f"{self.runner.t_end - self.runner.t0:.0f} s")  # fmt: skip
+
+    def _follow_mwd(self) -> None:
+        """Note each boom's drilling as it starts (the side model's result, the round clock)
+        and hand a recorded drilled hole's MWD log to on_mwd (module docstring)."""
+        from jumboctl.plan.mwd import HoleMwd, side_model_columns
+
+        rn = self.runner
+        for bm in rn.booms:
+            if bm.state == "drilling" and bm.hole is not None and bm.pending is not None \
+                    and bm.hole not in self._drilling:  # fmt: skip
+                # started on this tick (the runner's drilling lasts many ticks): t0 = now
+                self._drilling[bm.hole] = (bm.i, bm.pending[2], rn.clock())
+        logs = rn.logs
+        while self._logged < len(logs):
+            g = logs[self._logged]
+            self._logged += 1
+            d = self._drilling.pop(g.hole_id, None)
+            if d is None or g.status != "drilled":
+                continue
+            i, res, t0 = d
+            p = rn.drill
+            cols = side_model_columns(res.mwd, res.t_retract, rate_hz=MWD_RATE_HZ,
+                                      feed_area=p.feed_area, collar_depth=p.collar_depth,
+                                      v_retract=p.v_retract, t0=t0)  # fmt: skip
+            toe = None if g.actual_toe is None else np.asarray(g.actual_toe, float)
+            hm = HoleMwd(g.hole_id, cols, toe, "drilled", g.reason or None, MWD_RATE_HZ,
+                         meta={"boom": self.crig.carrier.booms[i].name, "boom_index": i})
+            self.mwd.append(hm)
+            if self.on_mwd is not None:
+                self.on_mwd(hm)
 
     # ---- views -----------------------------------------------------------------------------
     def targets_q(self, boom: int, hole_id: str) -> np.ndarray | None:
@@ -174,8 +265,9 @@ class CarrierRound:
         counts = self._counts(states)
         done = counts["drilled"] + counts["skipped"]
         running = self.state == "running"
-        t_el = (rn.clock() if running else (rn.t_end if math.isfinite(rn.t_end)
-                                              else rn.clock())) - rn.t0  # fmt: skip
+        now = self._t_pause if self.state == "paused" else rn.clock()
+        t_el = (now if running or self.state == "paused" else (
+            rn.t_end if math.isfinite(rn.t_end) else rn.clock())) - rn.t0  # fmt: skip
         t_el = t_el if math.isfinite(t_el) else 0.0
         cur = [bm.hole for bm in rn.booms if bm.hole is not None] if running else []
         errors = {g.hole_id: g.collar_error for g in rn.logs if g.status == "drilled"}
@@ -185,7 +277,7 @@ class CarrierRound:
             "current": cur[0] if cur else None, "current_per_boom": cur, "selected": None,
             "counts": counts, "holes": states, "order": list(self.order),
             "t_round_s": t_el, "t_rig_s": float(self.crig.t), "drilling_time_s": None,
-            "pauses": 0, "failures_in_a_row": 0, "collar_error_m": errors, "done": done,
+            "pauses": self.pauses, "failures_in_a_row": 0, "collar_error_m": errors, "done": done,
             "left": len(states) - done, "t_elapsed_s": t_el,
             # the allocation's schedule end, at the model's drilling times (scaled: no estimate)
             "eta_s": max(0.0, self.allocation.makespan_s - t_el)

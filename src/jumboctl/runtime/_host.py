@@ -289,6 +289,10 @@ class RuntimeHost:
         self.sim = self.crig.rigs[0]
         self.runtime = self.runtimes[0]
         self._spare: concurrent.futures.Future[Any] | None = None
+        # T_B0<-Bi = T_B0<-R · T_R<-Bi of every boom: the 2D views' frame (boom 0's base)
+        inv0 = np.linalg.inv(np.asarray(self.carrier.base_T(0), float))
+        self._to_b0 = [inv0 @ np.asarray(self.carrier.base_T(i), float)
+                       for i in range(self.carrier.n)]  # fmt: skip
 
     def _warm_carrier(self) -> None:
         """Prepare (and drop) a carrier round of two holes of the example plan: the IK, the
@@ -324,26 +328,21 @@ class RuntimeHost:
         from jumboctl.boom import JOINT_NAMES
 
         pg = self.program
-        acts = []
-        for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
-                                strict=True):  # fmt: skip
-            ps = a.pressure_sensor or {}
-            acts.append({
-                "name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
-                "x_min_m": float(lo), "x_max_m": float(hi), "u_max_V": float(a.drive.u_max),
-                "p_min_Pa": float(ps.get("range_min", 0.0)),
-                "p_max_Pa": float(ps.get("range_max", 40e6)),
-            })  # fmt: skip
+        car = None
+        if self.carrier is not None:  # each boom's actuators (a boom may have its own rig)
+            car = carrier_info(self.carrier)
+            for b, p in zip(car["booms"], self.programs, strict=True):
+                b["actuators"] = _actuators(p)
         return {
             "version": __version__, "description": pg.cfg.description,
-            "rig": pg.cfg.name, "actuators": acts, "joints": list(JOINT_NAMES),
+            "rig": pg.cfg.name, "actuators": _actuators(pg), "joints": list(JOINT_NAMES),
             "speed": self.cfg.speed, "supervision_period_s": pg.ts,
             "deadman_s": self.cfg.deadman, "control_timeout_s": self.cfg.control_timeout,
             "pid": os.getpid(), "config": self.cfg.to_dict(),
             "encoders": [f"enc.{e.joint}" for e in self.rig_cfg.encoders],
             "db": None if self.memory is None else str(Path(self.cfg.db).resolve()),
             "run_id": None if self.memory is None else self.memory.run_id,
-            **({} if self.carrier is None else {"carrier": carrier_info(self.carrier)}),
+            **({} if car is None else {"carrier": car}),
         }  # fmt: skip
 
     # ---- the round ---------------------------------------------------------------------------
@@ -381,6 +380,7 @@ class RuntimeHost:
                           allocation=alloc, drill_time_scale=self.cfg.drill_time_scale)  # fmt: skip
         if not rn.order:
             raise ParameterError("plan", plan.plan_id, "a plan some boom of the carrier reaches")
+        rn.on_mwd = self._mwd_finished  # each boom's drilled holes (its meta names the boom)
         return rn
 
     # ---- measure while drilling ----------------------------------------------------------
@@ -409,7 +409,9 @@ class RuntimeHost:
                                       round_id=round_id)  # fmt: skip
             rel = str(paths[hole.hole_id].relative_to(self.run_dir))
             holes = [h for h in idx["holes"] if h["hole_id"] != hole.hole_id]
-            holes.append({**hole.summary(), "file": rel})
+            boom = (hole.meta or {}).get("boom")  # a carrier round's: the boom that drilled it
+            holes.append({**hole.summary(), "file": rel,
+                          **({} if boom is None else {"boom": boom})})  # fmt: skip
             idx = {**idx, "holes": holes, "seq": self._mwd_seq + 1}
             _atomic_json(self.run_dir / "mwd" / "index.json", idx)
             self._mwd_index = idx
@@ -624,9 +626,9 @@ class RuntimeHost:
             rec[1] += 1
         self.jog_stop(None, None)  # every boom's
         rn = self.runner
-        if self.crig is not None:  # every boom safe-stopped; the carrier round ends
+        if self.crig is not None:  # every boom safe-stopped; the carrier round paused
             if rn is not None and rn.state == "running":
-                rn.abort(reason)
+                rn.pause(reason)
             acks = [pg.request_safe_stop(reason) for pg in self.programs]
             return self._merge("estop", acks)
         if rn is not None and rn.state == "running":
@@ -944,10 +946,11 @@ class RuntimeHost:
         if self.memory is not None:
             self.memory.event(self.runtime.t, kind, source, text)
 
-    def _actuator(self, name: str | None, allow_enc: bool = False) -> None:
-        names = list(self.program.names)
+    def _actuator(self, name: str | None, allow_enc: bool = False, boom: int = 0) -> None:
+        names = list(self.programs[boom].names)
         if allow_enc:
-            names += [f"enc.{e.joint}" for e in self.rig_cfg.encoders]
+            cfg = self.rig_cfg if self.carrier is None else self.carrier.rig_config(boom)
+            names += [f"enc.{e.joint}" for e in cfg.encoders]
         if name is not None and name not in names:
             raise CommandError(422, f"actuator: {name!r} is not one of {', '.join(names)}")
 
@@ -1009,6 +1012,7 @@ class RuntimeHost:
         if name == "reset":
             return pg.reset()
         if name == "acknowledge":
+            self._boom(a.boom)
             return pg.acknowledge(a.code, a.source)
         if name == "pump_start":
             return pg.pump_start()
@@ -1074,16 +1078,20 @@ class RuntimeHost:
             else:
                 ok, why = rn.abort(f"operator ({who.name})")
             return self._ack(name, ok, why)
-        if name == "inject_fault":
-            self._actuator(a.actuator, allow_enc=True)
-            self.sim.inject_fault(a.actuator, a.kind, self.runtime.t + a.delay_s)
-            return self._ack("inject_fault", True, f"{a.kind} on {a.actuator} "
-                             f"at t = {self.runtime.t + a.delay_s:.2f} s")  # fmt: skip
-        if name == "clear_fault":
-            self._actuator(a.actuator, allow_enc=True)
-            done = self.sim.clear_faults(a.actuator)
+        if name in ("inject_fault", "clear_fault"):  # a carrier: boom a.boom's plant
+            i = self._boom(a.boom)
+            sim, rt = (self.sim, self.runtime) if self.crig is None else (
+                self.crig.rigs[i], self.runtimes[i])  # fmt: skip
+            self._actuator(a.actuator, allow_enc=True, boom=i)
+            on = "" if self.crig is None else f" of boom {i} ({self.carrier.booms[i].name})"
+            if name == "inject_fault":
+                sim.inject_fault(a.actuator, a.kind, rt.t + a.delay_s)
+                return self._ack("inject_fault", True, f"{a.kind} on {a.actuator}{on} "
+                                 f"at t = {rt.t + a.delay_s:.2f} s")  # fmt: skip
+            done = sim.clear_faults(a.actuator)
             what = ", ".join(done) if done else "no injected fault"
-            return self._ack("clear_fault", True, f"repaired: {what}; reset to clear the joint")
+            return self._ack("clear_fault", True, f"repaired{on.replace(' of ', ' on ')}: "
+                             f"{what}; reset to clear the joint")  # fmt: skip
         raise CommandError(404, f"unknown command {name!r}")
 
     def _boom(self, i: int | None, *, all_ok: bool = False) -> int | None:
@@ -1099,42 +1107,46 @@ class RuntimeHost:
         return i
 
     def _merge(self, command: str, acks: list[Any]) -> Any:
-        """One Ack of a command every boom got: accepted if every boom accepted; each boom's
-        reason named."""
+        """One Ack of a command the booms got (None: a boom it was not for): accepted if every
+        boom accepted; each boom's reason named."""
         from jumboctl.rig import Ack
 
         names = [b.name for b in self.carrier.booms]
-        why = "; ".join(f"{names[i]}: {k.reason}" for i, k in enumerate(acks) if k.reason)
-        return Ack(command, all(k.accepted for k in acks), why)
+        why = "; ".join(f"{names[i]}: {k.reason}" for i, k in enumerate(acks)
+                        if k is not None and k.reason)  # fmt: skip
+        return Ack(command, all(k.accepted for k in acks if k is not None), why)
 
     def _dispatch_carrier(self, name: str, a: Any, who: Who) -> Any:
         """Carrier mode: the commands that address the booms (`_CARRIER`; the others are the
         single-boom path's, on boom 0: jog, injected faults). A command without a boom index
         goes to every boom; moves go through the CarrierRig (checked against the other booms,
-        replanned around them); a stop or an e-stop ends the carrier round (it has no pause)."""
+        replanned around them); a stop or an e-stop pauses the carrier round (`CarrierRound`:
+        no move or manual mode while it is paused; resume it or abort it)."""
 
         crig = self.crig
         rn = self.runner
-        busy = rn is not None and rn.state == "running"
+        busy = rn is not None and rn.state in ("running", "paused")
         pgs = self.programs
         if name == "reset":
             return self._merge(name, [pg.reset() for pg in pgs])
         if name == "acknowledge":
-            return self._merge(name, [pg.acknowledge(a.code, a.source) for pg in pgs])
+            i = self._boom(a.boom, all_ok=True)
+            return self._merge(name, [pg.acknowledge(a.code, a.source) if i in (None, k)
+                                      else None for k, pg in enumerate(pgs)])  # fmt: skip
         if name == "pump_start":
             return self._merge(name, [pg.pump_start() for pg in pgs])
         if name == "pump_stop":
             return self._merge(name, [pg.pump_stop() for pg in pgs])
         if name == "operation":
             if busy and a.mode == "manual":
-                return self._ack("operation", False, "a round is running; abort it first")
+                return self._ack("operation", False, f"a round is {rn.state}; abort it first")
             return self._merge(name, [pg.set_operation(a.mode) for pg in pgs])
         if name == "stop":
             i = self._boom(a.boom, all_ok=True)
             why = ""
-            if busy:
-                rn.abort(f"stop command ({who.name})")
-                why = "; the carrier round is aborted (it has no pause)"
+            if rn is not None and rn.state == "running":
+                rn.pause(f"stop command ({who.name})")
+                why = "; the carrier round is paused"
             self.jog_stop(None, i)
             crig.stop(i)
             what = "every boom" if i is None else f"boom {i} ({crig.carrier.booms[i].name})"
@@ -1149,7 +1161,7 @@ class RuntimeHost:
                 return self._ack(name, True, "enabling device " + ("held" if a.on else "released"))
             return self._ack(name, True, "cab e-stop released; reset to restart")
         if name in ("move_to_hole", "move_joints") and busy:
-            return self._ack(name, False, "a round is running; abort it first")
+            return self._ack(name, False, f"a round is {rn.state}; resume or abort it first")
         if name == "move_to_hole":
             i = self._boom(a.boom)
             self._hole(a.hole_id)
@@ -1188,9 +1200,10 @@ class RuntimeHost:
             if ok:  # the round after this one: prepared while this one runs
                 self._spare = self._intake.submit(rn.again)
             return self._ack(name, ok, why)
-        if name in ("round_pause", "round_resume"):
-            return self._ack(name, False, "the carrier round has no pause or resume: stop or "
-                             "abort it, then start a new round")  # fmt: skip
+        if name == "round_pause":
+            return self._ack(name, *rn.pause(f"operator ({who.name})"))
+        if name == "round_resume":
+            return self._ack(name, *rn.resume())
         ok, why = rn.abort(f"operator ({who.name})") if name == "round_abort" else (False, "?")
         return self._ack(name, ok, why)
 
@@ -1287,22 +1300,9 @@ class RuntimeHost:
     def status(self) -> dict[str, Any]:
         """The program's status with the boom's frame origins, the round, the panel, control
         and the runtime's real-time block."""
-        from jumboctl.boom import frames_nb
-
         pg = self.program
         out = pg.status()
-        geo = pg.layout.boom.params.geo
-        # compiled frames, unchecked: a measured pose may sit a hair outside the joint limits
-        R, o = frames_nb(np.asarray(pg.q_meas, float), geo)
-        cradle = o[6] - geo[1] * R[6][:, 2]  # the feed cradle, a_f below the wrist
-        collar, u = o[7], R[7][:, 0]
-        pts = np.stack([o[0], o[1], o[3], cradle, collar])
-        out["boom"] = {
-            "points_base_m": _finite(pts).tolist(),
-            "collar_base_m": _finite(collar).tolist(),
-            "direction": _finite(u).tolist(),
-            "bit_base_m": _finite(collar + max(0.0, pg.travel_meas) * u).tolist(),
-        }
+        out["boom"] = _boom_points(pg)
         out["round"] = None if self.runner is None else self.runner.status()
         # measure while drilling: the hole being drilled now (MWD_FIELDS, SI) and the number of
         # holes whose MWD is on file (GET /api/v1/mwd re-reads the list when it changes)
@@ -1345,6 +1345,11 @@ class RuntimeHost:
         rn = self.runner
         for i, b in enumerate(cs["booms"]):
             b["index"] = i
+            # each boom's joints in full (pressures, target, fault, ...; the carrier rig's
+            # brief status has position, reference and valve only): boom 0's are the top's
+            b["joints"] = out["joints"] if i == 0 else self.programs[i].status()["joints"]
+            # the 2D views' points, in boom 0's base frame (the plan view's frame)
+            b["boom"] = out["boom"] if i == 0 else _boom_points(self.programs[i], self._to_b0[i])
             b["stopped_by_proximity"] = bool(b["stopped_by_proximity"])
             b["jog"] = self.programs[i].jogging()
             b["mount"] = mount_dict(self.carrier, i)
@@ -1374,6 +1379,45 @@ _CARRIER = frozenset({"reset", "acknowledge", "pump_start", "pump_stop", "operat
                       "round_pause", "round_resume", "round_abort"})  # fmt: skip
 #: commands after which the same connection's next frame need not wait for a tick
 _NO_TURN = frozenset({"jog", "jog_stop", "estop", "select_hole"})
+
+
+def _boom_points(pg: Any, T: np.ndarray | None = None) -> dict[str, Any]:
+    """The 2D views' points of a program's boom at its measured joints (m): base, joints,
+    feed cradle, collar; the feed direction and the bit; in its base frame, or mapped by
+    ``T`` (4x4, a carrier's boom into boom 0's base frame)."""
+    from jumboctl.boom import frames_nb
+
+    geo = pg.layout.boom.params.geo
+    # compiled frames, unchecked: a measured pose may sit a hair outside the joint limits
+    R, o = frames_nb(np.asarray(pg.q_meas, float), geo)
+    cradle = o[6] - geo[1] * R[6][:, 2]  # the feed cradle, a_f below the wrist
+    collar, u = o[7], R[7][:, 0]
+    pts = np.stack([o[0], o[1], o[3], cradle, collar])
+    bit = collar + max(0.0, pg.travel_meas) * u
+    if T is not None:
+        Rt, t = T[:3, :3], T[:3, 3]
+        pts, collar, bit, u = pts @ Rt.T + t, Rt @ collar + t, Rt @ bit + t, Rt @ u
+    return {
+        "points_base_m": _finite(pts).tolist(),
+        "collar_base_m": _finite(collar).tolist(),
+        "direction": _finite(u).tolist(),
+        "bit_base_m": _finite(bit).tolist(),
+    }
+
+
+def _actuators(pg: Any) -> list[dict[str, Any]]:
+    """A program's actuators as info() lists them (name, group, unit, ranges; SI)."""
+    acts = []
+    for a, p, lo, hi in zip(pg.cfg.actuators, pg.layout.params, pg.x_min, pg.x_max,
+                            strict=True):  # fmt: skip
+        ps = a.pressure_sensor or {}
+        acts.append({
+            "name": a.name, "group": a.group, "unit": "rad" if p.is_motor else "m",
+            "x_min_m": float(lo), "x_max_m": float(hi), "u_max_V": float(a.drive.u_max),
+            "p_min_Pa": float(ps.get("range_min", 0.0)),
+            "p_max_Pa": float(ps.get("range_max", 40e6)),
+        })  # fmt: skip
+    return acts
 
 
 def _jkey(boom: int, actuator: str) -> str:
