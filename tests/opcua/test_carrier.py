@@ -171,9 +171,15 @@ async def move_boom_1(car: Rig) -> None:
         accepted, reason, move_id = await bcmds.call_method(f"{ns}:MoveToHole", h1, "sync")
         assert accepted is True and move_id >= 1, reason
         assert await await_until(lambda: len(set(h.values[n0:])) > 5, 10.0), h.values
+
+        def moved(i: int) -> float:
+            x = [boom_joint(car, i, n)["x_m"] for n in names]
+            return max(abs(a - b) for a, b in zip(x0[i], x, strict=True))
+
         ms = await node(c, "Jumbo.Booms.right.Status.MoveState")
+        # the valves open once the pump has spun up for the move's flow
+        assert await await_until(lambda: moved(1) > 2e-3, 10.0), moved(1)
         x1 = [[boom_joint(car, i, n)["x_m"] for n in names] for i in (0, 1)]
-        assert max(abs(a - b) for a, b in zip(x0[1], x1[1], strict=True)) > 2e-3  # moved
         assert max(abs(a - b) for a, b in zip(x0[0], x1[0], strict=True)) < 2e-3  # did not
         vel = [await read(c, f"Jumbo.Booms.right.Joints.{n}.Velocity") for n in names]
         assert max(abs(v) for v in vel) > 1e-3, vel
