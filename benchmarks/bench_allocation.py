@@ -20,7 +20,9 @@ of the same run, per-boom holes, utilisation, idle time, waits per reason (plan 
 keep-apart, path blocked) and the moves the rig replanned or refused, the minimum true boom-boom /
 boom-body / boom-tunnel distances (sampled every 0.1 s) and the wall time. One round per
 configuration; run them in separate processes to use both cores (--out FILE appends a JSON
-line per round). Targets (issue 23): 2 booms >= 1.8x and 3 booms >= 2.5x faster than 1 boom.
+line per round). The rounds run as `jumboctl round --booms N` does: the feed roll and the
+tunnel zones on (--no-feed-roll, --no-tunnel-zones: off). Targets (issue 23): 2 booms >= 1.8x
+and 3 booms >= 2.5x faster than 1 boom.
 """
 
 from __future__ import annotations
@@ -65,7 +67,9 @@ def allocation_table(time_limit: float = 5.0) -> dict[str, object]:
     return out
 
 
-def one_round(n: int, method: str, scale: float) -> dict[str, object]:
+def one_round(
+    n: int, method: str, scale: float, feed_roll: bool = True, tunnel_zones: bool = True
+) -> dict[str, object]:
     from jumboctl.plan._carrier_round import run_carrier_round
     from jumboctl.plan._round import RoundSettings
 
@@ -74,11 +78,13 @@ def one_round(n: int, method: str, scale: float) -> dict[str, object]:
     res = run_carrier_round(
         example_plan(), carrier, RoundSettings(seed=0, round_id=f"bench-{n}-{method}"), db=None,
         allocation="split" if method == "split" else "ortools", drill_time_scale=scale,
+        feed_roll=feed_roll, tunnel_check=tunnel_zones,
     )  # fmt: skip
     s = res.summary()
     c = s["carrier"]
     return {
-        "booms": n, "method": method, "scale": scale, "state": s["state"],
+        "booms": n, "method": method, "scale": scale, "feed_roll": feed_roll,
+        "tunnel_zones": tunnel_zones, "state": s["state"],
         "holes_drilled": s["holes_drilled"], "holes_skipped": s["holes_skipped"],
         "round_time_s": c["round_time_s"], "allocation_estimate_s": c["allocation"]["makespan_s"],
         "split_estimate_s": c["split_estimate_s"],
@@ -103,6 +109,8 @@ def main() -> None:
     ap.add_argument("--scale", type=float, default=1.0)
     ap.add_argument("--out", default="")
     ap.add_argument("--skip-allocation", action="store_true")
+    ap.add_argument("--no-feed-roll", action="store_true")
+    ap.add_argument("--no-tunnel-zones", action="store_true")
     a = ap.parse_args()
     out: dict[str, object] = {}
     if not a.skip_allocation:
@@ -110,7 +118,7 @@ def main() -> None:
     rounds = []
     for cfg in [c for c in a.rounds.split(",") if c]:
         n, method = cfg.split(":")
-        r = one_round(int(n), method, a.scale)
+        r = one_round(int(n), method, a.scale, not a.no_feed_roll, not a.no_tunnel_zones)
         rounds.append(r)
         if a.out:
             with open(a.out, "a") as f:

@@ -32,7 +32,8 @@ def test_two_booms_round_through_carrier_rig(small: DrillPlan, tmp_path: Path) -
     carrier = load_carrier("two_boom")[0]
     s = RoundSettings(seed=2, round_id="c2")
     alloc = given_allocation(small, carrier, GIVEN, true_pose(small, s)[0])
-    res = run_carrier_round(small, carrier, s, tmp_path / "r.db", allocation=alloc)
+    res = run_carrier_round(small, carrier, s, tmp_path / "r.db", allocation=alloc,
+                            feed_roll=False, tunnel_check=False)  # the keep-apart case
     _every_hole_without_collision(res)
     _keep_apart(res, small)
     _records_and_report(res, tmp_path)

@@ -73,6 +73,14 @@ def round_cmd(
         float, typer.Option("--time-limit", help="With --booms/--carrier: the allocation's "
                             "OR-Tools search (s); its local search takes at most 4x as long.")
     ] = 5.0,
+    feed_roll: Annotated[
+        bool, typer.Option("--feed-roll/--no-feed-roll", help="With --booms/--carrier: roll "
+                           "the feed so that the boom lies inside it, off the tunnel wall.")
+    ] = True,
+    tunnel_zones: Annotated[
+        bool, typer.Option("--tunnel-zones/--no-tunnel-zones", help="With --booms/--carrier: "
+                           "the rig's tunnel slow-down and stop zones (the plan's profile).")
+    ] = True,
     mwd: Annotated[
         Path | None,
         typer.Option("--mwd", help="MWD directory, a Parquet file per hole (default OUTDIR/mwd)."),
@@ -140,7 +148,8 @@ def round_cmd(
                 s = RoundSettings(seed=seed)
                 cres = run_carrier_round(p, cfg, s, db, allocation=allocation,
                                          drill_time_scale=drill_time_scale, progress=tick,
-                                         time_limit=time_limit)
+                                         time_limit=time_limit, feed_roll=feed_roll,
+                                         tunnel_check=tunnel_zones)  # fmt: skip
                 res = cres.round
             elif resume is not None:
                 res = resume_round(resume, progress=tick)

@@ -816,18 +816,18 @@ def run_carrier_round(
     time_limit: float = 5.0,
     progress: Any = None,
     max_rig_time: float | None = None,
-    tunnel_check: bool = False,
+    tunnel_check: bool = True,
     fast_holds: bool = True,
-    feed_roll: bool = False,
+    feed_roll: bool = True,
     approach_m: float | None = None,
 ) -> CarrierRoundResult:
     """Run a round on the carrier's booms (module docstring) on a CarrierRig of its own:
     `rig.step(); runner.on_tick()` until every boom is done (or ``max_rig_time`` s).
     tunnel_check: give the carrier rig the plan's profile (with the plan's `face_step`), so
-    that its proximity check and move planning keep the booms off the tunnel (off by default;
-    module docstring); feed_roll: the hole poses with the feed rolled off the wall (off by
-    default: module docstring); approach_m: the contour holes' approach offset (module
-    docstring)."""
+    that its proximity check and move planning keep the booms off the tunnel (module
+    docstring); feed_roll: the hole poses with the feed rolled off the wall (module docstring);
+    both on by default (a plan without a profile has no tunnel to check); approach_m: the
+    contour holes' approach offset (module docstring)."""
     from jumboctl.rig import CarrierRig, StatusMemory
 
     s = settings or RoundSettings()
