@@ -166,6 +166,30 @@ def test_a_straight_sync_move_runs_on_its_line_and_arrives(cfg, q_short) -> None
     assert mv.state == "done" and _collar_error_true(rig, mv) <= cfg.motion.collar_tolerance
 
 
+def test_a_move_from_idle_waits_for_the_pump_and_keeps_the_supply(make_rig, cfg) -> None:
+    """Extension and feed out by about 1 m from an idling pump (15 Hz): the profiles start once
+    the inverter's ramp can deliver the planned flow, and the supply holds (without the wait
+    and the pump's floor it sagged to 7 MPa and the extension faulted on its following error)."""
+    from jumboctl.control.profile import PR_T0
+
+    rig = make_rig()
+    rig.rt.run(3.0)
+    pg = rig.pg
+    assert pg.readings.frequency < 20.0  # idling (f_min 15 Hz)
+    q = np.array(cfg.motion.q_park)
+    q[2], q[6] = 1.2, 1.0
+    assert pg.move_joints(q, mode="sync").accepted
+    on = [i for i in range(pg.layout.n) if pg.cs[i, mo.CS_PROF_ON]]
+    delay = {round(float(pg.pr[i, PR_T0] - pg.t), 9) for i in on}
+    assert len(delay) == 1 and 0.2 < delay.pop() < 1.5  # one wait for all, the ramp's
+    p_min = math.inf
+    while pg.move is not None:
+        rig.rt.tick()
+        p_min = min(p_min, pg.readings.p_supply)
+    assert pg.moves[-1].state == "done"
+    assert p_min > 0.9 * cfg.pump.control.p_set
+
+
 def test_sequenced_move_retracts_the_feed_before_the_boom_moves(make_rig, q_short) -> None:
     rig = make_rig()
     i_feed = rig.pg.names.index("feed_extension")
