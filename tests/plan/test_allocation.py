@@ -135,10 +135,11 @@ def _schedule_waits(two: dict, plan: DrillPlan) -> None:
     assert sch[1][0].t_move >= sch[0][1].t_drill - 1e-9  # and has arrived at CON10
     order = plan_order(prob, sch)
     assert order["CUT02"] == {0: 2}  # on the rig: after boom 0 has arrived at its 2nd hole
-    # boom 0 ends at CUT01 and stays there: boom 1 can never go to CUT02 (a deadlock)
+    # boom 0 ends at CUT01 and parks: boom 1 goes to CUT02 once it is at its park pose
     sch, _mk, skipped = simulate(prob, [[k1], [k2]])
-    assert skipped == [(1, 0)] and not sch[1]
-    assert schedule(prob, [[k1], [k2]])[1] >= 1.0e4  # a skip is penalised
+    assert not skipped and len(sch[1]) == 1
+    park = sch[0][0].t_end + float(prob.travel[0][k1 + 1, 0])
+    assert sch[1][0].t_move == pytest.approx(park)
     far = schedule(allocation_problem(plan, two["sites"], separation=0.0), [[k1], [k2]])[0]
     assert far[1][0].wait == 0.0  # without the carrier: no poses, no rule
 

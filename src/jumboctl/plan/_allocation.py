@@ -23,8 +23,8 @@
    checked as the carrier rig checks it (`PathModel`: the straight path in actuator space of
    a 'sync' move against the other boom's capsules, stop distance + 5 cm). A boom stands at
    a hole from the start of its move there until it has arrived at its next hole (it waits
-   there, and a boom that is done stays at its last hole), and while it moves it is taken
-   both where it comes from and where it goes. Lanes (optional, ``lane_band`` m, default
+   there; a boom that is done goes to its park pose), and while it moves it is taken both
+   where it comes from and where it goes. Lanes (optional, ``lane_band`` m, default
    inf: a boom may take every hole it reaches, since the pose and path rules see crossing
    arms): booms sorted by mount y from left to right, a boom takes a hole only if its face y
    lies between the midpoints of its mount y with its neighbours', widened by the band.
@@ -589,10 +589,11 @@ def simulate(
     its last hole is retracted; it waits while another boom's pose clashes with its target
     (`pose_clash`: the swept capsules; also the face-distance rule if a separation is set) or
     blocks its path there (`PathModel`), that other boom taken where it stands: at the hole
-    it drills, at the hole it has drilled and not yet left (a boom waiting for its next move,
-    or done: it stays at its last hole), or, while it moves, both where it comes from and
-    where it goes. A waiting boom tries again at the next event (another boom arriving at a
-    hole, retracting from one or starting a move).
+    it drills, at the hole it has drilled and not yet left (a boom waiting for its next move),
+    or, while it moves, both where it comes from and where it goes; a boom that is done goes
+    to its park pose (as the round's booms do: jumboctl.plan._carrier_round), taken at both
+    ends while it moves there. A waiting boom tries again at the next event (another boom
+    arriving at a hole, retracting from one, starting a move or parking).
     If every boom that is not done waits and nothing is under way (a deadlock, as the rig
     would meet it) the hole of the first of them is skipped, as the round skips a hole it
     cannot reach. Returns per boom its `Scheduled` holes, the makespan (s) and the skipped
@@ -604,12 +605,26 @@ def simulate(
     pm = prob.paths
     face = bool(prob.conflict.any())
 
+    def parked(ob: int) -> float:
+        """When boom ob is at its park pose (inf: it has holes left)."""
+        o = st[ob]
+        if o.nxt < len(routes[ob]):
+            return math.inf
+        tr = float(prob.travel[ob][o.pos, 0])
+        return o.t_free + (tr if math.isfinite(tr) else 0.0)
+
     def clear(b: int, pj: int, pk: int, t: float) -> bool:
         for ob in range(n):
             if ob == b:
                 continue
             o = st[ob]
-            here = (o.prev, o.pos) if o.t_move <= t < o.t_drill else (o.pos,)
+            t_park = parked(ob)
+            if t >= t_park:
+                here: tuple[int, ...] = (0,)
+            elif t >= o.t_free and math.isfinite(t_park):
+                here = (o.pos, 0)  # on its way to the park pose
+            else:
+                here = (o.prev, o.pos) if o.t_move <= t < o.t_drill else (o.pos,)
             for ph in here:
                 if prob.pose_clash(b, pk, ob, ph):
                     return False
@@ -641,8 +656,8 @@ def simulate(
                     o.t_try = t
             continue
         # wait for the next event of another boom: an arrival or a retract
-        ev = [x for ob in range(n) if ob != b for x in (st[ob].t_drill, st[ob].t_free)
-              if x > t + 1e-9]  # fmt: skip
+        ev = [x for ob in range(n) if ob != b for x in (st[ob].t_drill, st[ob].t_free, parked(ob))
+              if t + 1e-9 < x < math.inf]  # fmt: skip
         if ev:
             s.t_try = min(ev)
             continue
