@@ -196,3 +196,17 @@ def make_rig(tmp_path: Path) -> Iterator[Callable[..., Rig]]:
     yield make
     for r in made:
         r.stop()
+
+
+class Changes:
+    """An asyncua subscription handler that keeps every data change and event."""
+
+    def __init__(self) -> None:
+        self.values: list[Any] = []
+        self.events: list[Any] = []
+
+    def datachange_notification(self, node: Any, val: Any, data: Any) -> None:
+        self.values.append(val)
+
+    def event_notification(self, event: Any) -> None:
+        self.events.append(event)

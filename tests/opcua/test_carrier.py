@@ -18,7 +18,7 @@ from jumboctl.hmi import HMIConfig, Identity, Role
 from jumboctl.hmi._commands import InjectFault
 from jumboctl.opcua import RIG_NS, make_service
 
-from .conftest import OP_TOKEN, VIEW_TOKEN, Rig, await_until, connect, start_rig
+from .conftest import OP_TOKEN, VIEW_TOKEN, Changes, Rig, await_until, connect, start_rig
 
 TEST = Identity("cab", Role.OPERATOR)
 
@@ -105,18 +105,6 @@ async def browse(car: Rig) -> None:
         await c.disconnect()
 
 
-class _Changes:
-    def __init__(self) -> None:
-        self.values: list[float] = []
-        self.events: list[Any] = []
-
-    def datachange_notification(self, node: Any, val: Any, data: Any) -> None:
-        self.values.append(val)
-
-    def event_notification(self, event: Any) -> None:
-        self.events.append(event)
-
-
 async def move_boom_1(car: Rig) -> None:
     """Boom 1 moves by its own method (a subscription follows it, boom 0 stands); a bad index
     is a Bad status with the runtime's message; the index form reaches its boom."""
@@ -159,7 +147,7 @@ async def move_boom_1(car: Rig) -> None:
             await cmds.call_method(f"{ns}:MoveToHole", h1, "",
                                    ua.Variant(-2, ua.VariantType.Int32))  # fmt: skip
         # boom 1's move by its own method; a subscription follows its joints
-        h = _Changes()
+        h = Changes()
         sub = await c.create_subscription(100, h)
         names = ("rear_left", "rear_right", "extension", "swing")
         pos = [await node(c, f"Jumbo.Booms.right.Joints.{n}.Position") for n in names]
@@ -206,7 +194,7 @@ async def alarm_of_boom_1(car: Rig) -> None:
     """An alarm of boom 1 is a condition of its own, acknowledged on boom 1."""
     c = await connect(car, "cab", OP_TOKEN)
     try:
-        h = _Changes()
+        h = Changes()
         sub = await c.create_subscription(100, h)
         alarm_type = c.get_node(ua.NodeId(ua.ObjectIds.AlarmConditionType))
         await sub.subscribe_events(c.nodes.server, alarm_type)

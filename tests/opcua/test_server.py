@@ -16,7 +16,7 @@ from jumboctl.hmi import Identity, Role
 from jumboctl.hmi._commands import InjectFault
 from jumboctl.opcua import DI_NS, MACHINERY_NS, RIG_NS
 
-from .conftest import OP_TOKEN, VIEW_TOKEN, Rig, await_until, connect
+from .conftest import OP_TOKEN, VIEW_TOKEN, Changes, Rig, await_until, connect
 
 # the test's own commands go as the OPC UA operator "cab" (its token holder, station remote):
 # one holder of the control location, so that neither refuses the other's commands
@@ -156,18 +156,6 @@ def test_the_none_policy_is_refused_by_default(rig: Rig) -> None:
     asyncio.run(go())
 
 
-class _Changes:
-    def __init__(self) -> None:
-        self.values: list[float] = []
-        self.events: list[Event] = []
-
-    def datachange_notification(self, node: Any, val: Any, data: Any) -> None:
-        self.values.append(val)
-
-    def event_notification(self, event: Event) -> None:
-        self.events.append(event)
-
-
 def test_an_operator_moves_the_rig_and_a_subscription_follows(rig: Rig) -> None:
     async def go() -> None:
         c = await connect(rig, "cab", OP_TOKEN)
@@ -182,7 +170,7 @@ def test_an_operator_moves_the_rig_and_a_subscription_follows(rig: Rig) -> None:
                     break
                 await asyncio.sleep(0.05)
             assert await state.read_value() == "active"
-            h = _Changes()
+            h = Changes()
             sub = await c.create_subscription(100, h)  # 10 Hz
             pos = [await node(c, f"Jumbo.Joints.{n}.Position")
                    for n in ("rear_left", "rear_right", "extension")]  # fmt: skip
@@ -218,7 +206,7 @@ def test_an_alarm_is_an_event_and_acknowledge_reaches_the_alarm_device(rig: Rig)
         op = await connect(rig, "cab", OP_TOKEN)
         view = await connect(rig, "office", VIEW_TOKEN)
         try:
-            h = _Changes()
+            h = Changes()
             sub = await op.create_subscription(100, h)
             alarm_type = op.get_node(ua.NodeId(ua.ObjectIds.AlarmConditionType))
             await sub.subscribe_events(op.nodes.server, alarm_type)
@@ -257,7 +245,7 @@ def test_an_alarm_is_an_event_and_acknowledge_reaches_the_alarm_device(rig: Rig)
             assert row["state"] == "ACKED"  # the wire is still open: acknowledged, not cleared
             await sub.delete()
             # a client that connects later asks for the retained conditions (ConditionRefresh)
-            h2 = _Changes()
+            h2 = Changes()
             sub2 = await view.create_subscription(100, h2)
             await sub2.subscribe_events(view.nodes.server, alarm_type)
             await view.get_node(ua.NodeId(ua.ObjectIds.ConditionType)).call_method(
