@@ -19,9 +19,10 @@
      by the carrier rig; a refused move (no clear path now) waits `retry_s` and tries again,
      up to `max_wait_s`, then the hole goes to the end of the boom's queue once (then it is
      skipped); a move that fails (timeout, stopped short, fault) is re-issued up to
-     twice; a move that fails with a joint in fault gets the simulated operator's recovery
-     (as the single-boom round: pause_time, acknowledge, reset, the pump restarted if it
-     stopped, the hole retried once); a hole that still fails is skipped with the reason;
+     twice; a move that fails (or is refused) with a joint in fault gets the simulated
+     operator's recovery (``operator='simulated'``, as the single-boom round: pause_time,
+     acknowledge, reset, the pump restarted if it stopped, the hole retried once; at an HMI,
+     'hmi', nobody resets automatically); a hole that still fails is skipped with the reason;
    - a boom whose holes are done goes to its park pose (`_step_parking`), out of the way of
      the booms still drilling (a boom standing at its last hole can block another's hole);
    - drilling holds the boom for the coarse-step drilling model's time (jumboctl.plan._drilling)
@@ -50,13 +51,14 @@ move leaves such a hole through its approach pose and arrives through the new ho
 long moves (the roll unwinding across the roof, wall to wall) start and end 0.3 m off the wall
 and the face, where the tracking error of a synchronised move has room, and only the short
 legs in and out run inside the tunnel slow zone (each leg checked and replanned by the
-carrier rig). The roll is off by default, and the carrier rig runs without the tunnel profile
-by default (``tunnel_check=False``); without the zones the direct moves between perimeter holes
-whose rolls differ much (across the roof, where the roll unwinds from about +150 to -150 deg)
-sweep the feed and the boom head through the wall. With both on (README: two booms drill every
-hole of the example plan, the closest approach 0.7 mm inside the 5 cm tunnel stop distance;
-three booms skip two) the round is slower than without. The boom-tunnel distance is measured
-and reported either way; ``tunnel_check=True`` turns the rig's tunnel zones on.
+carrier rig). `run_carrier_round` (and `jumboctl round --booms N`) turns both the roll and
+the rig's tunnel zones (``tunnel_check``) on by default; a `CarrierRoundRunner` alone has the
+roll off (``feed_roll``), and a `CarrierRig` without a profile has no tunnel zones. Without
+them the direct moves between perimeter holes whose rolls differ much (across the roof, where
+the roll unwinds from about +150 to -150 deg) sweep the feed and the boom head through the
+wall. With both on the example plan is drilled on one, two and three booms with every part
+>= the tunnel stop distance (README). The boom-tunnel distance is measured and reported either
+way.
 
 Holds (``fast_holds``, default on): while no boom moves (every boom drilling, waiting or done)
 the rig is not ticked: the round clock jumps to the next event (a drilling end, a wait's
@@ -174,7 +176,8 @@ class CarrierRoundRunner:
     distances every that many ticks; fast_holds: `skip_holds` (module docstring); feed_roll:
     the hole poses with the feed rolled off the tunnel wall (`boom_sites`; module docstring);
     approach_m: the contour holes' approach offset (m; default APPROACH_M with feed_roll, else
-    0: off; module docstring)."""
+    0: off; module docstring); operator: 'simulated' (a faulted boom is reset and its hole
+    retried once, step 3) or 'hmi' (no automatic reset: a person at the HMI decides)."""
 
     def __init__(
         self,
@@ -193,9 +196,13 @@ class CarrierRoundRunner:
         fast_holds: bool = True,
         feed_roll: bool = False,
         approach_m: float | None = None,
+        operator: str = "simulated",
     ) -> None:
         if not (math.isfinite(drill_time_scale) and 0.0 < drill_time_scale <= 1.0):
             raise ParameterError("drill_time_scale", drill_time_scale, "0 < scale <= 1")
+        if operator not in ("simulated", "hmi"):
+            raise ParameterError("operator", operator, "simulated | hmi")
+        self.operator = operator
         self.plan = plan
         self.settings = settings
         self.round_id = settings.round_id or f"{plan.plan_id}-{int(time.time())}"
@@ -484,6 +491,8 @@ class CarrierRoundRunner:
                 return self._wait_more(bm, t, "keep-apart")
             bm.legs = self._legs(bm)
             ack = rig.move_joints(bm.i, bm.legs[0], mode="sync")
+            if not ack.accepted and self._may_recover(bm):
+                return self._recover(bm, t, ack.reason)  # a joint faulted while it stood
             if not ack.accepted:
                 bm.stats.refused_moves += 1
                 return self._wait_more(bm, t, "path blocked" if "blocked" in ack.reason
@@ -529,13 +538,13 @@ class CarrierRoundRunner:
                 return self._drill_start(bm)
             why = (plan.failed if plan is not None and plan.failed else
                    (last.reason or last.state) if last is not None else "no move")  # fmt: skip
-            faulted = pg.state != "active" or bool(np.any(pg.cs[:, _MODE] == _FAULT))
+            faulted = self._faulted(bm.i)
             if bm.tries < 3 and not faulted:
                 bm.t_wait0 = t
                 bm.t_retry = t
                 bm.state = "waiting"
                 return True
-            if faulted and not bm.recovered:
+            if faulted and self._may_recover(bm):
                 return self._recover(bm, t, why)
             bm.log.reason = f"move failed: {why}"
             return self._record(bm)
@@ -578,6 +587,16 @@ class CarrierRoundRunner:
         bm.t_mark = t
         return False
 
+    def _faulted(self, i: int) -> bool:
+        """Boom i's program is not active, or a joint of it is in fault."""
+        pg = self.rig.programs[i]
+        return pg.state != "active" or bool(np.any(pg.cs[:, _MODE] == _FAULT))
+
+    def _may_recover(self, bm: _Boom) -> bool:
+        """The simulated operator recovers a faulted boom once per hole; at an HMI the real
+        operator does (the hole fails with its reason, as before)."""
+        return self.operator == "simulated" and not bm.recovered and self._faulted(bm.i)
+
     def _recover(self, bm: _Boom, t: float, why: str) -> bool:
         """The simulated operator (as `RoundRunner`): after pause_time, acknowledge, reset,
         start the pump if it stopped, then retry the hole once."""
@@ -607,7 +626,7 @@ class CarrierRoundRunner:
                 pg.pump_start()
             bm.rec_phase = 2
             return False
-        if pg.state == "active" and not np.any(pg.cs[:, _MODE] == _FAULT):
+        if not self._faulted(bm.i):
             bm.recovered = True
             bm.t_wait0 = t
             bm.t_retry = t
