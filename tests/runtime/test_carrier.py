@@ -60,6 +60,9 @@ def test_the_carrier_runtime_drives_each_boom_and_stops_them_all(
         assert b["stopped_by_proximity"] is False and b["speed_override"] == 1.0
     assert d["q_measured"] == booms[0]["q_measured"]  # the top level: boom 0's
     assert d["carrier"]["name"] == "two_boom" and d["carrier"]["proximity"]["boom_boom_m"] > 0.3
+    # the tunnel zones of the plan's profile are on (the park poses keep off the wall)
+    d_t = d["carrier"]["proximity"]["boom_tunnel_m"]
+    assert d_t is not None and 0.3 < d_t < 5.0
     assert [b["name"] for b in c.info()["carrier"]["booms"]] == ["left", "right"]
     # each boom's actuators in info's carrier block, its joints in full in booms[i]
     info = c.info()["carrier"]["booms"]

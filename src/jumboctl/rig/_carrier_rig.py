@@ -156,6 +156,7 @@ class CarrierRig:
         self.carrier = carrier
         self.n = carrier.n
         self.rig_pose = rig_pose if rig_pose is not None else RigPose()
+        self.tunnel_offset = float(tunnel_offset)
         self.geometry = CarrierGeometry(carrier, tunnel, self.rig_pose,
                                         tunnel_offset=tunnel_offset,
                                         face_step=face_step)  # fmt: skip
@@ -201,6 +202,13 @@ class CarrierRig:
         self._note(self.proximity)
         self.wall_proximity = 0.0
         self.ticks = 0
+
+    def set_tunnel(self, tunnel: Any, face_step: Any = None) -> None:
+        """A new plan's tunnel profile (or None: no tunnel zones) and face step for the
+        proximity check and the move planning, from the next tick."""
+        self.geometry = CarrierGeometry(self.carrier, tunnel, self.rig_pose,
+                                        tunnel_offset=self.tunnel_offset,
+                                        face_step=face_step)  # fmt: skip
 
     # ---- state ---------------------------------------------------------------------------------
     def _q_meas(self) -> list[NDArray[np.float64]]:

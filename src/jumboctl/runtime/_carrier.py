@@ -66,7 +66,7 @@ class CarrierRound:
         self.runner = CarrierRoundRunner(
             plan, settings, crig, memory=memory, allocation=allocation,
             drill_time_scale=drill_time_scale, time_limit=TIME_LIMIT, fast_holds=False,
-            operator="hmi",
+            operator="hmi", feed_roll=True,
         )  # fmt: skip
         self.runner.prepare()
         al = self.runner.allocation

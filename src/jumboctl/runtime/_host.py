@@ -427,6 +427,11 @@ class RuntimeHost:
         self.selected_hole = None
         if self.crig is not None:
             self._spare = None  # a next round prepared for the plan before: not this one's
+            from jumboctl.plan import face_step
+
+            # the rig's tunnel zones: this plan's profile and face step (no round runs now)
+            self.crig.set_tunnel(plan.profile,
+                                 None if plan.profile is None else face_step(plan))  # fmt: skip
         self.plan_seq += 1
         if view_text is None:
             if view is None and self.crig is not None:
