@@ -210,3 +210,24 @@ class Changes:
 
     def event_notification(self, event: Any) -> None:
         self.events.append(event)
+
+    def alarm(self, condition: str, source: str, acked: bool) -> Any:
+        """The first alarm event kept of that condition and source in that acknowledged state
+        (None if there is none)."""
+        for e in self.events:
+            f = e.get_event_props_as_fields_dict()
+            if (f["ConditionName"].Value == condition and f["SourceName"].Value == source
+                    and f["AckedState/Id"].Value is acked):  # fmt: skip
+                return e
+        return None
+
+
+async def alarm_events(client: Client) -> tuple[Changes, Any]:
+    """A subscription to the server's alarm events (AlarmConditionType) and its handler,
+    after 0.3 s for the subscription to start."""
+    h = Changes()
+    sub = await client.create_subscription(100, h)
+    await sub.subscribe_events(client.nodes.server,
+                               client.get_node(ua.NodeId(ua.ObjectIds.AlarmConditionType)))
+    await asyncio.sleep(0.3)
+    return h, sub

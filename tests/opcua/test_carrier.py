@@ -18,7 +18,16 @@ from jumboctl.hmi import HMIConfig, Identity, Role
 from jumboctl.hmi._commands import InjectFault
 from jumboctl.opcua import RIG_NS, make_service
 
-from .conftest import OP_TOKEN, VIEW_TOKEN, Changes, Rig, await_until, connect, start_rig
+from .conftest import (
+    OP_TOKEN,
+    VIEW_TOKEN,
+    Changes,
+    Rig,
+    alarm_events,
+    await_until,
+    connect,
+    start_rig,
+)
 
 TEST = Identity("cab", Role.OPERATOR)
 
@@ -194,22 +203,12 @@ async def alarm_of_boom_1(car: Rig) -> None:
     """An alarm of boom 1 is a condition of its own, acknowledged on boom 1."""
     c = await connect(car, "cab", OP_TOKEN)
     try:
-        h = Changes()
-        sub = await c.create_subscription(100, h)
-        alarm_type = c.get_node(ua.NodeId(ua.ObjectIds.AlarmConditionType))
-        await sub.subscribe_events(c.nodes.server, alarm_type)
-        await asyncio.sleep(0.3)
+        h, sub = await alarm_events(c)
         await car.svc.aexecute("inject_fault", InjectFault(
             actuator="extension", kind="open_wire", boom=1), TEST, "t")  # fmt: skip
 
         def found(acked: bool) -> Any:
-            for e in h.events:
-                f = e.get_event_props_as_fields_dict()
-                if (f["ConditionName"].Value == "SENSOR_FAULT"
-                        and f["SourceName"].Value == "right.extension"
-                        and f["AckedState/Id"].Value is acked):  # fmt: skip
-                    return e
-            return None
+            return h.alarm("SENSOR_FAULT", "right.extension", acked)
 
         assert await await_until(lambda: found(False) is not None, 10.0), h.events
         ev = found(False)

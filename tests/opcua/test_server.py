@@ -16,7 +16,7 @@ from jumboctl.hmi import Identity, Role
 from jumboctl.hmi._commands import InjectFault
 from jumboctl.opcua import DI_NS, MACHINERY_NS, RIG_NS
 
-from .conftest import OP_TOKEN, VIEW_TOKEN, Changes, Rig, await_until, connect
+from .conftest import OP_TOKEN, VIEW_TOKEN, Changes, Rig, alarm_events, await_until, connect
 
 # the test's own commands go as the OPC UA operator "cab" (its token holder, station remote):
 # one holder of the control location, so that neither refuses the other's commands
@@ -206,23 +206,13 @@ def test_an_alarm_is_an_event_and_acknowledge_reaches_the_alarm_device(rig: Rig)
         op = await connect(rig, "cab", OP_TOKEN)
         view = await connect(rig, "office", VIEW_TOKEN)
         try:
-            h = Changes()
-            sub = await op.create_subscription(100, h)
-            alarm_type = op.get_node(ua.NodeId(ua.ObjectIds.AlarmConditionType))
-            await sub.subscribe_events(op.nodes.server, alarm_type)
-            await asyncio.sleep(0.3)
+            h, sub = await alarm_events(op)
             await rig.svc.aexecute(
                 "inject_fault", InjectFault(actuator="extension", kind="open_wire"), TEST, "t"
             )
 
             def found(acked: bool) -> Event | None:
-                for e in h.events:
-                    f = e.get_event_props_as_fields_dict()
-                    if (f["ConditionName"].Value == "SENSOR_FAULT"
-                            and f["SourceName"].Value == "extension"
-                            and f["AckedState/Id"].Value is acked):  # fmt: skip
-                        return e
-                return None
+                return h.alarm("SENSOR_FAULT", "extension", acked)  # type: ignore[no-any-return]
 
             assert await await_until(lambda: found(False) is not None, 10.0), h.events
             ev = found(False)
@@ -245,9 +235,7 @@ def test_an_alarm_is_an_event_and_acknowledge_reaches_the_alarm_device(rig: Rig)
             assert row["state"] == "ACKED"  # the wire is still open: acknowledged, not cleared
             await sub.delete()
             # a client that connects later asks for the retained conditions (ConditionRefresh)
-            h2 = Changes()
-            sub2 = await view.create_subscription(100, h2)
-            await sub2.subscribe_events(view.nodes.server, alarm_type)
+            h2, sub2 = await alarm_events(view)
             await view.get_node(ua.NodeId(ua.ObjectIds.ConditionType)).call_method(
                 ua.NodeId(ua.ObjectIds.ConditionType_ConditionRefresh),
                 ua.Variant(sub2.subscription_id, ua.VariantType.UInt32),
