@@ -21,8 +21,10 @@ after the resume and a wait resumes where it was. A boom whose move the pause st
 to its hole's wait and moves again from where it stands (the stopped move is not counted as one
 of its three tries). Resuming needs every boom active (after an e-stop: reset, pump start).
 
-Not here (`jumboctl.plan._carrier_round` has none): the operator's fault recovery, drilling on
-the rig's 1 ms task (the side model's drilling time, times drill_time_scale, holds the boom).
+The round rolls the feed off the wall (``feed_roll``) and the host gives the carrier rig the
+installed plan's profile as its tunnel zones (`CarrierRig.set_tunnel`). Nobody resets a faulted
+boom by itself (``operator='hmi'``: the operator at the page does). Not here: drilling on the
+rig's 1 ms task (the side model's drilling time, times drill_time_scale, holds the boom).
 """
 
 from __future__ import annotations
@@ -155,6 +157,9 @@ class CarrierRound:
         for bm in rn.booms:
             if bm.state == "moving":  # its move was stopped: wait, then move again (no try lost)
                 bm.tries = max(0, bm.tries - 1)
+            elif bm.state == "parking" and math.isfinite(bm.t_mark):  # its park move: again
+                bm.t_mark = math.nan
+                bm.t_retry = rn.clock()
         self.state = "running"
         self.reason = ""
         if self.memory is not None:
